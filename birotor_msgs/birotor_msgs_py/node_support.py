@@ -1,0 +1,148 @@
+"""Node plumbing shared by the birotor nodes: parameter tables and the Jazzy main().
+
+Parameters follow the generate_parameter_library pattern (shared/STYLE.md): one table per
+node, each entry with name, default, description, unit and valid range; every parameter is
+declared with a ParameterDescriptor and validated in one place, and a bad value is refused
+with its name and its range.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+import math
+import sys
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+
+class ParameterError(ValueError):
+    """A parameter value outside its valid range (the message names both)."""
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One row of a node's parameter table.
+
+    `default` fixes the type (bool, int, float, str, or a list of float/int/str). For lists,
+    `length` fixes the number of elements (None = any) and the range applies to each element.
+    """
+
+    name: str
+    default: Any
+    description: str
+    unit: str = ''
+    minimum: float | None = None
+    maximum: float | None = None
+    choices: tuple[str, ...] | None = None
+    length: int | None = None
+    read_only: bool = False
+
+    def range_text(self) -> str:
+        """The valid range in words, for descriptors and error messages."""
+        parts = []
+        if self.choices is not None:
+            parts.append('one of ' + ', '.join(repr(c) for c in self.choices))
+        if self.minimum is not None or self.maximum is not None:
+            low = '-inf' if self.minimum is None else f'{self.minimum:g}'
+            high = 'inf' if self.maximum is None else f'{self.maximum:g}'
+            parts.append(f'in [{low}, {high}]')
+        if self.length is not None:
+            parts.append(f'{self.length} elements')
+        return ', '.join(parts) or 'any value of its type'
+
+    def descriptor(self) -> ParameterDescriptor:
+        unit = f' [{self.unit}]' if self.unit else ''
+        descriptor = ParameterDescriptor(
+            name=self.name, description=f'{self.description}{unit}',
+            additional_constraints=f'valid: {self.range_text()}', read_only=self.read_only)
+        scalar_float = isinstance(self.default, float)
+        scalar_int = isinstance(self.default, int) and not isinstance(self.default, bool)
+        if self.minimum is not None and self.maximum is not None:
+            if scalar_float:
+                descriptor.floating_point_range = [FloatingPointRange(
+                    from_value=float(self.minimum), to_value=float(self.maximum), step=0.0)]
+            elif scalar_int:
+                descriptor.integer_range = [IntegerRange(
+                    from_value=int(self.minimum), to_value=int(self.maximum), step=1)]
+        return descriptor
+
+    def validate(self, value: Any) -> Any:
+        """Return value if it is valid, else raise ParameterError naming the parameter."""
+        values = value if isinstance(value, (list, tuple)) else [value]
+        if isinstance(self.default, (list, tuple)):
+            values = list(value)
+            if self.length is not None and len(values) != self.length:
+                raise ParameterError(
+                    f"parameter '{self.name}' has {len(values)} elements; valid: "
+                    f'{self.range_text()}')
+        for item in values:
+            if isinstance(item, float) and not math.isfinite(item) and (
+                    self.minimum is not None or self.maximum is not None):
+                raise ParameterError(
+                    f"parameter '{self.name}' = {value!r} is not finite; valid: "
+                    f'{self.range_text()}')
+            if self.choices is not None and item not in self.choices:
+                raise ParameterError(
+                    f"parameter '{self.name}' = {value!r}; valid: {self.range_text()}")
+            if isinstance(item, (int, float)) and not isinstance(item, bool):
+                if (self.minimum is not None and item < self.minimum) or (
+                        self.maximum is not None and item > self.maximum):
+                    raise ParameterError(
+                        f"parameter '{self.name}' = {value!r} is out of range; valid: "
+                        f'{self.range_text()}')
+        return value
+
+
+def declare_parameters(node: Node, table: Iterable[ParameterSpec]) -> dict[str, Any]:
+    """Declare every parameter of the table on node; return {name: validated value}.
+
+    Integers given where a float is declared are accepted (YAML writes 1 for 1.0).
+    """
+    values: dict[str, Any] = {}
+    for spec in table:
+        try:
+            parameter = node.declare_parameter(spec.name, spec.default, spec.descriptor())
+        except rclpy.exceptions.InvalidParameterTypeException as error:
+            raise ParameterError(
+                f"parameter '{spec.name}' has the wrong type ({error}); expected "
+                f'{type(spec.default).__name__}, valid: {spec.range_text()}') from None
+        except rclpy.exceptions.InvalidParameterValueException as error:
+            raise ParameterError(
+                f"parameter '{spec.name}': {error}; valid: {spec.range_text()}") from None
+        value = parameter.value
+        if isinstance(spec.default, float) and isinstance(value, int):
+            value = float(value)
+        if isinstance(spec.default, list) and spec.default and isinstance(spec.default[0], float):
+            value = [float(v) for v in value]
+        values[spec.name] = spec.validate(list(value) if isinstance(value, (list, tuple))
+                                          or hasattr(value, 'tolist') else value)
+    return values
+
+
+def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> int:
+    """The Jazzy main(): init, spin, quiet exit on Ctrl-C / SIGTERM, clean shutdown.
+
+    A ParameterError (or ValueError from the node's configuration) ends the process with
+    exit code 2 and one clear log line instead of a traceback.
+    """
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = make_node()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ParameterError as error:
+        print(f'[FATAL] invalid configuration: {error}', file=sys.stderr, flush=True)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

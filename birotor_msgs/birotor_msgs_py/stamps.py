@@ -1,0 +1,26 @@
+"""Conversions between ROS time messages and seconds, exact on the nanosecond grid."""
+
+from builtin_interfaces.msg import Time
+
+NS_PER_S = 1_000_000_000
+
+
+def to_nanoseconds(stamp: Time) -> int:
+    """Nanoseconds of a builtin_interfaces/Time."""
+    return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def to_seconds(stamp: Time) -> float:
+    """Seconds of a builtin_interfaces/Time."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def from_nanoseconds(nanoseconds: int) -> Time:
+    """builtin_interfaces/Time of a nanosecond count (>= 0)."""
+    sec, nanosec = divmod(int(nanoseconds), NS_PER_S)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def from_seconds(seconds: float) -> Time:
+    """builtin_interfaces/Time of seconds, rounded to the nearest nanosecond."""
+    return from_nanoseconds(round(seconds * NS_PER_S))

@@ -1,0 +1,46 @@
+"""Topic names and QoS profiles of the birotor graph (docs/conventions.md, 'Topics').
+
+QoS chosen on purpose:
+* streams (odometry, commands, setpoints, diagnostics) are RELIABLE: in lock-step the
+  simulator waits for each command, and the recorder must lose nothing; the history of 100
+  gives a slow subscriber (the recorder) slack at many times real time;
+* state that a late subscriber must see (flight mode, planned path, injected faults,
+  touchdown) is latched: RELIABLE + TRANSIENT_LOCAL (nav2 publishes amcl_pose this way);
+* /clock is what rclpy's time source subscribes with (best effort would drop ticks in
+  lock-step, so the simulator publishes it RELIABLE, which best-effort readers accept).
+"""
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+CLOCK = '/clock'
+ODOMETRY = 'odometry'
+ODOMETRY_GROUND_TRUTH = 'odometry/ground_truth'
+ROTOR_SPEEDS_COMMAND = 'rotor_speeds/command'
+ROTOR_SPEEDS_APPLIED = 'rotor_speeds/applied'
+FAULT_INJECTED = 'fault/injected'
+FLIGHT_MODE = 'flight_mode'
+TRAJECTORY_SETPOINT = 'trajectory/setpoint'
+TRAJECTORY_PATH = 'trajectory/path'
+CONTROLLER_STATE = 'controller/state'
+TOUCHDOWN = 'touchdown'
+VEHICLE_TRANSFORM = 'vehicle/transform'
+VEHICLE_MARKERS = 'vehicle/markers'
+VEHICLE_TRAIL = 'vehicle/trail'
+INJECT_FAULT_SERVICE = 'inject_fault'
+PLAN_LANDING_SERVICE = 'plan_landing'
+
+WORLD_FRAME = 'odom'
+BODY_FRAME = 'base_link'
+
+QOS_STREAM = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=100,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+QOS_LATCHED = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+QOS_LATCHED_LIST = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+QOS_CLOCK = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
