@@ -14,10 +14,14 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='birotor maintainers',
     maintainer_email='maintainers@birotor-project.org',
-    description='Flight software: the birotor emergency controller (backstepping, Lippiello et al. 2014), the nominal four-rotor controller, and the fault injector / mode manager.',
+    description=(
+        'Flight software: the birotor emergency controller (backstepping, Lippiello et '
+        'al. 2014), the nominal four-rotor controller, and the fault injector / mode '
+        'manager.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -14,10 +14,13 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='birotor maintainers',
     maintainer_email='maintainers@birotor-project.org',
-    description='Emergency-landing trajectories planned from the state at the failure, and the setpoint publisher.',
+    description=(
+        'Emergency-landing trajectories planned from the state at the failure, and the '
+        'setpoint publisher.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

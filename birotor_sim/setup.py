@@ -14,10 +14,13 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='birotor maintainers',
     maintainer_email='maintainers@birotor-project.org',
-    description='Vehicle dynamics simulator of a quadrotor/birotor (the full model of Lippiello et al. 2014): physics, motor faults, ground, sensors, /clock.',
+    description=(
+        'Vehicle dynamics simulator of a quadrotor/birotor (the full model of Lippiello '
+        'et al. 2014): physics, motor faults, ground, sensors, /clock.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -127,8 +127,8 @@ def declare_parameters(node: Node, table: Iterable[ParameterSpec]) -> dict[str, 
 def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """The Jazzy main(): init, spin, quiet exit on Ctrl-C / SIGTERM, clean shutdown.
 
-    A ParameterError (or ValueError from the node's configuration) ends the process with
-    exit code 2 and one clear log line instead of a traceback.
+    A ParameterError ends the process with exit code 2, a FatalNodeError with exit code 3,
+    each with one clear line instead of a traceback.
     """
     rclpy.init(args=args)
     node = None
@@ -141,8 +141,19 @@ def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) 
     except ParameterError as error:
         print(f'[FATAL] invalid configuration: {error}', file=sys.stderr, flush=True)
         code = 2
+    except FatalNodeError as error:
+        print(f'[FATAL] {error}', file=sys.stderr, flush=True)
+        code = 3
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+class FatalNodeError(RuntimeError):
+    """Raised in a callback when the node cannot go on (e.g. a lock-step timeout).
+
+    spin_node() logs it and ends the process with exit code 3, so a launcher watching the
+    process sees the failure instead of a hang.
+    """

@@ -4,7 +4,8 @@ The ros-python-wheels were built under /opt/python/cp311-cp311; their exported C
 name that interpreter's include directory and numpy's include directory, which do not exist
 here, so rosidl_generate_interfaces fails at configure time with "Imported target ...
 includes non-existent path" (shared/ROS2_ON_PIP.md, pitfall 1). This rewrites both paths to
-this interpreter's. Idempotent: a second run changes nothing. Usage: python fix_wheel_cmake.py PREFIX
+this interpreter's. Idempotent: a second run changes nothing.
+Usage: python fix_wheel_cmake.py PREFIX
 """
 
 from pathlib import Path

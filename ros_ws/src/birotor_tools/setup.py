@@ -14,10 +14,13 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='birotor maintainers',
     maintainer_email='maintainers@birotor-project.org',
-    description='Workspace tools: MCAP recorder and player in the rosbag2 layout, scenario launcher, report, and a minimal ros2 command for environments without ros2cli.',
+    description=(
+        'Workspace tools: MCAP recorder and player in the rosbag2 layout, scenario '
+        'launcher, report, and a minimal ros2 command for environments without ros2cli.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

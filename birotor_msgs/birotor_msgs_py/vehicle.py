@@ -1,0 +1,48 @@
+"""The `vehicle.*` parameters: one vehicle file (e.g. birotor_sim/config/pelican.yaml) feeds
+the simulator (the truth) and the controller (its design model), so both nodes declare the
+same names, descriptions and ranges from this one table. The defaults come from the calling
+core's dataclass, so no number is written twice here.
+"""
+
+from collections.abc import Mapping
+from typing import Any
+
+from birotor_msgs_py.node_support import ParameterSpec
+
+_ROWS = (
+    # name, description, unit, minimum, maximum, length
+    ('mass_kg', 'vehicle mass m', 'kg', 1e-3, 1e3, None),
+    ('inertia_kg_m2', 'principal inertia (I_x, I_y, I_z) about the body axes', 'kg m^2',
+     1e-9, 1e3, 3),
+    ('arm_length_m', 'distance of each rotor from the centre of mass (l)', 'm', 1e-3, 10.0,
+     None),
+    ('thrust_coefficient', 'rotor thrust per squared speed (rho_u, paper (3))',
+     'N s^2/rad^2', 1e-12, 1.0, None),
+    ('drag_torque_coefficient', 'rotor drag torque per squared speed (c, paper (3d))',
+     'N m s^2/rad^2', 0.0, 1.0, None),
+    ('rotor_inertia_kg_m2', 'inertia of one rotor about its axis (I_p)', 'kg m^2', 0.0, 1.0,
+     None),
+    ('max_rotor_speed_rad_s', 'rotor speed limit', 'rad/s', 1.0, 1e5, None),
+    ('friction_coefficients', 'rotational air friction F_o diagonal (paper (1b))', 'N m s',
+     0.0, 1e3, 3),
+    ('gravity_mps2', 'gravitational acceleration g', 'm/s^2', 0.0, 100.0, None),
+)
+
+
+def vehicle_parameter_table(defaults: Mapping[str, Any]) -> tuple[ParameterSpec, ...]:
+    """ParameterSpecs 'vehicle.<field>' for the fields present in defaults (read only)."""
+    table = []
+    for name, description, unit, low, high, length in _ROWS:
+        if name not in defaults:
+            continue
+        value = defaults[name]
+        default = [float(v) for v in value] if length else float(value)
+        table.append(ParameterSpec(f'vehicle.{name}', default, description, unit, low, high,
+                                   length=length, read_only=True))
+    return tuple(table)
+
+
+def vehicle_mapping(values: Mapping[str, Any]) -> dict[str, Any]:
+    """{field: value} of the 'vehicle.*' entries of a declared-parameter dict."""
+    return {key.removeprefix('vehicle.'): tuple(value) if isinstance(value, list) else value
+            for key, value in values.items() if key.startswith('vehicle.')}

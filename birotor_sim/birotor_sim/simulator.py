@@ -1,0 +1,485 @@
+"""
+Plain-Python simulator of the quadrotor/birotor of Lippiello et al. (2014) (no ROS).
+
+`Simulator` integrates the full model (1) with fixed-step RK4 (see birotor_sim.dynamics), in
+odom (z up) / base_link (FLU) as docs/conventions.md says, with
+
+* rotors: the command is clamped to [0, max_rotor_speed_rad_s]; an optional first-order lag
+  (motor_time_constant_s, 0 = off as in the paper) and rate limit act on it; the applied speeds
+  are the motor speeds after limits and lag;
+* motor faults: from its onset a `MotorFault` scales that motor's thrust, drag torque and share
+  of the rotor momentum h_r by its effectiveness (0 = propeller lost; the motor still spins).
+  An onset between two physics steps splits that step, so a fault acts exactly from its onset;
+* ground: a plane z = ground_height_m in odom touched by the base_link origin (no landing-gear
+  geometry). Contact while descending records a `Touchdown` at the interpolated crossing, then
+  the vehicle rests: z clamped, velocity and body rates zeroed, attitude kept as it was at the
+  contact (not levelled). It lifts off when T R33 > m g at the start of a step;
+* sensors: `measure()` returns ground truth plus seeded white Gaussian noise (`NoiseConfig`).
+
+Time is kept as a whole number of physics steps, so time_s = steps * physics_dt_s exactly.
+"""
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+import math
+from numbers import Integral
+from typing import Any
+
+import numpy as np
+
+from birotor_sim import dynamics
+from birotor_sim.dynamics import GyroscopicModel
+from birotor_sim.rotations import (
+    euler_rpy_from_rotation_matrix,
+    quat_from_euler_rpy,
+    quat_from_rotation_vector,
+    quat_multiply,
+    quat_to_rotation_matrix,
+)
+from birotor_sim.vehicle import N_ROTORS, VehicleParams, check_real, check_real_tuple
+
+__all__ = ['GyroscopicModel', 'InitialState', 'MotorFault', 'NoiseConfig', 'SimConfig',
+           'Simulator', 'State', 'Touchdown']
+
+_NON_NEG = 'a finite number >= 0'
+
+
+def _finite(x: float) -> bool:
+    return math.isfinite(x)
+
+
+def _finite_non_negative(x: float) -> bool:
+    return math.isfinite(x) and x >= 0.0
+
+
+def _from_mapping(cls, data: Mapping[str, Any], what: str):
+    known = {f.name for f in fields(cls)}
+    for key in data:
+        if key not in known:
+            raise ValueError(f'unknown {what} parameter {key!r} (known: {sorted(known)})')
+    return cls(**dict(data))
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """
+    Variances of the white Gaussian measurement noise of `Simulator.measure()` (0 = exact).
+
+    Position and velocity noise are added per odom axis, orientation noise is a small rotation
+    about each body axis, angular-velocity noise per body axis.
+    """
+
+    position_variance_m2: float = 0.0
+    velocity_variance_m2_s2: float = 0.0
+    orientation_variance_rad2: float = 0.0
+    angular_velocity_variance_rad2_s2: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            object.__setattr__(self, f.name, check_real(f.name, getattr(self, f.name), _NON_NEG,
+                                                        _finite_non_negative))
+
+    @classmethod
+    def paper_case_b(cls) -> 'NoiseConfig':
+        """Variances of the paper's case study B (Sec. IV-B)."""
+        return cls(position_variance_m2=49e-6, velocity_variance_m2_s2=25e-4,
+                   orientation_variance_rad2=3e-4, angular_velocity_variance_rad2_s2=2.7e-3)
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any]) -> 'NoiseConfig':
+        """Build from a dict; unknown keys raise ValueError naming the key."""
+        return _from_mapping(cls, data, 'noise')
+
+
+MAX_PHYSICS_DT_S = 0.02
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """
+    Settings of a simulation run (not of the vehicle).
+
+    physics_dt_s in (0, 0.02]; gyroscopic_model 'paper' or 'consistent' (conventions.md);
+    motor_time_constant_s 0 (off) or >= physics_dt_s (RK4 stability of the lag);
+    motor_rate_limit_rad_s2 > 0 (inf = off); seed an integer >= 0 for the sensor noise.
+    """
+
+    physics_dt_s: float = 0.001
+    gyroscopic_model: GyroscopicModel = GyroscopicModel.PAPER
+    motor_time_constant_s: float = 0.0
+    motor_rate_limit_rad_s2: float = math.inf
+    ground_enabled: bool = True
+    ground_height_m: float = 0.0
+    noise: NoiseConfig = NoiseConfig()
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        dt = check_real('physics_dt_s', self.physics_dt_s, f'in (0, {MAX_PHYSICS_DT_S}]',
+                        lambda v: 0.0 < v <= MAX_PHYSICS_DT_S)
+        object.__setattr__(self, 'physics_dt_s', dt)
+        try:
+            model = GyroscopicModel(self.gyroscopic_model)
+        except ValueError:
+            raise ValueError(
+                f'gyroscopic_model must be one of {[m.value for m in GyroscopicModel]}, '
+                f'got {self.gyroscopic_model!r}') from None
+        object.__setattr__(self, 'gyroscopic_model', model)
+        object.__setattr__(self, 'motor_time_constant_s', check_real(
+            'motor_time_constant_s', self.motor_time_constant_s,
+            f'0 (off) or a finite number >= physics_dt_s = {dt}',
+            lambda v: v == 0.0 or (math.isfinite(v) and v >= dt)))
+        object.__setattr__(self, 'motor_rate_limit_rad_s2', check_real(
+            'motor_rate_limit_rad_s2', self.motor_rate_limit_rad_s2, '> 0 (inf = off)',
+            lambda v: v > 0.0))
+        if not isinstance(self.ground_enabled, bool):
+            raise ValueError(f'ground_enabled must be a bool, got {self.ground_enabled!r}')
+        object.__setattr__(self, 'ground_height_m', check_real(
+            'ground_height_m', self.ground_height_m, 'a finite number', _finite))
+        if not isinstance(self.noise, NoiseConfig):
+            raise ValueError(f'noise must be a NoiseConfig, got {self.noise!r}')
+        if not isinstance(self.seed, Integral) or isinstance(self.seed, bool) or self.seed < 0:
+            raise ValueError(f'seed must be an integer >= 0, got {self.seed!r}')
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any]) -> 'SimConfig':
+        """Build from a dict (a nested `noise` dict is accepted); unknown keys -> ValueError."""
+        data = dict(data)
+        if isinstance(data.get('noise'), Mapping):
+            data['noise'] = NoiseConfig.from_mapping(data['noise'])
+        return _from_mapping(cls, data, 'simulator')
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """
+    Initial state of a run.
+
+    Position and velocity in odom, ZYX (REP 103) attitude of base_link in odom, body (FLU)
+    angular velocity, and rotor speeds of motors 1..4 (also the initial command). A position on
+    the ground plane starts resting on it (velocity and rates must then be zero).
+    """
+
+    position_m: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    velocity_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    roll_rad: float = 0.0
+    pitch_rad: float = 0.0
+    yaw_rad: float = 0.0
+    angular_velocity_rad_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rotor_speeds_rad_s: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        for name, n in (('position_m', 3), ('velocity_mps', 3), ('angular_velocity_rad_s', 3)):
+            object.__setattr__(self, name, check_real_tuple(name, getattr(self, name), n,
+                                                            'each finite', _finite))
+        for name in ('roll_rad', 'pitch_rad', 'yaw_rad'):
+            object.__setattr__(self, name, check_real(name, getattr(self, name), 'finite',
+                                                      _finite))
+        object.__setattr__(self, 'rotor_speeds_rad_s', check_real_tuple(
+            'rotor_speeds_rad_s', self.rotor_speeds_rad_s, N_ROTORS, _NON_NEG,
+            _finite_non_negative))
+
+
+@dataclass(frozen=True)
+class MotorFault:
+    """
+    Loss of effectiveness of one motor from onset_time_s on.
+
+    Motor 1..4 then delivers effectiveness (0..1) of its thrust, drag torque and rotor momentum
+    (0 = propeller lost). A fault with a later onset on the same motor replaces it from then.
+    """
+
+    motor: int
+    effectiveness: float
+    onset_time_s: float
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.motor, Integral) or isinstance(self.motor, bool) or not (
+                1 <= self.motor <= N_ROTORS):
+            raise ValueError(f'motor must be an integer in [1, {N_ROTORS}], got {self.motor!r}')
+        object.__setattr__(self, 'motor', int(self.motor))
+        object.__setattr__(self, 'effectiveness', check_real(
+            'effectiveness', self.effectiveness, 'in [0, 1]', lambda v: 0.0 <= v <= 1.0))
+        object.__setattr__(self, 'onset_time_s', check_real(
+            'onset_time_s', self.onset_time_s, _NON_NEG, _finite_non_negative))
+
+
+@dataclass(frozen=True)
+class Touchdown:
+    """
+    First contact with the ground plane after flight, at the interpolated crossing.
+
+    vertical_speed_mps is the downward speed at impact (>= 0), tilt_rad the angle between body
+    z and odom z, spin_rate_rad_s the magnitude of the body z rate; position_m in odom.
+    """
+
+    time_s: float
+    position_m: tuple[float, float, float]
+    vertical_speed_mps: float
+    horizontal_speed_mps: float
+    tilt_rad: float
+    spin_rate_rad_s: float
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class State:
+    """
+    Vehicle state at time_s (arrays are read-only copies; compare them with numpy).
+
+    position_m, velocity_mps: odom (3,); orientation_wxyz: unit quaternion of base_link in
+    odom (4,); angular_velocity_rad_s: body FLU (3,); rotor_speeds_rad_s: applied, motor 1..4.
+    """
+
+    time_s: float
+    position_m: np.ndarray
+    velocity_mps: np.ndarray
+    orientation_wxyz: np.ndarray
+    angular_velocity_rad_s: np.ndarray
+    rotor_speeds_rad_s: np.ndarray
+    on_ground: bool
+
+    def rotation_matrix(self) -> np.ndarray:
+        """Rotation matrix (3, 3), base_link (FLU) vector -> odom vector."""
+        return quat_to_rotation_matrix(self.orientation_wxyz)
+
+    def velocity_body_mps(self) -> np.ndarray:
+        """Linear velocity in base_link (FLU), as a nav_msgs/Odometry twist carries it (3,)."""
+        return self.rotation_matrix().T @ self.velocity_mps
+
+    def euler_rpy_rad(self) -> np.ndarray:
+        """REP 103 ZYX angles (roll, pitch, yaw) in rad of base_link in odom (3,)."""
+        return euler_rpy_from_rotation_matrix(self.rotation_matrix())
+
+
+_GRID_TOL = 1e-9  # onsets and durations within this many steps of the grid are on it
+
+
+class Simulator:
+    """
+    The vehicle, its rotors, faults, ground contact and sensors; see the module docstring.
+
+    Construction compiles (or loads from numba's cache) the integrator, so the first
+    `advance()` does not stall.
+    """
+
+    def __init__(self, vehicle: VehicleParams | None = None, config: SimConfig | None = None,
+                 initial: InitialState | None = None) -> None:
+        self.vehicle = VehicleParams() if vehicle is None else vehicle
+        self.config = SimConfig() if config is None else config
+        initial = InitialState() if initial is None else initial
+        if not isinstance(self.vehicle, VehicleParams) or not isinstance(
+                self.config, SimConfig) or not isinstance(initial, InitialState):
+            raise ValueError('Simulator(vehicle: VehicleParams, config: SimConfig, '
+                             'initial: InitialState)')
+        w_max = self.vehicle.max_rotor_speed_rad_s
+        if max(initial.rotor_speeds_rad_s) > w_max:
+            raise ValueError(f'rotor_speeds_rad_s must be in [0, {w_max}] '
+                             f'(max_rotor_speed_rad_s), got {initial.rotor_speeds_rad_s!r}')
+        cfg = self.config
+        self._dt = cfg.physics_dt_s
+        self._prm, self._mix, self._hcoef = dynamics.pack_parameters(
+            self.vehicle, cfg.gyroscopic_model, cfg.motor_time_constant_s,
+            cfg.motor_rate_limit_rad_s2, cfg.ground_enabled, cfg.ground_height_m)
+
+        x = np.zeros(dynamics.STATE_SIZE)
+        x[0:3] = initial.position_m
+        x[3:6] = initial.velocity_mps
+        x[6:10] = quat_from_euler_rpy(initial.roll_rad, initial.pitch_rad, initial.yaw_rad)
+        x[10:13] = initial.angular_velocity_rad_s
+        x[13:17] = initial.rotor_speeds_rad_s
+        if cfg.ground_enabled:
+            z, zg = x[2], cfg.ground_height_m
+            if z < zg - 1e-9:
+                raise ValueError(f'position_m z = {z} must be >= ground_height_m = {zg}')
+            if z <= zg + 1e-9:
+                if np.any(x[3:6] != 0.0) or np.any(x[10:13] != 0.0):
+                    raise ValueError('an initial state on the ground must have zero '
+                                     'velocity_mps and angular_velocity_rad_s')
+                x[2] = zg
+                x[dynamics.IDX_ON_GROUND] = 1.0
+        self._x = x
+        self._step = 0
+        self._cmd = np.array(initial.rotor_speeds_rad_s, dtype=float)
+        self._saturated = np.zeros(N_ROTORS, dtype=bool)
+        self._faults: list[MotorFault] = []
+        self._fault_grid: list[tuple[int, float]] = []  # (step index, offset in s) per fault
+        self._touchdowns: list[Touchdown] = []
+        self._rng = np.random.default_rng(cfg.seed)
+        noise = cfg.noise
+        self._sigma = np.sqrt([noise.position_variance_m2] * 3 + [noise.velocity_variance_m2_s2]
+                              * 3 + [noise.orientation_variance_rad2] * 3
+                              + [noise.angular_velocity_variance_rad2_s2] * 3)
+        self._td = np.zeros(dynamics.N_TOUCHDOWN)
+        # compile (or load from the cache) now: a zero-step call
+        dynamics.integrate(self._x, 0, self._dt, self._cmd, np.ones(N_ROTORS), self._prm,
+                           self._mix, self._hcoef, self._td)
+
+    # ----------------------------------------------------------------------- properties
+    @property
+    def time_s(self) -> float:
+        """Simulated time in s (a whole number of physics steps)."""
+        return self._step * self._dt
+
+    @property
+    def faults(self) -> tuple[MotorFault, ...]:
+        """Faults added so far, in the order added."""
+        return tuple(self._faults)
+
+    @property
+    def touchdown(self) -> Touchdown | None:
+        """The first touchdown of the run, or None."""
+        return self._touchdowns[0] if self._touchdowns else None
+
+    @property
+    def touchdowns(self) -> tuple[Touchdown, ...]:
+        """Every touchdown of the run, in time order."""
+        return tuple(self._touchdowns)
+
+    @property
+    def command_saturated(self) -> np.ndarray:
+        """Per motor (4, bool): the last command was above max_rotor_speed_rad_s and clamped."""
+        return self._saturated.copy()
+
+    @property
+    def rotor_command(self) -> np.ndarray:
+        """The current (clamped) rotor command, rad/s, motor 1..4 (4,)."""
+        return self._cmd.copy()
+
+    # ------------------------------------------------------------------------- inputs
+    def set_rotor_command(self, speeds: Sequence[float]) -> None:
+        """
+        Command the rotor speeds (rad/s, motor 1..4), held until the next command.
+
+        Values above max_rotor_speed_rad_s are clamped (see command_saturated). A length other
+        than 4, a NaN/inf or a negative value raises ValueError and changes nothing.
+        """
+        try:
+            cmd = np.array(speeds, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f'rotor command must be 4 numbers, got {speeds!r}') from None
+        if cmd.shape != (N_ROTORS,):
+            raise ValueError(f'rotor command must have 4 entries (motor 1..4), got {speeds!r}')
+        if not np.all(np.isfinite(cmd)) or np.any(cmd < 0.0):
+            raise ValueError(f'rotor command must be finite and >= 0 rad/s, got {speeds!r}')
+        w_max = self.vehicle.max_rotor_speed_rad_s
+        self._saturated = cmd > w_max
+        self._cmd = np.minimum(cmd, w_max)
+
+    def add_fault(self, fault: MotorFault) -> None:
+        """
+        Schedule a motor fault. It acts from fault.onset_time_s on (from now if that is past).
+        """
+        if not isinstance(fault, MotorFault):
+            raise ValueError(f'add_fault expects a MotorFault, got {fault!r}')
+        k_float = fault.onset_time_s / self._dt
+        k = round(k_float)
+        if abs(k_float - k) <= _GRID_TOL:
+            grid = (k, 0.0)
+        else:
+            k = math.floor(k_float)
+            grid = (k, fault.onset_time_s - k * self._dt)
+        self._faults.append(fault)
+        self._fault_grid.append(grid)
+
+    def _effectiveness_at(self, step: int, offset_s: float) -> np.ndarray:
+        """Effectiveness (4,) over [step * dt + offset_s, next event): latest onset wins."""
+        eff = np.ones(N_ROTORS)
+        latest = [(-1, -1.0)] * N_ROTORS
+        for fault, (k, off) in zip(self._faults, self._fault_grid, strict=True):
+            if (k, off) <= (step, offset_s) and (k, off) >= latest[fault.motor - 1]:
+                latest[fault.motor - 1] = (k, off)
+                eff[fault.motor - 1] = fault.effectiveness
+        return eff
+
+    def effectiveness(self) -> np.ndarray:
+        """Effectiveness of motors 1..4 at the current time (4,), 1 = healthy."""
+        return self._effectiveness_at(self._step, 0.0)
+
+    # ----------------------------------------------------------------------- dynamics
+    def advance(self, duration_s: float) -> list[Touchdown]:
+        """
+        Integrate for duration_s (a whole number of physics steps, tolerance 1e-9 s).
+
+        Returns the touchdowns that happened during this call (usually none).
+        """
+        try:
+            duration = float(duration_s)
+        except (TypeError, ValueError):
+            raise ValueError(f'duration_s must be a number, got {duration_s!r}') from None
+        n = round(duration / self._dt) if math.isfinite(duration) else -1
+        if n < 0 or abs(n * self._dt - duration) > 1e-9:
+            raise ValueError(f'duration_s must be >= 0 and a whole number of physics steps of '
+                             f'{self._dt} s, got {duration_s!r}')
+        new: list[Touchdown] = []
+        k_end = self._step + n
+        while self._step < k_end:
+            k = self._step
+            # next fault event strictly after the start of step k (grid point or inside a step)
+            k_next = k_end
+            for kf, off in self._fault_grid:
+                if kf > k or (kf == k and off > 0.0):
+                    k_next = min(k_next, kf)
+            if k_next > k:
+                self._run(k_next - k, self._dt, self._effectiveness_at(k, 0.0), k * self._dt,
+                          new)
+                self._step = k_next
+                continue
+            # step k holds one or more onsets: split it at them
+            cuts = sorted({off for kf, off in self._fault_grid if kf == k and off > 0.0})
+            start = 0.0
+            for cut in cuts + [self._dt]:
+                if cut > start:
+                    self._run(1, cut - start, self._effectiveness_at(k, start),
+                              k * self._dt + start, new)
+                start = cut
+            self._step = k + 1
+        self._touchdowns.extend(new)
+        return new
+
+    def _run(self, n: int, h: float, eff: np.ndarray, t0: float, new: list[Touchdown]) -> None:
+        """n steps of h from time t0, collecting touchdowns."""
+        done = 0
+        while done < n:
+            t_call = t0 + done * h
+            done += dynamics.integrate(self._x, n - done, h, self._cmd, eff, self._prm,
+                                       self._mix, self._hcoef, self._td)
+            td = self._td
+            if td[0] > 0.5:
+                new.append(Touchdown(time_s=float(t_call + td[1]),
+                                     position_m=(float(td[2]), float(td[3]), float(td[4])),
+                                     vertical_speed_mps=float(td[5]),
+                                     horizontal_speed_mps=float(td[6]),
+                                     tilt_rad=float(td[7]), spin_rate_rad_s=float(td[8])))
+
+    # ------------------------------------------------------------------------ outputs
+    def truth(self) -> State:
+        """The ground-truth state now."""
+        x = self._x
+        return State(time_s=self.time_s, position_m=_read_only(x[0:3].copy()),
+                     velocity_mps=_read_only(x[3:6].copy()),
+                     orientation_wxyz=_read_only(x[6:10].copy()),
+                     angular_velocity_rad_s=_read_only(x[10:13].copy()),
+                     rotor_speeds_rad_s=_read_only(x[13:17].copy()),
+                     on_ground=bool(x[dynamics.IDX_ON_GROUND] > 0.5))
+
+    def measure(self) -> State:
+        """
+        What the flight software sees: truth plus white Gaussian noise (NoiseConfig).
+
+        Each call draws 12 standard normals from the seeded generator (position, velocity in
+        odom; a rotation vector in body axes applied as q * exp(delta / 2); body rates), so a
+        run is reproducible for a seed. Rotor speeds, time and on_ground are exact.
+        """
+        x = self._x
+        n = self._rng.standard_normal(12) * self._sigma
+        q = quat_multiply(x[6:10], quat_from_rotation_vector(n[6:9]))
+        q /= np.linalg.norm(q)
+        return State(time_s=self.time_s, position_m=_read_only(x[0:3] + n[0:3]),
+                     velocity_mps=_read_only(x[3:6] + n[3:6]), orientation_wxyz=_read_only(q),
+                     angular_velocity_rad_s=_read_only(x[10:13] + n[9:12]),
+                     rotor_speeds_rad_s=_read_only(x[13:17].copy()),
+                     on_ground=bool(x[dynamics.IDX_ON_GROUND] > 0.5))
