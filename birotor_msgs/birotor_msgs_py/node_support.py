@@ -157,3 +157,34 @@ class FatalNodeError(RuntimeError):
     spin_node() logs it and ends the process with exit code 3, so a launcher watching the
     process sees the failure instead of a hang.
     """
+
+
+def dataclass_parameter_table(prefix: str, defaults: Any,
+                              descriptions: dict[str, tuple[str, str]]
+                              ) -> tuple[ParameterSpec, ...]:
+    """ParameterSpecs '<prefix>.<field>' for every field of a frozen config dataclass.
+
+    descriptions maps fields to (description, unit); a field without one points the reader to
+    the dataclass's docstring, where every field is documented. Defaults come from the
+    dataclass instance (tuples become
+    lists); the ranges are the dataclass's own validation, which the node maps to
+    ParameterError when it builds the dataclass from the values.
+    """
+    from dataclasses import fields
+    table = []
+    for field in fields(defaults):
+        description, unit = descriptions.get(
+            field.name, (f'see the docstring of {type(defaults).__name__}.{field.name}', ''))
+        value = getattr(defaults, field.name)
+        if isinstance(value, tuple):
+            value = [float(v) for v in value]
+        table.append(ParameterSpec(f'{prefix}.{field.name}', value, description, unit,
+                                   length=len(value) if isinstance(value, list) else None))
+    return tuple(table)
+
+
+def section(values: dict[str, Any], prefix: str) -> dict[str, Any]:
+    """{field: value} of the '<prefix>.<field>' entries (lists become tuples)."""
+    start = prefix + '.'
+    return {key[len(start):]: tuple(value) if isinstance(value, list) else value
+            for key, value in values.items() if key.startswith(start)}

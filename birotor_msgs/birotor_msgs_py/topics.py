@@ -41,6 +41,11 @@ QOS_LATCHED = QoSProfile(
 QOS_LATCHED_LIST = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# The flight-mode heartbeat: latched, with a deep history so that at many times real time no
+# step's mode is overwritten before every reader has it (the lock-step graph waits for it).
+QOS_LATCHED_STREAM = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=100,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 QOS_CLOCK = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)

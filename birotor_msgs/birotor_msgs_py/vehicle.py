@@ -40,9 +40,3 @@ def vehicle_parameter_table(defaults: Mapping[str, Any]) -> tuple[ParameterSpec,
         table.append(ParameterSpec(f'vehicle.{name}', default, description, unit, low, high,
                                    length=length, read_only=True))
     return tuple(table)
-
-
-def vehicle_mapping(values: Mapping[str, Any]) -> dict[str, Any]:
-    """{field: value} of the 'vehicle.*' entries of a declared-parameter dict."""
-    return {key.removeprefix('vehicle.'): tuple(value) if isinstance(value, list) else value
-            for key, value in values.items() if key.startswith('vehicle.')}

@@ -1,0 +1,96 @@
+"""
+Rotor allocation: the paper's (3) and its birotor forms (4), inverted and clamped.
+
+Torques are in body FRD (the paper's tau_phi, tau_theta, tau_psi); motor numbering and spin as
+in docs/conventions.md (array index i holds motor i + 1).
+"""
+
+import math
+
+import numpy as np
+
+from birotor_control.params import ModelParams
+
+
+def allocation_matrix(model: ModelParams) -> np.ndarray:
+    """
+    The 4x4 matrix of (3): [u, tau_phi, tau_theta, tau_psi] = A [w1^2, w2^2, w3^2, w4^2].
+
+    u = rho (w1^2 + w2^2 + w3^2 + w4^2), tau_phi = l rho (w2^2 - w4^2),
+    tau_theta = l rho (w3^2 - w1^2), tau_psi = c (w1^2 - w2^2 + w3^2 - w4^2).
+    """
+    rho, lr, c = model.thrust_coefficient, model.arm_length_m * model.thrust_coefficient, \
+        model.drag_torque_coefficient
+    return np.array([
+        [rho, rho, rho, rho],
+        [0.0, lr, 0.0, -lr],
+        [-lr, 0.0, lr, 0.0],
+        [c, -c, c, -c],
+    ])
+
+
+def wrench_from_squared_speeds(model: ModelParams, squared_speeds) -> np.ndarray:
+    """(3): [u, tau_phi, tau_theta, tau_psi] from the squared speeds of motors 1..4."""
+    return allocation_matrix(model) @ np.asarray(squared_speeds, dtype=float)
+
+
+def quadrotor_squared_speeds(model: ModelParams, thrust_n: float, torque_frd_n_m) -> np.ndarray:
+    """(3) inverted in closed form (unclamped squared speeds of motors 1..4)."""
+    rho, arm, c = model.thrust_coefficient, model.arm_length_m, model.drag_torque_coefficient
+    tau_phi, tau_theta, tau_psi = (float(v) for v in torque_frd_n_m)
+    s = thrust_n / rho              # w1^2 + w2^2 + w3^2 + w4^2
+    d13 = tau_theta / (arm * rho)   # w3^2 - w1^2
+    d24 = tau_phi / (arm * rho)     # w2^2 - w4^2
+    y = tau_psi / c               # (w1^2 + w3^2) - (w2^2 + w4^2)
+    s13 = 0.5 * (s + y)
+    s24 = 0.5 * (s - y)
+    return np.array([0.5 * (s13 - d13), 0.5 * (s24 + d24), 0.5 * (s13 + d13),
+                     0.5 * (s24 - d24)])
+
+
+# The active pair of each birotor: (motor whose w^2 adds to the controlled torque,
+# motor whose w^2 subtracts), 1-based. Pitch (2, 4 off): tau_theta = l rho (w3^2 - w1^2) (4c).
+# Roll (1, 3 off): tau_phi = l rho (w2^2 - w4^2) (the (3b) row, Remark 1).
+PITCH_PAIR = (3, 1)
+ROLL_PAIR = (2, 4)
+
+
+def birotor_squared_speeds(model: ModelParams, pair: tuple[int, int], thrust_n: float,
+                           tau_controlled_n_m: float) -> np.ndarray:
+    """
+    (4a), (4c) (or the roll analogue) inverted: unclamped squared speeds of motors 1..4.
+
+    u = rho (w_plus^2 + w_minus^2), tau = l rho (w_plus^2 - w_minus^2); the motors not in the
+    pair are exactly 0.
+    """
+    rho, arm = model.thrust_coefficient, model.arm_length_m
+    total = thrust_n / rho
+    diff = tau_controlled_n_m / (arm * rho)
+    out = np.zeros(4)
+    out[pair[0] - 1] = 0.5 * (total + diff)
+    out[pair[1] - 1] = 0.5 * (total - diff)
+    return out
+
+
+def clamp_squared_speeds(model: ModelParams, squared_speeds,
+                         off_motors: tuple[int, ...] = ()) -> tuple[np.ndarray, tuple[bool, ...]]:
+    """
+    Clamp w_i^2 to [0, w_max^2] and take square roots.
+
+    Returns (rotor speeds [rad/s], motors 1..4; saturated flags per motor). Motors listed in
+    off_motors (1-based) are exactly 0 and never flagged.
+    """
+    w_max_sq = model.max_rotor_speed_sq
+    speeds = np.zeros(4)
+    saturated = [False] * 4
+    for i, w_sq in enumerate(np.asarray(squared_speeds, dtype=float)):
+        if (i + 1) in off_motors:
+            continue
+        if w_sq < 0.0:
+            saturated[i] = True
+            w_sq = 0.0
+        elif w_sq > w_max_sq:
+            saturated[i] = True
+            w_sq = w_max_sq
+        speeds[i] = math.sqrt(w_sq)
+    return speeds, tuple(saturated)

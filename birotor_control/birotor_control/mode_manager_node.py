@@ -1,0 +1,223 @@
+"""ROS 2 node of the fault injector / mode manager; the state machine is mode_manager.py.
+
+Once per control period, driven by the measured odometry of step k (time t_k), the node calls
+`ModeManager.step(t_k + T, odometry(t_k), touchdown)` and publishes the returned status as
+birotor_msgs/FlightMode stamped t_k + T: the mode that applies from the next step. So a
+fault with onset t_o and detection latency L switches the mode at the first step at or after
+t_o + L, decided from the last odometry before it, and the controller and planner have the
+mode of a step one period before they need it (which keeps the lock-step graph deterministic
+without putting the mode manager on the critical path). FlightMode is latched (transient
+local) and published every period as a heartbeat.
+
+Faults the core releases are published on `fault/injected` ahead of their onset, so the
+simulator holds them before the onset step. Run-time faults come through the `inject_fault`
+service (birotor_msgs/InjectFault). In real time, a wall of missing odometry is still stepped
+by a sim-time timer, so the stale-odometry failsafe fires.
+"""
+
+from __future__ import annotations
+
+import math
+
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+
+from birotor_control.mode_manager import (
+    FlightModeId,
+    ModeManager,
+    ModeManagerConfig,
+    ModeStatus,
+    OdometrySample,
+    scheduled_faults_from_lists,
+)
+from birotor_msgs.msg import FlightMode, MotorFault, Touchdown
+from birotor_msgs.srv import InjectFault
+from birotor_msgs_py import topics
+from birotor_msgs_py.conversions import InvalidMessageError, odometry_sample
+from birotor_msgs_py.node_support import (
+    ParameterError,
+    ParameterSpec,
+    declare_parameters,
+    spin_node,
+)
+from birotor_msgs_py.stamps import from_nanoseconds, from_seconds, to_nanoseconds
+
+_DEFAULTS = ModeManagerConfig()
+
+PARAMETERS = (
+    ParameterSpec('control_period_s', _DEFAULTS.control_period_s, 'control period', 's',
+                  1e-3, 0.1),
+    ParameterSpec('detection_latency_s', _DEFAULTS.detection_latency_s,
+                  'time from a fault onset to its detection (the modelled detector)', 's',
+                  0.0, 10.0),
+    ParameterSpec('failure_effectiveness_threshold',
+                  _DEFAULTS.failure_effectiveness_threshold,
+                  'effectiveness below which a fault is a failure (birotor); above it is a '
+                  'partial loss the nominal law tolerates', '', 1e-6, 1.0),
+    ParameterSpec('faults.motors', [0], 'scheduled faults: motor of each (1..4; [0] = none)',
+                  '', 0, 4),
+    ParameterSpec('faults.effectiveness', [0.0], 'scheduled faults: effectiveness of each',
+                  '', 0.0, 1.0),
+    ParameterSpec('faults.onset_time_s', [0.0], 'scheduled faults: onset time of each', 's',
+                  0.0, 1e6),
+    ParameterSpec('start_mode', 'nominal',
+                  "'nominal', or 'emergency_landing' for the paper's case studies",
+                  choices=('nominal', 'emergency_landing')),
+    ParameterSpec('initial_failed_motor', 0,
+                  'failed motor when starting in emergency_landing (1..4)', '', 0, 4),
+    ParameterSpec('touchdown_height_m', _DEFAULTS.touchdown_height_m,
+                  'touchdown from the state: height above ground below this', 'm', 1e-4, 10.0),
+    ParameterSpec('touchdown_speed_mps', _DEFAULTS.touchdown_speed_mps,
+                  'touchdown from the state: speed below this', 'm/s', 1e-4, 10.0),
+    ParameterSpec('touchdown_dwell_s', _DEFAULTS.touchdown_dwell_s,
+                  'touchdown from the state: for this long', 's', 0.0, 10.0),
+    ParameterSpec('ground_height_m', _DEFAULTS.ground_height_m, 'ground height in odom', 'm',
+                  -1e4, 1e4),
+    ParameterSpec('disarm_delay_s', _DEFAULTS.disarm_delay_s, 'LANDED -> DISARMED after',
+                  's', 0.0, 60.0),
+    ParameterSpec('odometry_timeout_periods', _DEFAULTS.odometry_timeout_periods,
+                  'odometry is stale after this many periods without a sample', '', 1, 1000),
+    ParameterSpec('max_position_jump_m', _DEFAULTS.max_position_jump_m,
+                  'implausible position jump per period', 'm', 1e-3, 100.0),
+    ParameterSpec('max_velocity_jump_mps', _DEFAULTS.max_velocity_jump_mps,
+                  'implausible velocity jump per period', 'm/s', 1e-3, 100.0),
+    ParameterSpec('failsafe_disarm_s', _DEFAULTS.failsafe_disarm_s,
+                  'in flight without valid odometry this long -> DISARMED (0 = never)', 's',
+                  0.0, 1e6),
+)
+
+
+def config_from_parameters(values: dict) -> ModeManagerConfig:
+    """ModeManagerConfig from the declared parameters (ParameterError on a bad value)."""
+    motors = values['faults.motors']
+    try:
+        if motors == [0]:
+            faults = ()
+        else:
+            faults = scheduled_faults_from_lists(
+                motors, values['faults.effectiveness'], values['faults.onset_time_s'])
+        return ModeManagerConfig(
+            control_period_s=values['control_period_s'],
+            detection_latency_s=values['detection_latency_s'],
+            failure_effectiveness_threshold=values['failure_effectiveness_threshold'],
+            scheduled_faults=tuple(faults),
+            start_mode=FlightModeId[values['start_mode'].upper()],
+            initial_failed_motor=values['initial_failed_motor'],
+            touchdown_height_m=values['touchdown_height_m'],
+            touchdown_speed_mps=values['touchdown_speed_mps'],
+            touchdown_dwell_s=values['touchdown_dwell_s'],
+            ground_height_m=values['ground_height_m'],
+            disarm_delay_s=values['disarm_delay_s'],
+            odometry_timeout_periods=values['odometry_timeout_periods'],
+            max_position_jump_m=values['max_position_jump_m'],
+            max_velocity_jump_mps=values['max_velocity_jump_mps'],
+            failsafe_disarm_s=values['failsafe_disarm_s'] or math.inf)
+    except ValueError as error:
+        raise ParameterError(str(error)) from None
+
+
+class ModeManagerNode(Node):
+    """Thin wrapper of birotor_control.mode_manager.ModeManager."""
+
+    def __init__(self) -> None:
+        super().__init__('mode_manager')
+        values = declare_parameters(self, PARAMETERS)
+        self._config = config_from_parameters(values)
+        self._core = ModeManager(self._config)
+        self._period_ns = round(self._config.control_period_s * 1e9)
+        self._last_stamp_ns: int | None = None
+        self._touchdown_reported = False
+        self._mode_pub = self.create_publisher(FlightMode, topics.FLIGHT_MODE,
+                                               topics.QOS_LATCHED_STREAM)
+        self._fault_pub = self.create_publisher(MotorFault, topics.FAULT_INJECTED,
+                                                topics.QOS_LATCHED_LIST)
+        self.create_subscription(Odometry, topics.ODOMETRY, self._on_odometry,
+                                 topics.QOS_STREAM)
+        self.create_subscription(Touchdown, topics.TOUCHDOWN, self._on_touchdown,
+                                 topics.QOS_LATCHED)
+        self.create_service(InjectFault, topics.INJECT_FAULT_SERVICE, self._on_inject)
+        self.create_timer(self._config.control_period_s, self._on_timer)
+        faults = ', '.join(f'motor {f.motor} eff {f.effectiveness:g} at {f.onset_time_s:g} s'
+                           for f in self._config.scheduled_faults) or 'none'
+        self.get_logger().info(
+            f'mode manager ready: start {self._config.start_mode.name}, scheduled faults: '
+            f'{faults}, detection latency {self._config.detection_latency_s * 1e3:g} ms')
+
+    def _on_touchdown(self, _message: Touchdown) -> None:
+        self._touchdown_reported = True
+
+    def _on_odometry(self, message: Odometry) -> None:
+        stamp_ns = to_nanoseconds(message.header.stamp)
+        try:
+            sample = odometry_sample(message)
+            odometry = OdometrySample(sample.time_s, tuple(sample.position_m),
+                                      tuple(sample.velocity_mps))
+        except InvalidMessageError as error:
+            self.get_logger().warning(f'invalid odometry: {error}', throttle_duration_sec=1.0)
+            nan = (math.nan,) * 3
+            odometry = OdometrySample(stamp_ns * 1e-9, nan, nan)
+        if self._last_stamp_ns is None:
+            self._step_and_publish(stamp_ns, odometry)
+        self._step_and_publish(stamp_ns + self._period_ns, odometry)
+
+    def _on_timer(self) -> None:
+        """In real time, keep stepping when odometry stops (stale-odometry failsafe)."""
+        if self._last_stamp_ns is None:
+            return
+        now_ns = self.get_clock().now().nanoseconds
+        if now_ns - self._last_stamp_ns >= self._period_ns:
+            due = (now_ns // self._period_ns + 1) * self._period_ns
+            self._step_and_publish(due, None)
+
+    def _step_and_publish(self, stamp_ns: int, odometry: OdometrySample | None) -> None:
+        if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
+            return
+        status = self._core.step(stamp_ns * 1e-9, odometry, self._touchdown_reported)
+        self._last_stamp_ns = stamp_ns
+        for fault in status.faults_to_inject:
+            message = MotorFault(motor=fault.motor, effectiveness=float(fault.effectiveness),
+                                 onset=from_seconds(fault.onset_time_s))
+            message.header.stamp = from_nanoseconds(stamp_ns)
+            self._fault_pub.publish(message)
+            self.get_logger().info(
+                f'fault released to the simulator: motor {fault.motor}, effectiveness '
+                f'{fault.effectiveness:g}, onset {fault.onset_time_s:.3f} s')
+        for transition in status.new_transitions:
+            self.get_logger().info(
+                f't = {transition.time_s:.3f} s: '
+                f"{transition.from_mode.name if transition.from_mode is not None else '-'} -> "
+                f'{transition.to_mode.name} ({transition.reason.name}): {transition.detail}')
+        self._mode_pub.publish(self._message(stamp_ns, status))
+
+    @staticmethod
+    def _message(stamp_ns: int, status: ModeStatus) -> FlightMode:
+        message = FlightMode()
+        message.header.stamp = from_nanoseconds(stamp_ns)
+        message.mode = int(status.mode)
+        message.failed_motor = int(status.failed_motor)
+        message.motors_off = [bool(off) for off in status.motors_off]
+        message.reason = int(status.reason)
+        message.detail = status.detail
+        if math.isfinite(status.transition_time_s):
+            message.transition_stamp = from_seconds(max(0.0, status.transition_time_s))
+        return message
+
+    def _on_inject(self, request: InjectFault.Request,
+                   response: InjectFault.Response) -> InjectFault.Response:
+        now_s = self.get_clock().now().nanoseconds * 1e-9
+        accepted, text = self._core.inject(int(request.motor), float(request.effectiveness),
+                                           now_s, float(request.delay))
+        response.accepted = bool(accepted)
+        response.message = text
+        log = self.get_logger().info if accepted else self.get_logger().warning
+        log(f'inject_fault(motor {request.motor}, effectiveness {request.effectiveness:g}, '
+            f'delay {request.delay:g} s): {text}')
+        return response
+
+
+def main(args: list[str] | None = None) -> int:
+    return spin_node(ModeManagerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

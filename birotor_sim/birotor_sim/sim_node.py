@@ -1,0 +1,404 @@
+"""ROS 2 node of the vehicle simulator: converts messages, declares parameters, calls the core.
+
+Publishes /clock, the measured and ground-truth odometry, the applied rotor speeds, touchdown
+events and what Foxglove's 3D panel draws; subscribes to rotor-speed commands and injected
+motor faults. Two time modes:
+
+* real time (``lockstep: false``, for runs by hand): a wall-clock timer advances the physics
+  one control period at a time, at ``real_time_factor`` times real time, with the last valid
+  command (an ESC holds its last setpoint);
+* lock-step (``lockstep: true``, for scenarios): the simulator advances one control period
+  only when the command stamped with the current step's time has arrived, so a run is as fast
+  as the graph allows and gives the same numbers every time for the same seed. A command that
+  does not come within ``lockstep_timeout_s`` of wall time ends the node with exit code 3
+  (fails loudly instead of hanging).
+
+Both modes wait, before the first step, until ``wait_for_subscribers`` subscriptions are
+matched on ``odometry`` (the launcher sets it to the number of nodes that listen), so that no
+node misses the first state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+import math
+import time
+
+from geometry_msgs.msg import Point, PoseStamped, TransformStamped
+from nav_msgs.msg import Odometry, Path
+import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMessage
+from std_msgs.msg import ColorRGBA, Float64MultiArray
+from visualization_msgs.msg import Marker, MarkerArray
+
+from birotor_msgs.msg import MotorFault as MotorFaultMessage
+from birotor_msgs.msg import Touchdown as TouchdownMessage
+from birotor_msgs_py import topics
+from birotor_msgs_py.conversions import (
+    InvalidMessageError,
+    odometry_message,
+    rotor_speed_message,
+    rotor_speeds,
+)
+from birotor_msgs_py.node_support import (
+    FatalNodeError,
+    ParameterError,
+    ParameterSpec,
+    declare_parameters,
+    section,
+    spin_node,
+)
+from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
+from birotor_msgs_py.vehicle import vehicle_parameter_table
+from birotor_sim.simulator import (
+    GyroscopicModel,
+    InitialState,
+    MotorFault,
+    NoiseConfig,
+    SimConfig,
+    Simulator,
+    State,
+    Touchdown,
+)
+from birotor_sim.vehicle import VehicleParams
+
+VEHICLE_PARAMETERS = vehicle_parameter_table(asdict(VehicleParams()))
+
+SIM_PARAMETERS = (
+    ParameterSpec('physics_dt_s', 0.001, 'fixed RK4 step of the physics', 's', 1e-5, 0.01),
+    ParameterSpec('control_period_s', 0.01,
+                  'period of the state output and of the expected commands', 's', 1e-3, 0.1),
+    ParameterSpec('gyroscopic_model', 'paper',
+                  "rotor gyroscopic term: 'paper' = (1b) as printed, 'consistent' = from the "
+                  'spin directions that give (3d) (docs/conventions.md)',
+                  choices=tuple(m.value for m in GyroscopicModel)),
+    ParameterSpec('motor_time_constant_s', 0.0, 'first-order motor lag (0 = off, as the paper)',
+                  's', 0.0, 1.0),
+    ParameterSpec('motor_rate_limit_rad_s2', 0.0,
+                  'rotor acceleration limit (0 = no limit)', 'rad/s^2', 0.0, 1e7),
+    ParameterSpec('ground_enabled', True, 'ground plane on'),
+    ParameterSpec('ground_height_m', 0.0, 'height of the ground plane in odom', 'm', -1e4, 1e4),
+    ParameterSpec('noise.position_variance_m2', 0.0, 'measured position white-noise variance '
+                  '(paper case B: 49e-6)', 'm^2', 0.0, 1.0),
+    ParameterSpec('noise.velocity_variance_m2_s2', 0.0, 'measured velocity noise variance '
+                  '(case B: 25e-4)', 'm^2/s^2', 0.0, 1.0),
+    ParameterSpec('noise.orientation_variance_rad2', 0.0, 'measured orientation noise variance '
+                  'about each body axis (case B: 3e-4)', 'rad^2', 0.0, 1.0),
+    ParameterSpec('noise.angular_velocity_variance_rad2_s2', 0.0, 'measured body-rate noise '
+                  'variance (case B: 2.7e-3)', 'rad^2/s^2', 0.0, 1.0),
+    ParameterSpec('seed', 0, 'seed of the sensor noise', '', 0, 2**31 - 1),
+    ParameterSpec('initial.position_m', [0.0, 0.0, 1.0], 'initial position in odom', 'm',
+                  -1e4, 1e4, length=3),
+    ParameterSpec('initial.velocity_mps', [0.0, 0.0, 0.0], 'initial velocity in odom', 'm/s',
+                  -100.0, 100.0, length=3),
+    ParameterSpec('initial.roll_rad', 0.0, 'initial roll (REP 103)', 'rad', -1.5, 1.5),
+    ParameterSpec('initial.pitch_rad', 0.0, 'initial pitch (REP 103)', 'rad', -1.5, 1.5),
+    ParameterSpec('initial.yaw_rad', 0.0, 'initial yaw (REP 103)', 'rad', -math.pi, math.pi),
+    ParameterSpec('initial.angular_velocity_rad_s', [0.0, 0.0, 0.0],
+                  'initial body rates in base_link (FLU)', 'rad/s', -100.0, 100.0, length=3),
+    ParameterSpec('initial.rotor_speeds_rad_s', [0.0, 0.0, 0.0, 0.0],
+                  'initial rotor speeds, motor 1..4', 'rad/s', 0.0, 1e5, length=4),
+    ParameterSpec('lockstep', False, 'advance only when the command for the step arrived'),
+    ParameterSpec('lockstep_timeout_s', 5.0,
+                  'wall time to wait for a step command before failing', 's', 0.01, 3600.0),
+    ParameterSpec('real_time_factor', 1.0, 'speed of the real-time mode (1 = real time)', '',
+                  0.01, 100.0),
+    ParameterSpec('wait_for_subscribers', 0,
+                  'start only once this many subscriptions match on odometry', '', 0, 100),
+    ParameterSpec('end_time_s', 0.0, 'stop advancing at this sim time (0 = never)', 's', 0.0,
+                  1e6),
+    ParameterSpec('visualization_rate_hz', 25.0,
+                  'sim-time rate of the transform and markers for Foxglove', 'Hz', 0.1, 1000.0),
+    ParameterSpec('trail_length', 2000, 'poses kept in the flown trail', '', 2, 100000),
+)
+
+_MOTOR_COLOURS = {
+    'running': ColorRGBA(r=0.1, g=0.8, b=0.2, a=0.9),
+    'off': ColorRGBA(r=0.5, g=0.5, b=0.5, a=0.6),
+    'failed': ColorRGBA(r=0.9, g=0.1, b=0.1, a=0.9),
+}
+
+
+def vehicle_from_parameters(values: dict) -> VehicleParams:
+    """The core's VehicleParams from the 'vehicle.*' parameters."""
+    try:
+        return VehicleParams.from_mapping(section(values, 'vehicle'))
+    except ValueError as error:
+        raise ParameterError(str(error)) from None
+
+
+class SimulatorNode(Node):
+    """The simulator node; all physics is in birotor_sim.simulator.Simulator."""
+
+    def __init__(self) -> None:
+        super().__init__('simulator')
+        values = declare_parameters(self, VEHICLE_PARAMETERS + SIM_PARAMETERS)
+        self._vehicle = vehicle_from_parameters(values)
+        self._period_s = values['control_period_s']
+        steps = self._period_s / values['physics_dt_s']
+        if abs(steps - round(steps)) > 1e-9:
+            raise ParameterError(
+                f"parameter 'control_period_s' = {self._period_s} must be a whole number of "
+                f"'physics_dt_s' = {values['physics_dt_s']}")
+        self._period_ns = round(self._period_s * 1e9)
+        noise = NoiseConfig(
+            position_variance_m2=values['noise.position_variance_m2'],
+            velocity_variance_m2_s2=values['noise.velocity_variance_m2_s2'],
+            orientation_variance_rad2=values['noise.orientation_variance_rad2'],
+            angular_velocity_variance_rad2_s2=values['noise.angular_velocity_variance_rad2_s2'])
+        try:
+            config = SimConfig(
+                physics_dt_s=values['physics_dt_s'],
+                gyroscopic_model=GyroscopicModel(values['gyroscopic_model']),
+                motor_time_constant_s=values['motor_time_constant_s'],
+                motor_rate_limit_rad_s2=values['motor_rate_limit_rad_s2'] or math.inf,
+                ground_enabled=values['ground_enabled'],
+                ground_height_m=values['ground_height_m'], noise=noise, seed=values['seed'])
+            initial = InitialState(
+                position_m=tuple(values['initial.position_m']),
+                velocity_mps=tuple(values['initial.velocity_mps']),
+                roll_rad=values['initial.roll_rad'], pitch_rad=values['initial.pitch_rad'],
+                yaw_rad=values['initial.yaw_rad'],
+                angular_velocity_rad_s=tuple(values['initial.angular_velocity_rad_s']),
+                rotor_speeds_rad_s=tuple(values['initial.rotor_speeds_rad_s']))
+        except ValueError as error:
+            raise ParameterError(str(error)) from None
+        self._sim = Simulator(self._vehicle, config, initial)
+        self._noise = noise
+        self._lockstep = values['lockstep']
+        self._lockstep_timeout_s = values['lockstep_timeout_s']
+        self._wait_for_subscribers = values['wait_for_subscribers']
+        self._end_ns = round(values['end_time_s'] * 1e9)
+        self._visualization_every = max(1, round(
+            1.0 / (values['visualization_rate_hz'] * self._period_s)))
+        self._trail_length = values['trail_length']
+        self._time_ns = 0
+        self._step = 0
+        self._started = False
+        self._finished = False
+        self._waiting_since = time.monotonic()
+        self.rejected_commands = 0
+        self.applied_commands = 0
+        self._faulted_motors: set[int] = set()
+
+        self._clock_pub = self.create_publisher(ClockMessage, topics.CLOCK, topics.QOS_CLOCK)
+        self._odom_pub = self.create_publisher(
+            Odometry, topics.ODOMETRY, topics.QOS_STREAM)
+        self._truth_pub = self.create_publisher(
+            Odometry, topics.ODOMETRY_GROUND_TRUTH, topics.QOS_STREAM)
+        self._applied_pub = self.create_publisher(
+            Float64MultiArray, topics.ROTOR_SPEEDS_APPLIED, topics.QOS_STREAM)
+        self._touchdown_pub = self.create_publisher(
+            TouchdownMessage, topics.TOUCHDOWN, topics.QOS_LATCHED)
+        self._transform_pub = self.create_publisher(
+            TransformStamped, topics.VEHICLE_TRANSFORM, topics.QOS_STREAM)
+        self._markers_pub = self.create_publisher(
+            MarkerArray, topics.VEHICLE_MARKERS, topics.QOS_STREAM)
+        self._trail_pub = self.create_publisher(Path, topics.VEHICLE_TRAIL, topics.QOS_LATCHED)
+        self._trail = Path()
+        self._trail.header.frame_id = topics.WORLD_FRAME
+
+        self.create_subscription(Float64MultiArray, topics.ROTOR_SPEEDS_COMMAND,
+                                 self._on_command, topics.QOS_STREAM)
+        self.create_subscription(MotorFaultMessage, topics.FAULT_INJECTED, self._on_fault,
+                                 topics.QOS_LATCHED_LIST)
+
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        if self._lockstep:
+            self._watchdog = self.create_timer(0.05, self._on_watchdog, clock=steady)
+        else:
+            self._tick = self.create_timer(self._period_s / values['real_time_factor'],
+                                           self._on_real_time_tick, clock=steady)
+        self._startup = self.create_timer(0.02, self._try_start, clock=steady)
+        self.get_logger().info(
+            f"simulator ready: {'lock-step' if self._lockstep else 'real-time'}, physics "
+            f"{values['physics_dt_s'] * 1e3:g} ms, control period {self._period_s * 1e3:g} ms, "
+            f"gyroscopic model '{config.gyroscopic_model.value}', waiting for "
+            f'{self._wait_for_subscribers} odometry subscriber(s)')
+
+    # ---- start and stepping -------------------------------------------------------------
+    def _try_start(self) -> None:
+        if self._started:
+            return
+        if self._odom_pub.get_subscription_count() < self._wait_for_subscribers:
+            return
+        self._started = True
+        self._startup.cancel()
+        self._waiting_since = time.monotonic()
+        self.get_logger().info('simulation started')
+        self._publish_state()
+
+    def _advance_one_period(self) -> None:
+        touchdowns = self._sim.advance(self._period_s)
+        self._step += 1
+        self._time_ns = self._step * self._period_ns
+        for touchdown in touchdowns:
+            self._publish_touchdown(touchdown)
+        if self._end_ns and self._time_ns >= self._end_ns:
+            self._finished = True
+            self.get_logger().info(f'end time {self._end_ns * 1e-9:g} s reached; holding')
+        self._publish_state()
+        self._waiting_since = time.monotonic()
+
+    def _on_real_time_tick(self) -> None:
+        if self._started and not self._finished:
+            self._advance_one_period()
+
+    def _on_watchdog(self) -> None:
+        if not self._started or self._finished:
+            return
+        waited = time.monotonic() - self._waiting_since
+        if waited > self._lockstep_timeout_s:
+            raise FatalNodeError(
+                f'lock-step: no rotor command for step t = {self._time_ns * 1e-9:.3f} s within '
+                f'{self._lockstep_timeout_s:g} s of wall time (is the controller running?)')
+
+    # ---- inputs ---------------------------------------------------------------------------
+    def _on_command(self, message: Float64MultiArray) -> None:
+        try:
+            speeds = rotor_speeds(message.data)
+            self._sim.set_rotor_command(speeds)
+        except (InvalidMessageError, ValueError) as error:
+            self.rejected_commands += 1
+            self.get_logger().error(
+                f'rotor command rejected ({self.rejected_commands} so far), keeping the last '
+                f'valid one: {error}', throttle_duration_sec=1.0)
+            return
+        self.applied_commands += 1
+        if self._lockstep and self._started and not self._finished:
+            self._advance_one_period()
+
+    def _on_fault(self, message: MotorFaultMessage) -> None:
+        onset_s = to_nanoseconds(message.onset) * 1e-9
+        try:
+            fault = MotorFault(motor=int(message.motor),
+                               effectiveness=float(message.effectiveness),
+                               onset_time_s=max(onset_s, self._sim.time_s))
+            self._sim.add_fault(fault)
+        except ValueError as error:
+            self.get_logger().error(f'motor fault rejected: {error}')
+            return
+        if onset_s < self._sim.time_s - 1e-9:
+            self.get_logger().warning(
+                f'motor fault for t = {onset_s:.3f} s arrived at t = {self._sim.time_s:.3f} s; '
+                'applied from now')
+        if fault.effectiveness < 1.0:
+            self._faulted_motors.add(fault.motor)
+        self.get_logger().info(
+            f'motor {fault.motor} fault: effectiveness {fault.effectiveness:g} from '
+            f't = {fault.onset_time_s:.3f} s')
+
+    # ---- outputs --------------------------------------------------------------------------
+    def _publish_state(self) -> None:
+        stamp = from_nanoseconds(self._time_ns)
+        self._clock_pub.publish(ClockMessage(clock=stamp))
+        truth = self._sim.truth()
+        measured = self._sim.measure()
+        noise = self._noise
+        self._odom_pub.publish(odometry_message(
+            self._time_ns, measured.position_m, measured.velocity_mps,
+            measured.orientation_wxyz, measured.angular_velocity_rad_s,
+            pose_variances=[noise.position_variance_m2] * 3
+            + [noise.orientation_variance_rad2] * 3,
+            twist_variances=[noise.velocity_variance_m2_s2] * 3
+            + [noise.angular_velocity_variance_rad2_s2] * 3))
+        self._truth_pub.publish(odometry_message(
+            self._time_ns, truth.position_m, truth.velocity_mps, truth.orientation_wxyz,
+            truth.angular_velocity_rad_s))
+        applied = rotor_speed_message(truth.rotor_speeds_rad_s)
+        self._applied_pub.publish(applied)
+        if self._step % self._visualization_every == 0:
+            self._publish_visualization(truth, stamp)
+
+    def _publish_touchdown(self, touchdown: Touchdown) -> None:
+        message = TouchdownMessage()
+        message.header.stamp = from_nanoseconds(round(touchdown.time_s * 1e9))
+        message.header.frame_id = topics.WORLD_FRAME
+        message.position.x, message.position.y, message.position.z = (
+            float(v) for v in touchdown.position_m)
+        message.vertical_speed = float(touchdown.vertical_speed_mps)
+        message.horizontal_speed = float(touchdown.horizontal_speed_mps)
+        message.tilt = float(touchdown.tilt_rad)
+        message.spin_rate = float(touchdown.spin_rate_rad_s)
+        self._touchdown_pub.publish(message)
+        self.get_logger().info(
+            f'touchdown at t = {touchdown.time_s:.3f} s: vertical speed '
+            f'{touchdown.vertical_speed_mps:.3f} m/s, tilt {math.degrees(touchdown.tilt_rad):.1f}'
+            f' deg, spin {touchdown.spin_rate_rad_s:.2f} rad/s')
+
+    def _publish_visualization(self, truth: State, stamp) -> None:
+        transform = TransformStamped()
+        transform.header.stamp = stamp
+        transform.header.frame_id = topics.WORLD_FRAME
+        transform.child_frame_id = topics.BODY_FRAME
+        t = transform.transform
+        t.translation.x, t.translation.y, t.translation.z = (float(v) for v in truth.position_m)
+        w, x, y, z = (float(v) for v in truth.orientation_wxyz)
+        t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z = w, x, y, z
+        self._transform_pub.publish(transform)
+        self._markers_pub.publish(self._vehicle_markers(truth, stamp))
+        pose = PoseStamped()
+        pose.header.stamp = stamp
+        pose.header.frame_id = topics.WORLD_FRAME
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (
+            float(v) for v in truth.position_m)
+        pose.pose.orientation.w, pose.pose.orientation.x = w, x
+        pose.pose.orientation.y, pose.pose.orientation.z = y, z
+        self._trail.header.stamp = stamp
+        self._trail.poses.append(pose)
+        del self._trail.poses[:-self._trail_length]
+        self._trail_pub.publish(self._trail)
+
+    def _vehicle_markers(self, truth: State, stamp) -> MarkerArray:
+        """Arms and rotors in base_link; rotors green running, grey off, red failed."""
+        markers = MarkerArray()
+        positions = self._vehicle.motor_positions_flu_m()
+        effectiveness = self._sim.effectiveness()
+        for index in range(4):
+            arm = Marker()
+            arm.header.stamp = stamp
+            arm.header.frame_id = topics.BODY_FRAME
+            arm.ns, arm.id, arm.type = 'arms', index, Marker.LINE_LIST
+            arm.scale.x = 0.015
+            arm.color = ColorRGBA(r=0.2, g=0.2, b=0.25, a=1.0)
+            arm.points = [_point(0.0, 0.0, 0.0), _point(*positions[index])]
+            rotor = Marker()
+            rotor.header.stamp = stamp
+            rotor.header.frame_id = topics.BODY_FRAME
+            rotor.ns, rotor.id, rotor.type = 'rotors', index, Marker.CYLINDER
+            rotor.pose.position = _point(*positions[index])
+            rotor.pose.orientation.w = 1.0
+            rotor.scale.x = rotor.scale.y = 0.2
+            rotor.scale.z = 0.01
+            if effectiveness[index] < 1.0 and (index + 1) in self._faulted_motors:
+                state = 'failed'
+            elif truth.rotor_speeds_rad_s[index] > 1.0:
+                state = 'running'
+            else:
+                state = 'off'
+            rotor.color = _MOTOR_COLOURS[state]
+            label = Marker()
+            label.header.stamp = stamp
+            label.header.frame_id = topics.BODY_FRAME
+            label.ns, label.id, label.type = 'labels', index, Marker.TEXT_VIEW_FACING
+            label.pose.position = _point(*(np.asarray(positions[index]) * 1.35))
+            label.pose.orientation.w = 1.0
+            label.scale.z = 0.06
+            label.color = ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0)
+            label.text = f'{index + 1}'
+            markers.markers.extend([arm, rotor, label])
+        return markers
+
+
+def _point(x: float, y: float, z: float) -> Point:
+    return Point(x=float(x), y=float(y), z=float(z))
+
+
+def main(args: list[str] | None = None) -> int:
+    return spin_node(SimulatorNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
