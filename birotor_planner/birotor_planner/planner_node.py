@@ -72,6 +72,9 @@ PARAMETERS = (
     ParameterSpec('landing.case_c_bulge_direction', [0.0, 0.0, 0.0],
                   'case C: direction in which the semicircle bulges ([0, 0, 0] = away from the '
                   'landing point, horizontal)', '', -1.0, 1.0, length=3),
+    ParameterSpec('landing.case_c_points_m', [0.5, 0.5, 1.0, 0.5, 0.5, 0.5, 0.5, 0.5, 0.0],
+                  "case C: p1, p2 (the obstacle, the semicircle's centre), p3 as printed in the "
+                  'paper (x1, y1, z1, x2, ...)', 'm', -1e4, 1e4, length=9),
     ParameterSpec('limits.max_speed_mps', _LIMITS.max_speed_mps, 'planned speed limit', 'm/s',
                   1e-3, 100.0),
     ParameterSpec('limits.max_acceleration_mps2', _LIMITS.max_acceleration_mps2,
@@ -85,12 +88,13 @@ PARAMETERS = (
 
 
 def _case_trajectory(name: str, landing_point: np.ndarray, hold_s: float,
-                     bulge: list[float]):
+                     bulge: list[float], points: list[float]):
     if name in ('case_a', 'case_b'):
         return case_a_trajectory(landing_point=landing_point, steady_state_s=hold_s)
     direction = None if not any(bulge) else bulge
-    return case_c_trajectory(landing_point=landing_point, bulge_direction=direction,
-                             steady_state_s=hold_s)
+    p1, p2, p3 = np.reshape(points, (3, 3))
+    return case_c_trajectory(p1, p2, p3, landing_point=landing_point,
+                             bulge_direction=direction, steady_state_s=hold_s)
 
 
 class PlannerNode(Node):
@@ -121,7 +125,7 @@ class PlannerNode(Node):
                 limits, values['mission.dwell_s'])
             self._case = None if self._landing_kind == 'plan' else _case_trajectory(
                 self._landing_kind, self._landing_point, values['landing.hold_s'],
-                values['landing.case_c_bulge_direction'])
+                values['landing.case_c_bulge_direction'], values['landing.case_c_points_m'])
         except ValueError as error:
             raise ParameterError(str(error)) from None
         self._schedule = ReferenceSchedule(mission, limits, self._landing_point)

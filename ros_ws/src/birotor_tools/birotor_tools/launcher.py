@@ -1,0 +1,374 @@
+"""The scenario launcher: runs the whole graph for one scenario file and judges the landing.
+
+    ros2 run birotor_tools scenario ros_ws/scenarios/demo_inflight_failure.yaml [--real-time]
+        [--bags DIR] [--no-report] [--timeout-s S]
+
+launch / launch_ros are not on PyPI, so this is the project's own small launcher (on a real
+Jazzy it runs the same way). It
+
+1. validates the scenario (ScenarioError names a bad key) and creates the run directory
+   bags/<scenario>-<YYYYmmdd-HHMMSS>/ through the recorder, which writes the rosbag2 bag
+   (<dir>_0.mcap + metadata.yaml) into it;
+2. starts every node as its own process, the same executables `ros2 run` starts, with
+   --params-file (the vehicle file and the node's parameters, kept in <run>/params/) and the
+   logs in <run>/logs/; the simulator starts the clock only once all odometry subscribers
+   (controller, planner, mode manager, recorder) are matched;
+3. watches: a node that exits ends the run at once with its exit code and the tail of its
+   log; prints progress (sim time, mode, distance to the landing point) every second;
+4. ends 1 s of sim time after DISARMED or at the scenario's duration, stops every process
+   with SIGINT (SIGKILL after a grace period, reported), leaving none behind;
+5. writes <run>/summary.json (landed, landing error, touchdown speed, tilt, tracking errors,
+   saturation, sim and wall time, real-time factor, messages recorded and dropped) and the
+   report figures in <run>/report/; exit code 0 only when the vehicle landed within the
+   scenario's tolerance.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+import datetime as dt
+import json
+import math
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+from birotor_tools.scenario import (
+    NODES,
+    Scenario,
+    ScenarioError,
+    load_scenario,
+    resolve_hover,
+    write_params_file,
+)
+
+MODE_NAMES = {0: 'NOMINAL', 1: 'FAILURE_DETECTED', 2: 'EMERGENCY_LANDING', 3: 'LANDED',
+              4: 'DISARMED'}
+_EXECUTABLES = {
+    'simulator': ('birotor_sim', 'simulator'),
+    'mode_manager': ('birotor_control', 'mode_manager'),
+    'planner': ('birotor_planner', 'planner'),
+    'controller': ('birotor_control', 'controller'),
+    'recorder': ('birotor_tools', 'record'),
+}
+# Nodes that subscribe to odometry, plus the recorder: the simulator waits for all of them.
+_ODOMETRY_SUBSCRIBERS = 4
+# Every topic the graph publishes, in the order the recorder should expect them.
+GRAPH_TOPICS = (
+    '/clock', '/odometry', '/odometry/ground_truth', '/rotor_speeds/command',
+    '/rotor_speeds/applied', '/fault/injected', '/flight_mode', '/trajectory/setpoint',
+    '/trajectory/path', '/controller/state', '/touchdown', '/vehicle/transform',
+    '/vehicle/markers', '/vehicle/trail', '/rosout',
+)
+
+
+class LaunchError(RuntimeError):
+    """The run could not be carried out (a node died, a timeout); the message says why."""
+
+
+def repo_root() -> Path:
+    """The repository root: $BIROTOR_ROOT (set by ros_ws/env.sh) or the working directory."""
+    return Path(os.environ.get('BIROTOR_ROOT', os.getcwd())).resolve()
+
+
+def executable(package: str, name: str) -> str:
+    """<prefix>/lib/<package>/<name>, as `ros2 run` finds it."""
+    from ament_index_python.packages import get_package_prefix
+    path = Path(get_package_prefix(package)) / 'lib' / package / name
+    if not os.access(path, os.X_OK):
+        raise LaunchError(f'executable {path} not found (run make setup)')
+    return str(path)
+
+
+@dataclass
+class Process:
+    """A child process of the run with its log file."""
+
+    name: str
+    popen: subprocess.Popen
+    log_path: Path
+
+    def tail(self, lines: int = 15) -> str:
+        try:
+            text = self.log_path.read_text(errors='replace').splitlines()
+        except OSError:
+            return '(no log)'
+        return '\n'.join('    ' + line for line in text[-lines:])
+
+
+def child_environment() -> dict[str, str]:
+    """The children's environment: loopback-only discovery, the run's domain."""
+    env = dict(os.environ)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = env.get('ROS_AUTOMATIC_DISCOVERY_RANGE',
+                                                   'LOCALHOST') or 'LOCALHOST'
+    env.setdefault('PYTHONUNBUFFERED', '1')
+    return env
+
+
+def start_process(name: str, arguments: list[str], log_path: Path) -> Process:
+    package, exe = _EXECUTABLES[name]
+    log = open(log_path, 'w')  # noqa: SIM115 - closed when the process ends
+    popen = subprocess.Popen([executable(package, exe), *arguments], stdout=log,
+                             stderr=subprocess.STDOUT, env=child_environment(),
+                             start_new_session=True)
+    return Process(name, popen, log_path)
+
+
+def stop_processes(processes: list[Process], grace_s: float = 10.0) -> dict[str, int]:
+    """SIGINT every process (reverse start order), SIGKILL after grace_s; exit codes."""
+    for process in reversed(processes):
+        if process.popen.poll() is None:
+            process.popen.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + grace_s
+    codes = {}
+    for process in reversed(processes):
+        remaining = max(0.1, deadline - time.monotonic())
+        try:
+            codes[process.name] = process.popen.wait(timeout=remaining)
+        except subprocess.TimeoutExpired:
+            process.popen.kill()
+            codes[process.name] = process.popen.wait()
+            print(f'launcher: {process.name} did not stop within {grace_s:g} s: killed',
+                  file=sys.stderr)
+    return codes
+
+
+class Monitor:
+    """The launcher's own node: flight mode, ground truth and touchdown, for progress."""
+
+    def __init__(self) -> None:
+        from nav_msgs.msg import Odometry
+        import rclpy
+
+        from birotor_msgs.msg import FlightMode, Touchdown
+        from birotor_msgs_py import topics
+        self._rclpy = rclpy
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('scenario_launcher', context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.mode = None
+        self.mode_stamp_s = 0.0
+        self.disarmed_at_s: float | None = None
+        self.time_s = 0.0
+        self.position = None
+        self.touchdown = None
+        self.node.create_subscription(FlightMode, topics.FLIGHT_MODE, self._on_mode,
+                                      topics.QOS_LATCHED_STREAM)
+        self.node.create_subscription(Odometry, topics.ODOMETRY_GROUND_TRUTH, self._on_odom,
+                                      topics.QOS_STREAM)
+        self.node.create_subscription(Touchdown, topics.TOUCHDOWN, self._on_touchdown,
+                                      topics.QOS_LATCHED)
+
+    def _on_mode(self, message) -> None:
+        stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+        if stamp >= self.mode_stamp_s:
+            self.mode, self.mode_stamp_s = message.mode, stamp
+            if message.mode == 4 and self.disarmed_at_s is None:
+                self.disarmed_at_s = stamp
+
+    def _on_odom(self, message) -> None:
+        self.time_s = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+        p = message.pose.pose.position
+        self.position = (p.x, p.y, p.z)
+
+    def _on_touchdown(self, message) -> None:
+        self.touchdown = message
+
+    def spin(self, seconds: float) -> None:
+        self.executor.spin_once(timeout_sec=seconds)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+
+
+def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool) -> int:
+    """Run one scenario; returns the exit code (0 = landed within tolerance)."""
+    resolve_hover(scenario)
+    stamp = dt.datetime.now().strftime('%Y%m%d-%H%M%S')
+    run_dir = bags_dir / f'{scenario.name}-{stamp}'
+    suffix = 1
+    while run_dir.exists():
+        run_dir = bags_dir / f'{scenario.name}-{stamp}-{suffix}'
+        suffix += 1
+    bags_dir.mkdir(parents=True, exist_ok=True)
+    recorder_log = bags_dir / f'.{run_dir.name}.recorder.log'
+    print(f"launcher: scenario '{scenario.name}' ({scenario.path}), "
+          f"{'lock-step' if scenario.lockstep else 'real time'}, ROS_DOMAIN_ID="
+          f"{os.environ.get('ROS_DOMAIN_ID', '0')}, run directory {run_dir}", flush=True)
+    processes: list[Process] = []
+    monitor = None
+    wall_start = time.monotonic()
+    codes: dict[str, int] = {}
+    failure: str | None = None
+    try:
+        topics = list(scenario.record_topics) or list(GRAPH_TOPICS)
+        processes.append(start_process('recorder', [
+            '--ros-args', '-p', f'output:={run_dir}', '-p', f'topics:={json.dumps(topics)}',
+            '-p', f'compression:={scenario.record_compression}', '-p', 'use_sim_time:=true'],
+            recorder_log))
+        _wait_for(lambda: run_dir.is_dir(), 30.0, 'the recorder to create the bag',
+                  processes)
+        (run_dir / 'logs').mkdir()
+        (run_dir / 'params').mkdir()
+        monitor = Monitor()
+        for name in NODES:
+            parameters = dict(scenario.node_parameters[name])
+            parameters['use_sim_time'] = name != 'simulator'
+            if name == 'simulator':
+                parameters['wait_for_subscribers'] = _ODOMETRY_SUBSCRIBERS
+            params_file = run_dir / 'params' / f'{name}.yaml'
+            write_params_file(params_file, name, parameters)
+            arguments = ['--ros-args', '--params-file', str(params_file)]
+            if name in ('simulator', 'controller'):
+                arguments[1:1] = ['--params-file', str(scenario.vehicle_file)]
+            processes.append(start_process(name, arguments, run_dir / 'logs' / f'{name}.log'))
+        failure = _supervise(scenario, processes, monitor, timeout_s)
+    except LaunchError as error:
+        failure = str(error)
+    except KeyboardInterrupt:
+        failure = 'interrupted (Ctrl-C)'
+    finally:
+        codes = stop_processes(processes)
+        if monitor is not None:
+            monitor.close()
+        if recorder_log.exists():
+            if (run_dir / 'logs').is_dir():
+                recorder_log.replace(run_dir / 'logs' / 'recorder.log')
+    wall_s = time.monotonic() - wall_start
+    bad_exits = {name: code for name, code in codes.items() if code not in (0, -2)}
+    if failure is None and bad_exits:
+        failure = 'a node exited with an error at shutdown: ' + ', '.join(
+            f'{n} ({c})' for n, c in bad_exits.items())
+    if failure is not None:
+        print(f'launcher: FAILED: {failure}', file=sys.stderr)
+        for process in processes:
+            if process.name in bad_exits or process.popen.returncode not in (0, -2, None):
+                print(f'--- {process.name} (exit {process.popen.returncode}), last lines of '
+                      f'{process.log_path}:\n{process.tail()}', file=sys.stderr)
+        return 2
+    return _finish(scenario, run_dir, wall_s, make_report)
+
+
+def _wait_for(condition, timeout_s: float, what: str, processes: list[Process]) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        _check_alive(processes)
+        if time.monotonic() > deadline:
+            raise LaunchError(f'timed out after {timeout_s:g} s waiting for {what}')
+        time.sleep(0.05)
+
+
+def _check_alive(processes: list[Process]) -> None:
+    for process in processes:
+        code = process.popen.poll()
+        if code is not None:
+            raise LaunchError(f'{process.name} exited early with code {code}; last lines of '
+                              f'{process.log_path}:\n{process.tail()}')
+
+
+def _supervise(scenario: Scenario, processes: list[Process], monitor: Monitor,
+               timeout_s: float) -> str | None:
+    """Spin until the run ends; None when it ended normally, else why it failed."""
+    last_print = 0.0
+    last_progress = (time.monotonic(), -1.0)
+    landing = scenario.landing_point_m
+    while True:
+        monitor.spin(0.05)
+        _check_alive(processes)
+        now = time.monotonic()
+        if monitor.time_s != last_progress[1]:
+            last_progress = (now, monitor.time_s)
+        elif now - last_progress[0] > timeout_s:
+            raise LaunchError(f'no progress of sim time for {timeout_s:g} s of wall time '
+                              f'(stuck at t = {monitor.time_s:.2f} s)')
+        if now - last_print >= 1.0:
+            last_print = now
+            distance = (math.dist(monitor.position, landing)
+                        if monitor.position is not None else float('nan'))
+            print(f'  t = {monitor.time_s:7.2f} s  mode {MODE_NAMES.get(monitor.mode, "-"):18}'
+                  f'  distance to landing point {distance:6.3f} m', flush=True)
+        if monitor.time_s >= scenario.duration_s - 1e-9:
+            return None
+        if monitor.disarmed_at_s is not None and monitor.time_s >= monitor.disarmed_at_s + 1.0:
+            return None
+
+
+def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool) -> int:
+    from birotor_tools import metrics
+    run_data = metrics.load_run(str(run_dir))
+    summary = metrics.compute_summary(run_data)
+    stats_path = run_dir / 'recording_stats.json'
+    recorded = dropped = None
+    if stats_path.exists():
+        stats = json.loads(stats_path.read_text())
+        recorded = stats.get('message_count')
+        # Lost on the way: publisher sequence gaps on the graph's topics (not /rosout, whose
+        # first lines are logged before the recorder subscribes) plus messages received but
+        # not written.
+        dropped = sum(topic.get('sequence_gaps', 0) + topic['received'] - topic['written']
+                      for name, topic in stats.get('topics', {}).items() if name != '/rosout')
+    sim_time = summary.get('sim_time_s') or 0.0
+    summary.update({
+        'scenario': scenario.name,
+        'wall_time_s': round(wall_s, 3),
+        'real_time_factor': round(sim_time / wall_s, 3) if wall_s > 0 else None,
+        'messages_recorded': recorded,
+        'messages_dropped': dropped,
+        'landing_tolerance_m': scenario.landing_tolerance_m,
+    })
+    landed = bool(summary.get('landed')) and summary.get('landing_error_m') is not None \
+        and summary['landing_error_m'] <= scenario.landing_tolerance_m \
+        and (summary.get('touchdown_speed_mps') or 0.0) <= scenario.max_touchdown_speed_mps
+    summary['landed_within_tolerance'] = landed
+    (run_dir / 'summary.json').write_text(json.dumps(summary, indent=2, sort_keys=True) + '\n')
+    if make_report:
+        from birotor_tools import report
+        report.main([str(run_dir), '--out', str(run_dir / 'report')])
+    print(f'launcher: bag     {run_dir}')
+    if make_report:
+        print(f'launcher: report  {run_dir / "report"}')
+    print(f'launcher: summary {run_dir / "summary.json"}')
+    for key in ('landed', 'landing_error_m', 'touchdown_speed_mps', 'max_tilt_deg',
+                'rms_tracking_error_m', 'max_tracking_error_m', 'saturation_fraction',
+                'sim_time_s', 'wall_time_s', 'real_time_factor', 'messages_recorded',
+                'messages_dropped'):
+        print(f'  {key:22} {summary.get(key)}')
+    verdict = 'LANDED within tolerance' if landed else 'NOT landed within tolerance'
+    print(f'launcher: {verdict} ({scenario.landing_tolerance_m:g} m)')
+    return 0 if landed else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog='scenario', description=__doc__.split('\n\n')[0])
+    parser.add_argument('scenario', help='scenario YAML file')
+    parser.add_argument('--real-time', action='store_true', help='run in real time')
+    parser.add_argument('--bags', default=None, help='where run directories go (bags/)')
+    parser.add_argument('--no-report', action='store_true', help='skip the figures')
+    parser.add_argument('--timeout-s', type=float, default=30.0,
+                        help='wall time without sim progress before failing')
+    args = parser.parse_args(argv)
+    root = repo_root()
+    try:
+        scenario = load_scenario(args.scenario, root)
+    except ScenarioError as error:
+        print(f'launcher: invalid scenario: {error}', file=sys.stderr)
+        return 2
+    if args.real_time:
+        for name in ('simulator',):
+            scenario.node_parameters[name]['lockstep'] = False
+        scenario.node_parameters['controller']['input_sync'] = 'latest'
+    bags = Path(args.bags) if args.bags else root / 'bags'
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    return run(scenario, bags, args.timeout_s, not args.no_report)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,351 @@
+"""Scenario files: everything one run needs, validated, turned into each node's parameters.
+
+Plain Python (no ROS). A scenario is a YAML mapping; every key is listed in SCHEMA below, an
+unknown key or a value of the wrong type or range is an error that names the key (e.g.
+``fault.onsett_s: unknown key (known: motor, effectiveness, onset_time_s, ...)``). Values the
+nodes validate themselves (gains, physics) are passed through and refused by the node with its
+parameter name.
+
+Top-level keys (units in the names; see ros_ws/scenarios/*.yaml for commented examples):
+  name, description        -- identification (name: letters, digits, '-', '_')
+  vehicle_file              -- ROS 2 params file with the `vehicle.*` parameters, relative to the
+                               repository root (default birotor_sim/config/pelican.yaml)
+  duration_s                -- sim time after which the run ends (it ends earlier, 1 s of sim
+                               time after DISARMED)
+  lockstep                  -- true: deterministic, faster than real time (default); false:
+                               real time (`--real-time` on the command line)
+  real_time_factor          -- speed of the real-time mode
+  seed                      -- sensor-noise seed
+  physics                   -- physics_dt_s, control_period_s, gyroscopic_model (paper |
+                               consistent), motor_time_constant_s, motor_rate_limit_rad_s2,
+                               ground_enabled, ground_height_m
+  noise                     -- 'none', 'paper_case_b', or a mapping of the four variances
+  initial                   -- position_m, velocity_mps, roll_rad, pitch_rad, yaw_rad,
+                               angular_velocity_rad_s, rotor_speeds_rad_s (or 'hover')
+  mission                   -- waypoints_m (list of [x, y, z]), segment_duration_s, dwell_s,
+                               yaw_rad
+  start_mode, initial_failed_motor -- 'nominal', or 'emergency_landing' with the failed motor
+                               (the paper's case studies start already in emergency mode)
+  fault                     -- motor (1..4), effectiveness (0..1), onset_time_s,
+                               detection_latency_s (null fault: omit the key)
+  landing                   -- point_m, trajectory (plan | case_a | case_b | case_c),
+                               duration_s (0 = shortest), hold_s, case_c_bulge_direction
+  limits                    -- max_speed_mps, max_acceleration_mps2, max_tilt_rad, thrust_margin
+  controller                -- emergency_law (paper | momentum), and gain overrides under
+                               `birotor` / `nominal`
+  mode_manager              -- touchdown_*, disarm_delay_s, ... overrides
+  success                   -- landing_tolerance_m, max_touchdown_speed_mps
+  record                    -- topics ('all' or a list), compression (none | zstd | lz4)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+import math
+from pathlib import Path
+import re
+from typing import Any
+
+import yaml
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot run; the message names the key."""
+
+
+_NUMBER = (int, float)
+_VECTOR3 = 'vector3'
+_ANY = object()
+
+# key -> type spec: a type, a tuple of types, a set of allowed strings, 'vector3', a nested
+# schema dict, or _ANY (validated by the node).
+SCHEMA: dict[str, Any] = {
+    'name': str,
+    'description': str,
+    'vehicle_file': str,
+    'duration_s': _NUMBER,
+    'lockstep': bool,
+    'real_time_factor': _NUMBER,
+    'seed': int,
+    'physics': {
+        'physics_dt_s': _NUMBER, 'control_period_s': _NUMBER,
+        'gyroscopic_model': {'paper', 'consistent'}, 'motor_time_constant_s': _NUMBER,
+        'motor_rate_limit_rad_s2': _NUMBER, 'ground_enabled': bool, 'ground_height_m': _NUMBER,
+    },
+    'noise': _ANY,
+    'initial': {
+        'position_m': _VECTOR3, 'velocity_mps': _VECTOR3, 'roll_rad': _NUMBER,
+        'pitch_rad': _NUMBER, 'yaw_rad': _NUMBER, 'angular_velocity_rad_s': _VECTOR3,
+        'rotor_speeds_rad_s': _ANY,
+    },
+    'mission': {
+        'waypoints_m': list, 'segment_duration_s': _NUMBER, 'dwell_s': _NUMBER,
+        'yaw_rad': _NUMBER,
+    },
+    'start_mode': {'nominal', 'emergency_landing'},
+    'initial_failed_motor': int,
+    'fault': {
+        'motor': int, 'effectiveness': _NUMBER, 'onset_time_s': _NUMBER,
+        'detection_latency_s': _NUMBER,
+    },
+    'landing': {
+        'point_m': _VECTOR3, 'trajectory': {'plan', 'case_a', 'case_b', 'case_c'},
+        'duration_s': _NUMBER, 'hold_s': _NUMBER, 'case_c_bulge_direction': _VECTOR3,
+        'case_c_points_m': list,
+    },
+    'limits': {
+        'max_speed_mps': _NUMBER, 'max_acceleration_mps2': _NUMBER, 'max_tilt_rad': _NUMBER,
+        'thrust_margin': _NUMBER,
+    },
+    'controller': {'emergency_law': {'paper', 'momentum'}, 'birotor': dict, 'nominal': dict},
+    'mode_manager': dict,
+    'success': {'landing_tolerance_m': _NUMBER, 'max_touchdown_speed_mps': _NUMBER},
+    'record': {'topics': _ANY, 'compression': {'none', 'zstd', 'lz4'}},
+}
+
+NOISE_PRESETS = {
+    'none': dict(position_variance_m2=0.0, velocity_variance_m2_s2=0.0,
+                 orientation_variance_rad2=0.0, angular_velocity_variance_rad2_s2=0.0),
+    # The paper's case B (Sec. IV-B): position 49e-6, velocity 25e-4, orientation 3e-4,
+    # angular velocity 2.7e-3 (variances).
+    'paper_case_b': dict(position_variance_m2=49e-6, velocity_variance_m2_s2=25e-4,
+                         orientation_variance_rad2=3e-4,
+                         angular_velocity_variance_rad2_s2=2.7e-3),
+}
+
+NODES = ('mode_manager', 'planner', 'controller', 'simulator')
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: its raw mapping and the parameters of each node."""
+
+    name: str
+    path: Path
+    data: dict
+    duration_s: float
+    lockstep: bool
+    landing_point_m: tuple[float, float, float]
+    landing_tolerance_m: float
+    max_touchdown_speed_mps: float
+    record_topics: tuple[str, ...]
+    record_compression: str
+    node_parameters: dict[str, dict[str, Any]] = field(default_factory=dict)
+    vehicle_file: Path | None = None
+
+
+def _check(key: str, value: Any, spec: Any) -> None:
+    if spec is _ANY:
+        return
+    if isinstance(spec, dict):
+        if not isinstance(value, Mapping):
+            raise ScenarioError(f'{key}: must be a mapping, got {type(value).__name__}')
+        for sub, sub_value in value.items():
+            if sub not in spec:
+                raise ScenarioError(f'{key}.{sub}: unknown key (known: {", ".join(spec)})')
+            _check(f'{key}.{sub}', sub_value, spec[sub])
+        return
+    if isinstance(spec, set):
+        if value not in spec:
+            raise ScenarioError(f'{key}: {value!r} is not one of {", ".join(sorted(spec))}')
+        return
+    if spec == _VECTOR3:
+        if not (isinstance(value, list) and len(value) == 3
+                and all(isinstance(v, _NUMBER) and not isinstance(v, bool) for v in value)):
+            raise ScenarioError(f'{key}: must be a list of 3 numbers, got {value!r}')
+        if not all(math.isfinite(v) for v in value):
+            raise ScenarioError(f'{key}: must be finite, got {value!r}')
+        return
+    types = spec if isinstance(spec, tuple) else (spec,)
+    if isinstance(value, bool) and bool not in types:
+        raise ScenarioError(f'{key}: must be a number, got {value!r}')
+    if not isinstance(value, types):
+        names = ' or '.join(t.__name__ for t in types)
+        raise ScenarioError(f'{key}: must be {names}, got {value!r}')
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ScenarioError(f'{key}: must be finite, got {value!r}')
+
+
+def _floats(values) -> list[float]:
+    return [float(v) for v in values]
+
+
+def load_scenario(path: str | Path, repo_root: str | Path) -> Scenario:
+    """Read and validate a scenario file; ScenarioError names the offending key."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as error:
+        raise ScenarioError(f'cannot read scenario {path}: {error}') from None
+    except yaml.YAMLError as error:
+        raise ScenarioError(f'{path}: not valid YAML: {error}') from None
+    if not isinstance(data, dict):
+        raise ScenarioError(f'{path}: a scenario is a mapping of keys')
+    try:
+        return build_scenario(data, path, Path(repo_root))
+    except ScenarioError as error:
+        raise ScenarioError(f'{path}: {error}') from None
+
+
+def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
+    """Validate a scenario mapping and derive the node parameters."""
+    _check('scenario', data, SCHEMA)
+    for required in ('name', 'duration_s'):
+        if required not in data:
+            raise ScenarioError(f'{required}: missing (required)')
+    name = data['name']
+    if not re.fullmatch(r'[A-Za-z0-9_-]+', name):
+        raise ScenarioError(f'name: {name!r} may hold only letters, digits, - and _')
+    duration = float(data['duration_s'])
+    if not 0.0 < duration <= 1e5:
+        raise ScenarioError(f'duration_s: {duration} is not in (0, 1e5]')
+
+    physics = dict(data.get('physics', {}))
+    period = float(physics.get('control_period_s', 0.01))
+    seed = int(data.get('seed', 0))
+    if not 0 <= seed < 2**31:
+        raise ScenarioError(f'seed: {seed} is not in [0, 2^31)')
+    lockstep = bool(data.get('lockstep', True))
+
+    sim: dict[str, Any] = {'lockstep': lockstep, 'end_time_s': duration, 'seed': seed,
+                           'real_time_factor': float(data.get('real_time_factor', 1.0))}
+    for key, value in physics.items():
+        sim[key] = value if isinstance(value, (bool, str)) else float(value)
+    noise = data.get('noise', 'none')
+    if isinstance(noise, str):
+        if noise not in NOISE_PRESETS:
+            raise ScenarioError(f'noise: {noise!r} is not one of {", ".join(NOISE_PRESETS)}'
+                                ' or a mapping of variances')
+        noise = NOISE_PRESETS[noise]
+    _check('noise', noise, {k: _NUMBER for k in NOISE_PRESETS['none']})
+    for key, value in noise.items():
+        sim[f'noise.{key}'] = float(value)
+    initial = dict(data.get('initial', {}))
+    rotor_speeds = initial.pop('rotor_speeds_rad_s', None)
+    for key, value in initial.items():
+        sim[f'initial.{key}'] = _floats(value) if isinstance(value, list) else float(value)
+    if rotor_speeds is not None and rotor_speeds != 'hover':
+        if not (isinstance(rotor_speeds, list) and len(rotor_speeds) == 4):
+            raise ScenarioError("initial.rotor_speeds_rad_s: 4 numbers or 'hover'")
+        sim['initial.rotor_speeds_rad_s'] = _floats(rotor_speeds)
+    hover_speeds = rotor_speeds == 'hover'
+
+    start_mode = data.get('start_mode', 'nominal')
+    mode_manager: dict[str, Any] = {'control_period_s': period, 'start_mode': start_mode}
+    if start_mode == 'emergency_landing':
+        motor = data.get('initial_failed_motor')
+        if motor not in (1, 2, 3, 4):
+            raise ScenarioError('initial_failed_motor: 1..4 required with start_mode '
+                                'emergency_landing')
+        mode_manager['initial_failed_motor'] = motor
+    elif 'initial_failed_motor' in data:
+        raise ScenarioError('initial_failed_motor: only with start_mode emergency_landing')
+    fault = data.get('fault')
+    if fault is not None:
+        for required in ('motor', 'effectiveness', 'onset_time_s'):
+            if required not in fault:
+                raise ScenarioError(f'fault.{required}: missing')
+        if fault['motor'] not in (1, 2, 3, 4):
+            raise ScenarioError(f"fault.motor: {fault['motor']} is not a motor (1..4)")
+        if not 0.0 <= float(fault['effectiveness']) <= 1.0:
+            raise ScenarioError(f"fault.effectiveness: {fault['effectiveness']} not in [0, 1]")
+        if not 0.0 <= float(fault['onset_time_s']) < duration:
+            raise ScenarioError(f"fault.onset_time_s: {fault['onset_time_s']} is not within "
+                                f'the run [0, {duration})')
+        mode_manager.update({
+            'faults.motors': [int(fault['motor'])],
+            'faults.effectiveness': [float(fault['effectiveness'])],
+            'faults.onset_time_s': [float(fault['onset_time_s'])],
+            'detection_latency_s': float(fault.get('detection_latency_s', period))})
+    ground = float(physics.get('ground_height_m', 0.0))
+    mode_manager['ground_height_m'] = ground
+    for key, value in dict(data.get('mode_manager', {})).items():
+        mode_manager[key] = value
+
+    planner: dict[str, Any] = {'control_period_s': period}
+    mission = dict(data.get('mission', {}))
+    if 'waypoints_m' in mission:
+        waypoints = mission.pop('waypoints_m')
+        if not waypoints or not all(isinstance(w, list) and len(w) == 3 for w in waypoints):
+            raise ScenarioError('mission.waypoints_m: a list of [x, y, z] waypoints')
+        planner['mission.waypoints'] = [float(v) for w in waypoints for v in w]
+    for key, value in mission.items():
+        planner[f'mission.{key}'] = float(value)
+    landing = dict(data.get('landing', {}))
+    landing_point = tuple(_floats(landing.get('point_m', [0.0, 0.0, ground])))
+    planner['landing.point_m'] = list(landing_point)
+    for key, value in landing.items():
+        if key != 'point_m':
+            if key == 'case_c_points_m':
+                value = [v for point in value for v in point]
+            planner[f'landing.{key}'] = _floats(value) if isinstance(value, list) else (
+                value if isinstance(value, str) else float(value))
+    for key, value in dict(data.get('limits', {})).items():
+        planner[f'limits.{key}'] = float(value)
+
+    controller_section = dict(data.get('controller', {}))
+    controller: dict[str, Any] = {'control_period_s': period,
+                                  'input_sync': 'exact' if lockstep else 'latest'}
+    if 'emergency_law' in controller_section:
+        controller['emergency_law'] = controller_section['emergency_law']
+    for group in ('birotor', 'nominal'):
+        for key, value in dict(controller_section.get(group, {})).items():
+            controller[f'{group}.{key}'] = _floats(value) if isinstance(value, list) else value
+    if hover_speeds:
+        sim['initial.rotor_speeds_rad_s'] = 'hover'  # resolved against the vehicle file
+
+    vehicle_file = repo_root / data.get('vehicle_file', 'birotor_sim/config/pelican.yaml')
+    if not vehicle_file.is_file():
+        raise ScenarioError(f'vehicle_file: {vehicle_file} does not exist')
+
+    success = dict(data.get('success', {}))
+    record = dict(data.get('record', {}))
+    topics = record.get('topics', 'all')
+    if topics != 'all' and not (isinstance(topics, list)
+                                and all(isinstance(t, str) for t in topics)):
+        raise ScenarioError("record.topics: 'all' or a list of topic names")
+    return Scenario(
+        name=name, path=path, data=data, duration_s=duration, lockstep=lockstep,
+        landing_point_m=landing_point,  # type: ignore[arg-type]
+        landing_tolerance_m=float(success.get('landing_tolerance_m', 0.1)),
+        max_touchdown_speed_mps=float(success.get('max_touchdown_speed_mps', 0.5)),
+        record_topics=() if topics == 'all' else tuple(topics),
+        record_compression=record.get('compression', 'none'),
+        node_parameters={'simulator': sim, 'mode_manager': mode_manager, 'planner': planner,
+                         'controller': controller},
+        vehicle_file=vehicle_file)
+
+
+def vehicle_parameters(vehicle_file: Path) -> dict[str, Any]:
+    """The `vehicle.*` mapping of a ROS 2 params file (for hover speeds and checks)."""
+    data = yaml.safe_load(vehicle_file.read_text())
+    try:
+        return dict(data['/**']['ros__parameters']['vehicle'])
+    except (KeyError, TypeError):
+        raise ScenarioError(f'vehicle_file: {vehicle_file} has no /**: ros__parameters: '
+                            'vehicle: section') from None
+
+
+def resolve_hover(scenario: Scenario) -> None:
+    """Replace initial rotor speeds 'hover' by the four-rotor hover speed of the vehicle."""
+    sim = scenario.node_parameters['simulator']
+    if sim.get('initial.rotor_speeds_rad_s') != 'hover':
+        return
+    vehicle = vehicle_parameters(scenario.vehicle_file)
+    thrust = float(vehicle['mass_kg']) * float(vehicle['gravity_mps2'])
+    rotors = 4 if scenario.data.get('start_mode', 'nominal') == 'nominal' else 2
+    speed = math.sqrt(thrust / (rotors * float(vehicle['thrust_coefficient'])))
+    if rotors == 4:
+        sim['initial.rotor_speeds_rad_s'] = [speed] * 4
+    else:
+        off = {1: (0, 2), 3: (0, 2), 2: (1, 3), 4: (1, 3)}[scenario.data['initial_failed_motor']]
+        sim['initial.rotor_speeds_rad_s'] = [0.0 if i in off else speed for i in range(4)]
+
+
+def write_params_file(path: Path, node: str, parameters: Mapping[str, Any]) -> None:
+    """A ROS 2 params file for one node (what the launcher passes with --params-file)."""
+    nested: dict[str, Any] = {}
+    for key, value in parameters.items():
+        nested[key] = value
+    path.write_text(yaml.safe_dump({node: {'ros__parameters': nested}}, sort_keys=True))
