@@ -35,6 +35,7 @@ from birotor_control.frames import (
     yaw_paper_from_odom,
 )
 from birotor_control.mode_manager import FlightModeId
+from birotor_control.momentum_law import LqrWeights, MomentumAwareController
 from birotor_control.params import BirotorGains, ModelParams, NominalGains
 from birotor_control.supervisor import (
     FlightControlSupervisor,
@@ -117,11 +118,28 @@ NODE_PARAMETERS = (
 )
 
 
-def _law_factory(name: str):
+_MOMENTUM_DESCRIPTIONS = {
+    'rate_max_rad_s': ('momentum law: LQR weight, acceptable tilting body rate', 'rad/s'),
+    'direction_max': ('momentum law: LQR weight, acceptable thrust-direction error', ''),
+    'torque_max_n_m': ('momentum law: LQR weight, acceptable controlled torque', 'N m'),
+    'k_p_xy': ('momentum law: planar position gain', '1/s^2'),
+    'k_d_xy': ('momentum law: planar velocity gain', '1/s'),
+    'yaw_friction_n_m_s': ('momentum law design model: F_o,z (sets the spin rate)', 'N m s'),
+    'tilt_friction_n_m_s': ('momentum law design model: F_o,x, F_o,y', 'N m s'),
+    'gyroscopic_setting': ("momentum law design model: rotor-momentum sign ('consistent' "
+                           "for a real vehicle, 'paper' to match the paper's simulation)", ''),
+}
+
+
+def _law_factory(name: str, momentum: dict):
+    """(law id, constructor with BirotorController's signature) of an emergency law."""
     if name == 'paper':
         return LawId.BIROTOR_PAPER, BirotorController
-    from birotor_control.momentum_law import MomentumAwareController
-    return LawId.BIROTOR_LQR, MomentumAwareController
+    weights = LqrWeights.from_mapping(momentum)
+
+    def make(model: ModelParams, gains: BirotorGains, failed_motor: int):
+        return MomentumAwareController(model, gains, failed_motor, weights)
+    return LawId.BIROTOR_LQR, make
 
 
 class ControllerNode(Node):
@@ -132,13 +150,14 @@ class ControllerNode(Node):
         table = (vehicle_parameter_table(asdict(ModelParams()))
                  + dataclass_parameter_table('birotor', BirotorGains(), _BIROTOR_DESCRIPTIONS)
                  + dataclass_parameter_table('nominal', NominalGains(), _NOMINAL_DESCRIPTIONS)
+                 + dataclass_parameter_table('momentum', LqrWeights(), _MOMENTUM_DESCRIPTIONS)
                  + NODE_PARAMETERS)
         values = declare_parameters(self, table)
         try:
             self._model = ModelParams.from_mapping(section(values, 'vehicle'))
             birotor_gains = BirotorGains.from_mapping(section(values, 'birotor'))
             nominal_gains = NominalGains(**section(values, 'nominal'))
-            law_id, factory = _law_factory(values['emergency_law'])
+            law_id, factory = _law_factory(values['emergency_law'], section(values, 'momentum'))
             self._supervisor = FlightControlSupervisor(
                 self._model, birotor_gains, nominal_gains, law_id, factory,
                 hold_last_command_s=values['hold_last_command_s'])

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+import enum
 import math
 import sys
 from typing import Any
@@ -176,6 +177,8 @@ def dataclass_parameter_table(prefix: str, defaults: Any,
         description, unit = descriptions.get(
             field.name, (f'see the docstring of {type(defaults).__name__}.{field.name}', ''))
         value = getattr(defaults, field.name)
+        if isinstance(value, enum.Enum):
+            value = value.value
         if isinstance(value, tuple):
             value = [float(v) for v in value]
         table.append(ParameterSpec(f'{prefix}.{field.name}', value, description, unit,

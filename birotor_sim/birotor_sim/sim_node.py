@@ -109,9 +109,11 @@ SIM_PARAMETERS = (
                   'start only once this many subscriptions match on odometry', '', 0, 100),
     ParameterSpec('end_time_s', 0.0, 'stop advancing at this sim time (0 = never)', 's', 0.0,
                   1e6),
-    ParameterSpec('visualization_rate_hz', 25.0,
+    ParameterSpec('visualization_rate_hz', 10.0,
                   'sim-time rate of the transform and markers for Foxglove', 'Hz', 0.1, 1000.0),
     ParameterSpec('trail_length', 2000, 'poses kept in the flown trail', '', 2, 100000),
+    ParameterSpec('trail_rate_hz', 1.0, 'sim-time rate at which the flown trail is published',
+                  'Hz', 0.01, 100.0),
 )
 
 _MOTOR_COLOURS = {
@@ -174,6 +176,7 @@ class SimulatorNode(Node):
         self._visualization_every = max(1, round(
             1.0 / (values['visualization_rate_hz'] * self._period_s)))
         self._trail_length = values['trail_length']
+        self._trail_every = max(1, round(1.0 / (values['trail_rate_hz'] * self._period_s)))
         self._time_ns = 0
         self._step = 0
         self._started = False
@@ -349,7 +352,8 @@ class SimulatorNode(Node):
         self._trail.header.stamp = stamp
         self._trail.poses.append(pose)
         del self._trail.poses[:-self._trail_length]
-        self._trail_pub.publish(self._trail)
+        if self._step % self._trail_every == 0:
+            self._trail_pub.publish(self._trail)
 
     def _vehicle_markers(self, truth: State, stamp) -> MarkerArray:
         """Arms and rotors in base_link; rotors green running, grey off, red failed."""

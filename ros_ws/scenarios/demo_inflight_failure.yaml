@@ -11,9 +11,11 @@ seed: 7
 physics:
   physics_dt_s: 0.001
   control_period_s: 0.01
-  # The paper's printed gyroscopic term (1b). With the physically consistent sign the
-  # paper's law diverges (docs/birotor_stability.md); see demo_inflight_failure_consistent.
-  gyroscopic_model: paper
+  # The physically consistent gyroscopic term (docs/conventions.md): the rotors' momentum
+  # opposes the body's spin. The paper's law diverges on it (docs/birotor_stability.md), so
+  # the demo flies the momentum-aware LQR law; demo_inflight_failure_paper.yaml is the same
+  # flight on the paper's printed term (1b) with the paper's law.
+  gyroscopic_model: consistent
   ground_height_m: 0.0
 noise: none
 initial:
@@ -36,7 +38,7 @@ limits:
   max_speed_mps: 0.5
   max_acceleration_mps2: 0.5
 controller:
-  emergency_law: paper
+  emergency_law: momentum
 success:
   landing_tolerance_m: 0.1
   max_touchdown_speed_mps: 0.3

@@ -98,7 +98,8 @@ SCHEMA: dict[str, Any] = {
         'max_speed_mps': _NUMBER, 'max_acceleration_mps2': _NUMBER, 'max_tilt_rad': _NUMBER,
         'thrust_margin': _NUMBER,
     },
-    'controller': {'emergency_law': {'paper', 'momentum'}, 'birotor': dict, 'nominal': dict},
+    'controller': {'emergency_law': {'paper', 'momentum'}, 'birotor': dict, 'nominal': dict,
+                   'momentum': dict},
     'mode_manager': dict,
     'success': {'landing_tolerance_m': _NUMBER, 'max_touchdown_speed_mps': _NUMBER},
     'record': {'topics': _ANY, 'compression': {'none', 'zstd', 'lz4'}},
@@ -289,7 +290,7 @@ def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
                                   'input_sync': 'exact' if lockstep else 'latest'}
     if 'emergency_law' in controller_section:
         controller['emergency_law'] = controller_section['emergency_law']
-    for group in ('birotor', 'nominal'):
+    for group in ('birotor', 'nominal', 'momentum'):
         for key, value in dict(controller_section.get(group, {})).items():
             controller[f'{group}.{key}'] = _floats(value) if isinstance(value, list) else value
     if hover_speeds:

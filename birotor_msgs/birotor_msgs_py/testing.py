@@ -1,0 +1,249 @@
+"""Helpers for the node tests over real DDS (pytest), shared by every birotor package.
+
+* `NodeProcess`: a node executable (`<prefix>/lib/<package>/<executable>`, what `ros2 run`
+  starts) as a subprocess with `--ros-args`, its stdout and stderr in files that can be read
+  while it runs, stopped with SIGINT (or SIGTERM) and checked: exit code, no Traceback.
+* `RosTestNode`: the test's own rclpy Context, node and executor (shared/STYLE.md, Tests),
+  torn down in reverse order; `wait_for` spins the executor until a condition holds or a
+  timeout expires (never a guessed sleep); `observe` spins for a stated window, for the checks
+  that something does *not* happen.
+
+DDS stays on loopback (`ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`; anything else is refused)
+and on the run's `ROS_DOMAIN_ID` (`make test` sets one per run). Without one, a domain is
+derived from the process id as the Makefile does, so a bare `pytest` run does not use domain 0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping, Sequence
+import os
+from pathlib import Path
+import shutil
+import signal
+import subprocess
+import tempfile
+import time
+from typing import Any
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+
+LOCALHOST = 'LOCALHOST'
+
+
+def ensure_test_environment() -> None:
+    """Loopback discovery and a domain of this run in os.environ (before any rclpy.init)."""
+    range_ = os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', LOCALHOST)
+    if range_ != LOCALHOST:
+        raise RuntimeError(f'ROS_AUTOMATIC_DISCOVERY_RANGE={range_}: the tests run on '
+                           'loopback only (LOCALHOST)')
+    os.environ.setdefault('ROS_DOMAIN_ID', str(100 + os.getpid() % 100))
+
+
+def child_environment(extra: Mapping[str, str] | None = None) -> dict[str, str]:
+    """The environment of a node subprocess: this one, unbuffered ROS logs, loopback DDS."""
+    ensure_test_environment()
+    env = dict(os.environ)
+    env['RCUTILS_LOGGING_BUFFERED_STREAM'] = '0'  # stderr readable while the node runs
+    env['PYTHONUNBUFFERED'] = '1'
+    env.update(extra or {})
+    return env
+
+
+def parameter_text(value: Any) -> str:
+    """A parameter value as `-p name:=value` wants it (YAML): 1.0 stays a double."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(parameter_text(v) for v in value) + ']'
+    return str(value)
+
+
+def executable_path(package: str, executable: str) -> str:
+    """`<prefix>/lib/<package>/<executable>`, the lookup of `ros2 run`."""
+    from ament_index_python.packages import get_package_prefix
+
+    path = Path(get_package_prefix(package)) / 'lib' / package / executable
+    if not os.access(path, os.X_OK):
+        raise FileNotFoundError(f'no executable {path} (is ros_ws/env.sh sourced and built?)')
+    return str(path)
+
+
+class NodeProcess:
+    """A node executable run as a subprocess; use as a context manager (stops it on exit)."""
+
+    def __init__(self, package: str, executable: str,
+                 parameters: Mapping[str, Any] | None = None,
+                 ros_arguments: Sequence[str] = (), command: Sequence[str] | None = None,
+                 env: Mapping[str, str] | None = None) -> None:
+        args = ['--ros-args']
+        for name, value in (parameters or {}).items():
+            args += ['-p', f'{name}:={parameter_text(value)}']
+        args += list(ros_arguments)
+        self.name = f'{package}/{executable}'
+        self.command = list(command) if command is not None else [
+            executable_path(package, executable), *args]
+        self._env = child_environment(env)
+        self._directory = Path(tempfile.mkdtemp(prefix=f'birotor_{executable}_'))
+        self._env.setdefault('ROS_LOG_DIR', str(self._directory / 'ros_log'))
+        self._stdout_path = self._directory / 'stdout.txt'
+        self._stderr_path = self._directory / 'stderr.txt'
+        self._process: subprocess.Popen | None = None
+
+    # ---- life cycle -----------------------------------------------------------------------
+    def start(self) -> NodeProcess:
+        with open(self._stdout_path, 'wb') as stdout, open(self._stderr_path, 'wb') as stderr:
+            self._process = subprocess.Popen(self.command, stdout=stdout, stderr=stderr,
+                                             stdin=subprocess.DEVNULL, env=self._env)
+        return self
+
+    def __enter__(self) -> NodeProcess:
+        return self.start()
+
+    def __exit__(self, *_exc) -> None:
+        if self._process is not None and self._process.poll() is None:
+            self._process.send_signal(signal.SIGINT)
+            try:
+                self._process.wait(timeout=10.0)
+            except subprocess.TimeoutExpired:
+                self._process.kill()
+                self._process.wait()
+        shutil.rmtree(self._directory, ignore_errors=True)
+
+    @property
+    def returncode(self) -> int | None:
+        """Exit code once the process has ended, else None."""
+        return None if self._process is None else self._process.poll()
+
+    def running(self) -> bool:
+        return self._process is not None and self._process.poll() is None
+
+    def wait_exit(self, timeout_s: float = 10.0) -> int:
+        """Wait for the process to end by itself; its exit code (AssertionError on timeout)."""
+        assert self._process is not None, f'{self.name} was never started'
+        try:
+            return self._process.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            raise AssertionError(f'{self.name} still running after {timeout_s} s\n'
+                                 f'{self.output_tail()}') from None
+
+    def stop(self, signal_number: int = signal.SIGINT, timeout_s: float = 10.0) -> int:
+        """Send the signal (SIGINT: Ctrl-C) and wait for the exit; return the exit code."""
+        assert self._process is not None, f'{self.name} was never started'
+        if self._process.poll() is None:
+            self._process.send_signal(signal_number)
+        return self.wait_exit(timeout_s)
+
+    # ---- output ---------------------------------------------------------------------------
+    def stdout(self) -> str:
+        return self._stdout_path.read_text(errors='replace')
+
+    def stderr(self) -> str:
+        return self._stderr_path.read_text(errors='replace')
+
+    def output_tail(self, lines: int = 30) -> str:
+        text = (self.stdout() + self.stderr()).splitlines()
+        return f'--- output of {self.name} (last {lines} lines) ---\n' + '\n'.join(
+            text[-lines:])
+
+    def assert_exit(self, expected: int, code: int | None = None) -> None:
+        """The process ended with `expected` and wrote no Python traceback."""
+        code = self.returncode if code is None else code
+        assert code == expected, (f'{self.name} exited with {code}, expected {expected}\n'
+                                  f'{self.output_tail()}')
+        output = self.stdout() + self.stderr()
+        assert 'Traceback' not in output, f'{self.name} printed a traceback\n{output}'
+
+
+class Inbox(list):
+    """The messages a subscription received, in order; `.subscription` is the subscription."""
+
+    subscription: Any = None
+
+
+class RosTestNode:
+    """The test's Context, node and executor; a context manager that tears down in reverse."""
+
+    def __init__(self, name: str = 'birotor_test', parameter_overrides: Iterable = ()) -> None:
+        ensure_test_environment()
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = Node(name, context=self.context,
+                         parameter_overrides=list(parameter_overrides))
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def __enter__(self) -> RosTestNode:
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self.context is None:
+            return
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+        self.context = None
+
+    # ---- endpoints ------------------------------------------------------------------------
+    def collect(self, message_type: type, topic: str, qos: QoSProfile | int) -> Inbox:
+        """Subscribe; every message received is appended to the returned Inbox (a list)."""
+        inbox = Inbox()
+        inbox.subscription = self.node.create_subscription(message_type, topic, inbox.append,
+                                                           qos)
+        return inbox
+
+    # ---- waiting --------------------------------------------------------------------------
+    def wait_for(self, condition: Callable[[], bool], timeout_s: float, what: str,
+                 processes: Sequence[NodeProcess] = ()) -> None:
+        """Spin until condition() is true; AssertionError after timeout_s (s, wall time).
+
+        A process of `processes` that ends meanwhile fails the wait at once, with its output.
+        """
+        deadline = time.monotonic() + timeout_s
+        while True:
+            if condition():
+                return
+            for process in processes:
+                if not process.running():
+                    raise AssertionError(
+                        f'waiting for {what}: {process.name} ended with exit code '
+                        f'{process.returncode}\n{process.output_tail()}')
+            if time.monotonic() > deadline:
+                tails = '\n'.join(p.output_tail() for p in processes)
+                raise AssertionError(f'timed out after {timeout_s} s waiting for {what}\n{tails}')
+            self.executor.spin_once(timeout_sec=0.005)
+
+    def observe(self, duration_s: float) -> None:
+        """Spin for duration_s (s): the window of a check that something does NOT happen."""
+        deadline = time.monotonic() + duration_s
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.005)
+
+    def wait_for_subscribers(self, publisher, count: int = 1, timeout_s: float = 10.0,
+                             processes: Sequence[NodeProcess] = ()) -> None:
+        """Until `count` subscriptions match publisher (messages sent before are lost)."""
+        self.wait_for(lambda: publisher.get_subscription_count() >= count, timeout_s,
+                      f'{count} subscriber(s) on {publisher.topic_name}', processes)
+
+    def wait_for_publishers(self, subscription, count: int = 1, timeout_s: float = 10.0,
+                            processes: Sequence[NodeProcess] = ()) -> None:
+        """Until `count` publishers match subscription."""
+        self.wait_for(lambda: subscription.get_publisher_count() >= count, timeout_s,
+                      f'{count} publisher(s) on {subscription.topic_name}', processes)
+
+    def call(self, client, request, timeout_s: float = 10.0,
+             processes: Sequence[NodeProcess] = ()):
+        """Call a service once it is available; the response."""
+        self.wait_for(client.service_is_ready, timeout_s, f'service {client.srv_name}',
+                      processes)
+        future = client.call_async(request)
+        self.wait_for(future.done, timeout_s, f'response of {client.srv_name}', processes)
+        return future.result()
