@@ -1,12 +1,14 @@
 """ROS 2 node of the fault injector / mode manager; the state machine is mode_manager.py.
 
 Once per control period, driven by the measured odometry of step k (time t_k), the node calls
-`ModeManager.step(t_k + T, odometry(t_k), touchdown)` and publishes the returned status as
-birotor_msgs/FlightMode stamped t_k + T: the mode that applies from the next step. So a
-fault with onset t_o and detection latency L switches the mode at the first step at or after
-t_o + L, decided from the last odometry before it, and the controller and planner have the
-mode of a step one period before they need it (which keeps the lock-step graph deterministic
-without putting the mode manager on the critical path). FlightMode is latched (transient
+`ModeManager.step(t_k + n T, odometry(t_k), touchdown)` (n = `lookahead_periods`, default 2)
+and publishes the returned status as birotor_msgs/FlightMode stamped t_k + n T: the mode
+that applies from step k + n. Fault detection is time-based, so a fault with onset t_o and
+detection latency L still switches the mode exactly at the first step at or after t_o + L;
+touchdown and odometry failsafes are decided on odometry n periods old. The controller and
+planner thus have the mode of a step n periods before they need it, which keeps the
+lock-step graph deterministic without putting the mode manager and the planner on its
+critical path (simulator -> controller -> simulator). FlightMode is latched (transient
 local) and published every period as a heartbeat.
 
 Faults the core releases are published on `fault/injected` ahead of their onset, so the
@@ -81,6 +83,9 @@ PARAMETERS = (
                   'implausible position jump per period', 'm', 1e-3, 100.0),
     ParameterSpec('max_velocity_jump_mps', _DEFAULTS.max_velocity_jump_mps,
                   'implausible velocity jump per period', 'm/s', 1e-3, 100.0),
+    ParameterSpec('lookahead_periods', 2,
+                  'the mode decided on the odometry of step k applies from step k + this; the '
+                  'planner must use the same value', '', 1, 10),
     ParameterSpec('failsafe_disarm_s', _DEFAULTS.failsafe_disarm_s,
                   'in flight without valid odometry this long -> DISARMED (0 = never)', 's',
                   0.0, 1e6),
@@ -125,6 +130,7 @@ class ModeManagerNode(Node):
         self._config = config_from_parameters(values)
         self._core = ModeManager(self._config)
         self._period_ns = round(self._config.control_period_s * 1e9)
+        self._lookahead = values['lookahead_periods']
         self._last_stamp_ns: int | None = None
         self._touchdown_reported = False
         self._mode_pub = self.create_publisher(FlightMode, topics.FLIGHT_MODE,
@@ -156,9 +162,9 @@ class ModeManagerNode(Node):
             self.get_logger().warning(f'invalid odometry: {error}', throttle_duration_sec=1.0)
             nan = (math.nan,) * 3
             odometry = OdometrySample(stamp_ns * 1e-9, nan, nan)
-        if self._last_stamp_ns is None:
-            self._step_and_publish(stamp_ns, odometry)
-        self._step_and_publish(stamp_ns + self._period_ns, odometry)
+        first = self._last_stamp_ns is None
+        for ahead in range(0 if first else self._lookahead, self._lookahead + 1):
+            self._step_and_publish(stamp_ns + ahead * self._period_ns, odometry)
 
     def _on_timer(self) -> None:
         """In real time, keep stepping when odometry stops (stale-odometry failsafe)."""

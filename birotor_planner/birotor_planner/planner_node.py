@@ -5,7 +5,8 @@ s it publishes the setpoint for s (birotor_msgs/TrajectorySetpoint), so the setp
 is ready one period before the controller needs it and the lock-step graph stays
 deterministic. Before the failure the setpoints come from the nominal mission (a hover point
 or waypoints). When the mode becomes EMERGENCY_LANDING the landing is planned from the
-measured odometry of the step before s (the node waits for that exact sample), or, for the
+measured odometry the mode manager decided on (stamped s - lookahead; the node waits for
+that exact sample), or, for the
 paper's case studies (`landing.trajectory: case_a | case_b | case_c`), the given trajectory
 starts. Each new plan is published as nav_msgs/Path (latched) for Foxglove. The
 `plan_landing` service (birotor_msgs/PlanLanding) re-plans to a new landing point from the
@@ -83,6 +84,9 @@ PARAMETERS = (
                   'tilt of the thrust axis the plan may need', 'rad', 1e-3, 1.5),
     ParameterSpec('limits.thrust_margin', _LIMITS.thrust_margin,
                   'thrust above hover the plan may use, fraction of m g', '', 1e-3, 10.0),
+    ParameterSpec('lookahead_periods', 2,
+                  "the mode manager's lookahead: a mode stamped s was decided on the odometry "
+                  'stamped s - lookahead_periods * control_period_s', '', 1, 10),
     ParameterSpec('path_samples', 200, 'poses in the published planned path', '', 2, 100000),
 )
 
@@ -104,6 +108,7 @@ class PlannerNode(Node):
         super().__init__('planner')
         values = declare_parameters(self, PARAMETERS)
         self._period_ns = round(values['control_period_s'] * 1e9)
+        self._lookahead_ns = values['lookahead_periods'] * self._period_ns
         waypoints = values['mission.waypoints']
         if len(waypoints) % 3 != 0 or not waypoints:
             raise ParameterError(
@@ -186,8 +191,8 @@ class PlannerNode(Node):
             self._publish_path()
             self._publish_setpoint(stamp_ns)
             return
-        # Plan from the state of the step before the switch (the mode was decided on it).
-        state = self._odometry.get(stamp_ns - self._period_ns)
+        # Plan from the state the mode manager decided the switch on.
+        state = self._odometry.get(stamp_ns - self._lookahead_ns)
         if state is None and stamp_ns == 0:
             state = self._latest_odometry
         if state is None:

@@ -295,8 +295,8 @@ class SimulatorNode(Node):
 
     # ---- outputs --------------------------------------------------------------------------
     def _publish_state(self) -> None:
+        """Measured odometry first (it starts the controller's step), then the rest."""
         stamp = from_nanoseconds(self._time_ns)
-        self._clock_pub.publish(ClockMessage(clock=stamp))
         truth = self._sim.truth()
         measured = self._sim.measure()
         noise = self._noise
@@ -307,11 +307,11 @@ class SimulatorNode(Node):
             + [noise.orientation_variance_rad2] * 3,
             twist_variances=[noise.velocity_variance_m2_s2] * 3
             + [noise.angular_velocity_variance_rad2_s2] * 3))
+        self._clock_pub.publish(ClockMessage(clock=stamp))
         self._truth_pub.publish(odometry_message(
             self._time_ns, truth.position_m, truth.velocity_mps, truth.orientation_wxyz,
             truth.angular_velocity_rad_s))
-        applied = rotor_speed_message(truth.rotor_speeds_rad_s)
-        self._applied_pub.publish(applied)
+        self._applied_pub.publish(rotor_speed_message(truth.rotor_speeds_rad_s))
         if self._step % self._visualization_every == 0:
             self._publish_visualization(truth, stamp)
 

@@ -118,8 +118,22 @@ def start_process(name: str, arguments: list[str], log_path: Path) -> Process:
     return Process(name, popen, log_path)
 
 
+def cpu_seconds(pid: int) -> float | None:
+    """User + system CPU time of a running process (Linux /proc), None elsewhere."""
+    try:
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 def stop_processes(processes: list[Process], grace_s: float = 10.0) -> dict[str, int]:
     """SIGINT every process (reverse start order), SIGKILL after grace_s; exit codes."""
+    usage = {p.name: cpu_seconds(p.popen.pid) for p in processes if p.popen.poll() is None}
+    if usage:
+        print('launcher: CPU time per process: ' + ', '.join(
+            f'{name} {seconds:.1f} s' for name, seconds in usage.items() if seconds is not None),
+            flush=True)
     for process in reversed(processes):
         if process.popen.poll() is None:
             process.popen.send_signal(signal.SIGINT)
