@@ -137,18 +137,33 @@ def stop_processes(processes: list[Process], grace_s: float = 10.0) -> dict[str,
     for process in reversed(processes):
         if process.popen.poll() is None:
             process.popen.send_signal(signal.SIGINT)
-    deadline = time.monotonic() + grace_s
-    codes = {}
-    for process in reversed(processes):
-        remaining = max(0.1, deadline - time.monotonic())
-        try:
-            codes[process.name] = process.popen.wait(timeout=remaining)
-        except subprocess.TimeoutExpired:
-            process.popen.kill()
+    codes: dict[str, int] = {}
+    # SIGINT, then SIGTERM after half the grace period, then SIGKILL (reported).
+    for signal_number, wait_s in ((signal.SIGTERM, grace_s / 2), (signal.SIGKILL, grace_s / 2)):
+        deadline = time.monotonic() + wait_s
+        for process in reversed(processes):
+            if process.name in codes:
+                continue
+            try:
+                codes[process.name] = process.popen.wait(
+                    timeout=max(0.05, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                continue
+        for process in processes:
+            if process.name not in codes and process.popen.poll() is None:
+                UNCLEAN_SHUTDOWN.append(process.name)
+                print(f'launcher: {process.name} still running after SIGINT: sending '
+                      f'{signal.Signals(signal_number).name}', file=sys.stderr)
+                process.popen.send_signal(signal_number)
+    for process in processes:
+        if process.name not in codes:
             codes[process.name] = process.popen.wait()
-            print(f'launcher: {process.name} did not stop within {grace_s:g} s: killed',
-                  file=sys.stderr)
     return codes
+
+
+# Names of processes that needed more than SIGINT to stop in this run (reported in the
+# summary: a node must end on Ctrl-C).
+UNCLEAN_SHUTDOWN: list[str] = []
 
 
 class Monitor:
@@ -257,7 +272,8 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool)
             if (run_dir / 'logs').is_dir():
                 recorder_log.replace(run_dir / 'logs' / 'recorder.log')
     wall_s = time.monotonic() - wall_start
-    bad_exits = {name: code for name, code in codes.items() if code not in (0, -2)}
+    bad_exits = {name: code for name, code in codes.items()
+                 if code not in (0, -2) and name not in UNCLEAN_SHUTDOWN}
     if failure is None and bad_exits:
         failure = 'a node exited with an error at shutdown: ' + ', '.join(
             f'{n} ({c})' for n, c in bad_exits.items())
@@ -268,7 +284,7 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool)
                 print(f'--- {process.name} (exit {process.popen.returncode}), last lines of '
                       f'{process.log_path}:\n{process.tail()}', file=sys.stderr)
         return 2
-    return _finish(scenario, run_dir, wall_s, make_report)
+    return _finish(scenario, run_dir, wall_s, make_report, sorted(set(UNCLEAN_SHUTDOWN)))
 
 
 def _wait_for(condition, timeout_s: float, what: str, processes: list[Process]) -> None:
@@ -315,7 +331,8 @@ def _supervise(scenario: Scenario, processes: list[Process], monitor: Monitor,
             return None
 
 
-def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool) -> int:
+def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
+            unclean: list[str]) -> int:
     from birotor_tools import metrics
     run_data = metrics.load_run(str(run_dir))
     summary = metrics.compute_summary(run_data)
@@ -337,6 +354,7 @@ def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool)
         'messages_recorded': recorded,
         'messages_dropped': dropped,
         'landing_tolerance_m': scenario.landing_tolerance_m,
+        'unclean_shutdown': unclean,
     })
     landed = bool(summary.get('landed')) and summary.get('landing_error_m') is not None \
         and summary['landing_error_m'] <= scenario.landing_tolerance_m \

@@ -1,0 +1,141 @@
+"""End to end: every shipped scenario through the launcher (separate processes, DDS, lock-step).
+
+Also: the same seed twice gives the same summary, a node killed mid-run makes the launcher
+fail fast and leave nothing behind, and a scenario file with a typo is refused. The ROS domain
+comes from the environment (`make test` sets one per run); discovery stays on loopback.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+
+from birotor_tools.scenario import ScenarioError, build_scenario, load_scenario
+
+ROOT = Path(__file__).resolve().parents[4]
+SCENARIOS = sorted((ROOT / 'ros_ws' / 'scenarios').glob('*.yaml'))
+# Wall-clock and machine-dependent entries of summary.json; all the others must repeat.
+NON_DETERMINISTIC = {'wall_time_s', 'real_time_factor', 'unclean_shutdown'}
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env.setdefault('ROS_DOMAIN_ID', '90')
+    env['BIROTOR_ROOT'] = str(ROOT)
+    return env
+
+
+def _launch(scenario: Path, bags: Path, *extra: str, timeout_s: float = 240.0
+            ) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, '-m', 'birotor_tools.launcher', str(scenario), '--bags', str(bags),
+         '--no-report', *extra], env=_env(), capture_output=True, text=True,
+        timeout=timeout_s, cwd=ROOT)
+
+
+def _summary(bags: Path) -> dict:
+    (run_dir,) = [p for p in bags.iterdir() if p.is_dir()]
+    return json.loads((run_dir / 'summary.json').read_text())
+
+
+def _our_processes(marker: str) -> list[str]:
+    out = subprocess.run(['pgrep', '-af', marker], capture_output=True, text=True).stdout
+    return [line for line in out.splitlines() if 'pgrep' not in line]
+
+
+# ---- scenario files (no ROS) --------------------------------------------------------------
+def test_every_shipped_scenario_validates():
+    assert len(SCENARIOS) >= 6
+    for path in SCENARIOS:
+        scenario = load_scenario(path, ROOT)
+        assert scenario.name == path.stem
+
+
+@pytest.mark.parametrize(('change', 'message'), [
+    ({'fualt': {}}, 'fualt: unknown key'),
+    ({'fault': {'motor': 2, 'effectiveness': 0.0, 'onsett_s': 1.0}}, 'fault.onsett_s'),
+    ({'fault': {'motor': 7, 'effectiveness': 0.0, 'onset_time_s': 1.0}}, 'fault.motor'),
+    ({'physics': {'gyroscopic_model': 'wrong'}}, 'physics.gyroscopic_model'),
+    ({'initial': {'position_m': [0.0, 1.0]}}, 'initial.position_m'),
+    ({'duration_s': 'long'}, 'duration_s'),
+    ({'noise': 'loud'}, 'noise'),
+])
+def test_bad_scenarios_name_the_key(change, message):
+    data = yaml.safe_load((ROOT / 'ros_ws/scenarios/demo_inflight_failure.yaml').read_text())
+    data.update(change)
+    with pytest.raises(ScenarioError, match=message.replace('.', r'\.')):
+        build_scenario(data, Path('x.yaml'), ROOT)
+
+
+def test_launcher_refuses_a_typo(tmp_path):
+    text = (ROOT / 'ros_ws/scenarios/demo_inflight_failure.yaml').read_text()
+    bad = tmp_path / 'typo.yaml'
+    bad.write_text(text.replace('onset_time_s:', 'onset_tim_s:'))
+    result = _launch(bad, tmp_path / 'bags', timeout_s=60.0)
+    assert result.returncode == 2
+    assert 'fault.onset_tim_s: unknown key' in result.stderr
+    assert not (tmp_path / 'bags').exists()
+
+
+# ---- the whole graph ----------------------------------------------------------------------
+@pytest.mark.parametrize('scenario', SCENARIOS, ids=[p.stem for p in SCENARIOS])
+def test_shipped_scenario_lands(scenario, tmp_path):
+    result = _launch(scenario, tmp_path)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    summary = _summary(tmp_path)
+    assert summary['landed'] is True
+    assert summary['landed_within_tolerance'] is True
+    assert summary['landing_error_m'] <= load_scenario(scenario, ROOT).landing_tolerance_m
+    assert summary['messages_dropped'] == 0
+    assert summary['messages_recorded'] > 1000
+
+
+def test_same_seed_same_summary(tmp_path):
+    scenario = ROOT / 'ros_ws/scenarios/demo_inflight_failure.yaml'
+    summaries = []
+    for run in ('first', 'second'):
+        result = _launch(scenario, tmp_path / run)
+        assert result.returncode == 0, result.stderr[-2000:]
+        summaries.append({k: v for k, v in _summary(tmp_path / run).items()
+                          if k not in NON_DETERMINISTIC})
+    assert summaries[0] == summaries[1]
+
+
+def test_killed_node_fails_the_run_fast(tmp_path):
+    scenario = ROOT / 'ros_ws/scenarios/paper_case_a.yaml'
+    process = subprocess.Popen(
+        [sys.executable, '-m', 'birotor_tools.launcher', str(scenario), '--bags',
+         str(tmp_path), '--no-report'], env=_env(), stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    marker = str(tmp_path)
+    try:
+        deadline = time.monotonic() + 90.0
+        controller = []
+        while time.monotonic() < deadline:
+            controller = [line for line in _our_processes(marker) if 'controller' in line]
+            running = list(tmp_path.glob('*/logs/controller.log'))
+            if controller and running and 'ready' in running[0].read_text():
+                break
+            time.sleep(0.2)
+        assert controller, 'the controller never started'
+        time.sleep(2.0)  # let it fly a little
+        os.kill(int(controller[0].split()[0]), signal.SIGKILL)
+        killed_at = time.monotonic()
+        _, stderr = process.communicate(timeout=60.0)
+        elapsed = time.monotonic() - killed_at
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode != 0
+    assert 'controller exited early with code -9' in stderr
+    assert elapsed < 20.0
+    assert _our_processes(marker) == []
