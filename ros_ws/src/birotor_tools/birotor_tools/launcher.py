@@ -57,9 +57,11 @@ _EXECUTABLES = {
 }
 # Nodes that subscribe to odometry, plus the recorder: the simulator waits for all of them.
 _ODOMETRY_SUBSCRIBERS = 4
-# Every topic the graph publishes, in the order the recorder should expect them.
+# Every topic the graph publishes that a bag needs. /clock is left out: the player publishes
+# /clock from the log times (as rosbag2's --clock), and a 100 Hz /clock costs the recorder a
+# callback per step.
 GRAPH_TOPICS = (
-    '/clock', '/odometry', '/odometry/ground_truth', '/rotor_speeds/command',
+    '/odometry', '/odometry/ground_truth', '/rotor_speeds/command',
     '/rotor_speeds/applied', '/fault/injected', '/flight_mode', '/trajectory/setpoint',
     '/trajectory/path', '/controller/state', '/touchdown', '/vehicle/transform',
     '/vehicle/markers', '/vehicle/trail', '/rosout',
@@ -167,10 +169,10 @@ UNCLEAN_SHUTDOWN: list[str] = []
 
 
 class Monitor:
-    """The launcher's own node: flight mode, ground truth and touchdown, for progress."""
+    """The launcher's own node: flight mode, vehicle transform and touchdown, for progress."""
 
     def __init__(self) -> None:
-        from nav_msgs.msg import Odometry
+        from geometry_msgs.msg import TransformStamped
         import rclpy
 
         from birotor_msgs.msg import FlightMode, Touchdown
@@ -189,8 +191,9 @@ class Monitor:
         self.touchdown = None
         self.node.create_subscription(FlightMode, topics.FLIGHT_MODE, self._on_mode,
                                       topics.QOS_LATCHED_STREAM)
-        self.node.create_subscription(Odometry, topics.ODOMETRY_GROUND_TRUTH, self._on_odom,
-                                      topics.QOS_STREAM)
+        # The 10 Hz transform is enough for progress and costs far less than odometry.
+        self.node.create_subscription(TransformStamped, topics.VEHICLE_TRANSFORM,
+                                      self._on_transform, topics.QOS_STREAM)
         self.node.create_subscription(Touchdown, topics.TOUCHDOWN, self._on_touchdown,
                                       topics.QOS_LATCHED)
 
@@ -201,9 +204,9 @@ class Monitor:
             if message.mode == 4 and self.disarmed_at_s is None:
                 self.disarmed_at_s = stamp
 
-    def _on_odom(self, message) -> None:
+    def _on_transform(self, message) -> None:
         self.time_s = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
-        p = message.pose.pose.position
+        p = message.transform.translation
         self.position = (p.x, p.y, p.z)
 
     def _on_touchdown(self, message) -> None:

@@ -121,7 +121,8 @@ def test_killed_node_fails_the_run_fast(tmp_path):
         deadline = time.monotonic() + 90.0
         controller = []
         while time.monotonic() < deadline:
-            controller = [line for line in _our_processes(marker) if 'controller' in line]
+            controller = [line for line in _our_processes(marker)
+                          if 'lib/birotor_control/controller' in line]
             running = list(tmp_path.glob('*/logs/controller.log'))
             if controller and running and 'ready' in running[0].read_text():
                 break

@@ -1,0 +1,416 @@
+"""``recorder`` node: records topics to a rosbag2 (Jazzy) MCAP bag, like ``ros2 bag record``.
+
+    ros2 run birotor_tools record [--ros-args -p topics:="['/odometry', '/flight_mode']"
+        -p output:=DIR -p compression:=none|zstd|lz4 -p use_sim_time:=true]
+
+Parameters: ``topics`` (string[], empty = all topics), ``exclude`` (string[]), ``output``
+(bag directory; default ``rosbag2_YYYY_MM_DD-HH_MM_SS``), ``compression`` (MCAP chunk
+compression), ``include_hidden`` (bool), ``queue_depth`` (int, subscription history depth,
+default 1000), ``discovery_period`` (s, default 0.1), ``flush_interval`` (s, default 1.0),
+``chunk_size`` (bytes), ``custom_data`` (string[] of ``key=value``, as rosbag2's
+``--custom-data``), ``use_sim_time`` (log times are then the ROS (sim) time of receipt).
+
+Topics and types are discovered at run time; each topic is subscribed once a publisher exists,
+with ``raw=True`` (the CDR bytes are stored as received) and the QoS rosbag2 would request:
+reliable if every publisher is reliable (else best effort), transient local if every
+publisher is (else volatile), and a deep KEEP_LAST history. SIGINT or SIGTERM stop it
+cleanly: pending messages are drained, the bag is closed, the counts are printed and written
+to ``DIR/recording_stats.json``; exit code 0 (1 on an error, e.g. the output exists).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import importlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+from birotor_tools import bag_format
+from birotor_tools.bag_reader import BagError
+from birotor_tools.bag_writer import BagWriter, default_bag_name
+
+NODE_NAME = 'recorder'
+
+
+def import_message_class(type_name: str):
+    """The Python class of 'pkg/msg/Type' (None if the package is not installed)."""
+    try:
+        package, namespace, name = bag_format.split_type_name(type_name)
+        module = importlib.import_module(f'{package}.{namespace}')
+        return getattr(module, name)
+    except (ImportError, AttributeError, ValueError):
+        return None
+
+
+def qos_profile_to_dict(qos) -> dict:
+    """An rclpy QoSProfile (from endpoint info) as a rosbag2 QoS YAML dict."""
+    return bag_format.qos_dict(
+        history=qos.history, depth=qos.depth, reliability=qos.reliability,
+        durability=qos.durability, deadline_ns=qos.deadline.nanoseconds,
+        lifespan_ns=qos.lifespan.nanoseconds, liveliness=qos.liveliness,
+        liveliness_lease_duration_ns=qos.liveliness_lease_duration.nanoseconds,
+        avoid_ros_namespace_conventions=qos.avoid_ros_namespace_conventions)
+
+
+def is_hidden_topic(name: str) -> bool:
+    return any(part.startswith('_') for part in name.split('/') if part)
+
+
+def _make_recorder_class():
+    from rcl_interfaces.msg import ParameterDescriptor
+    from rclpy.clock import Clock, ClockType
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    class Recorder(Node):
+        """Records to one bag; :meth:`close` finishes it and returns the stats."""
+
+        def __init__(self, **kwargs):
+            super().__init__(NODE_NAME, **kwargs)
+            dynamic = ParameterDescriptor(dynamic_typing=True)
+            self.declare_parameter('topics', None, dynamic)
+            self.declare_parameter('exclude', None, dynamic)
+            self.declare_parameter('output', '')
+            self.declare_parameter('compression', 'none')
+            self.declare_parameter('include_hidden', False)
+            self.declare_parameter('queue_depth', 1000)
+            self.declare_parameter('discovery_period', 0.1)
+            self.declare_parameter('flush_interval', 1.0)
+            self.declare_parameter('chunk_size', 768 * 1024)
+            self.declare_parameter('custom_data', None, dynamic)
+
+            def names(param):
+                raw = self.get_parameter(param).value or []
+                if isinstance(raw, str):
+                    raw = [raw]
+                return [n if n.startswith('/') else '/' + n for n in raw if n]
+
+            self.requested = names('topics')
+            self.excluded = set(names('exclude'))
+            self.include_hidden = bool(self.get_parameter('include_hidden').value)
+            self.queue_depth = max(1, int(self.get_parameter('queue_depth').value))
+            output = self.get_parameter('output').value or default_bag_name()
+            custom = self.get_parameter('custom_data').value or []
+            if isinstance(custom, str):
+                custom = [custom]
+            custom_data = {}
+            for item in custom:
+                key, sep, value = str(item).partition('=')
+                if not sep or not key:
+                    raise ValueError(f'custom_data entries are key=value, not {item!r}')
+                custom_data[key] = value
+            self.writer = BagWriter(
+                output, compression=str(self.get_parameter('compression').value),
+                chunk_size=int(self.get_parameter('chunk_size').value),
+                flush_interval_s=float(self.get_parameter('flush_interval').value),
+                custom_data=custom_data)
+            self._early_warned = False
+            self.bag_dir = self.writer.bag_dir
+            self._subs = {}
+            self._warned: set[str] = set()
+            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            period = max(0.01, float(self.get_parameter('discovery_period').value))
+            self._discovery_timer = self.create_timer(period, self.discover, clock=steady)
+            self._flush_timer = self.create_timer(
+                max(0.05, self.writer.flush_interval_s / 2), self.writer.maybe_flush,
+                clock=steady)
+            self.closed = False
+            what = ', '.join(self.requested) if self.requested else 'all topics'
+            self.get_logger().info(f'recording {what} to {self.bag_dir}')
+            self.discover()
+
+        # ----------------------------------------------------------------- discovery
+        def _wanted(self, name: str) -> bool:
+            if name in self.excluded:
+                return False
+            if self.requested:
+                return name in self.requested
+            return self.include_hidden or not is_hidden_topic(name)
+
+        def discover(self) -> None:
+            if self.closed:
+                return
+            for name, types in self.get_topic_names_and_types():
+                if name in self._subs or not self._wanted(name) or not types:
+                    continue
+                self._subscribe(name, types[0])
+
+        def _subscribe(self, name: str, type_name: str) -> None:
+            publishers = self.get_publishers_info_by_topic(name)
+            if not publishers:
+                return  # only subscribers so far: wait for a publisher to learn its QoS
+            cls = import_message_class(type_name)
+            if cls is None:
+                if name not in self._warned:
+                    self._warned.add(name)
+                    self.get_logger().warning(
+                        f'{name}: type {type_name} is not installed here; not recorded')
+                return
+            profiles = [p.qos_profile for p in publishers]
+            reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles)
+            latched = all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in profiles)
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST, depth=self.queue_depth,
+                reliability=(ReliabilityPolicy.RELIABLE if reliable
+                             else ReliabilityPolicy.BEST_EFFORT),
+                durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                            else DurabilityPolicy.VOLATILE))
+            type_hash = str(publishers[0].topic_type_hash)
+            if type_hash == 'INVALID':
+                type_hash = ''
+            rec = self.writer.add_topic(name, type_name,
+                                        [qos_profile_to_dict(p) for p in profiles], type_hash)
+            if len(publishers) == 1:
+                rec.sequence_gaps = 0  # one publisher: its sequence numbers reveal losses
+            self._subs[name] = self.create_subscription(
+                cls, name, self._make_callback(name), qos, raw=True)
+            self.get_logger().info(
+                f'subscribed to {name} [{type_name}] '
+                f'({"reliable" if reliable else "best effort"}'
+                f'{", transient local" if latched else ""})')
+
+        def _make_callback(self, topic: str):
+            writer = self.writer
+            rec = writer.topics[topic]
+            clock = self.get_clock()
+            logger = self.get_logger()
+            last_seq = [None]
+
+            def callback(data, info):  # two arguments: rclpy passes the message info
+                if self.closed:
+                    return
+                now = clock.now().nanoseconds
+                if now == 0 and not self._early_warned:
+                    self._early_warned = True
+                    logger.warning(f'{topic}: message received before the first /clock '
+                                   '(use_sim_time): its log time is 0')
+                seq = info.get('publication_sequence_number')
+                if rec.sequence_gaps is not None and seq is not None:
+                    if last_seq[0] is not None and seq != last_seq[0] + 1:
+                        if self.count_publishers(topic) > 1:
+                            # a second publisher: sequences interleave, gaps tell nothing
+                            rec.sequence_gaps = None
+                        elif seq > last_seq[0] + 1:
+                            rec.sequence_gaps += seq - last_seq[0] - 1
+                    last_seq[0] = seq
+                try:
+                    writer.write(topic, data, now, info.get('source_timestamp'), seq)
+                except Exception as exc:  # counted as received, not written
+                    writer.note_received(topic)
+                    logger.error(f'{topic}: message not written: {exc}',
+                                 throttle_duration_sec=1.0)
+
+            return callback
+
+        # --------------------------------------------------------------------- close
+        def close(self) -> dict:
+            if self.closed:
+                return self.writer.stats()
+            self.closed = True
+            stats = self.writer.close()
+            return stats
+
+    return Recorder
+
+
+_RECORDER_CLASS = None
+
+
+def recorder_class():
+    """The rclpy Node class (built lazily so that importing this module needs no rclpy)."""
+    global _RECORDER_CLASS
+    if _RECORDER_CLASS is None:
+        _RECORDER_CLASS = _make_recorder_class()
+    return _RECORDER_CLASS
+
+
+def format_stats(stats: dict) -> str:
+    lines = [f'recorder: bag {stats["bag"]}',
+             f'{"topic":<40} {"type":<40} {"received":>9} {"written":>9}']
+    for name, t in sorted(stats['topics'].items()):
+        lines.append(f'{name:<40} {t["type"]:<40} {t["received"]:>9} {t["written"]:>9}')
+    lines.append(f'{"total":<40} {"":<40} {stats["received_total"]:>9} '
+                 f'{stats["written_total"]:>9}')
+    if stats.get('sequence_gaps_total'):
+        lines.append(f'recorder: WARNING: {stats["sequence_gaps_total"]} messages were lost '
+                     'before reaching the recorder (gaps in publisher sequence numbers)')
+    return '\n'.join(lines)
+
+
+def spin_until_stopped(node, executor, stop: threading.Event, drain_idle_s: float = 0.2,
+                       drain_max_s: float = 3.0) -> None:
+    """Spin until ``stop`` is set, then take what is still queued (until idle)."""
+    while not stop.is_set():
+        executor.spin_once(timeout_sec=0.05)
+    deadline = time.monotonic() + drain_max_s
+    last = node.writer.message_count
+    idle_since = time.monotonic()
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.02)
+        if node.writer.message_count != last:
+            last = node.writer.message_count
+            idle_since = time.monotonic()
+        elif time.monotonic() - idle_since >= drain_idle_s:
+            break
+
+
+def main(args=None) -> int:
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    argv = sys.argv if args is None else args
+    stop = threading.Event()
+
+    def on_signal(signum, _frame):
+        if stop.is_set():  # second signal: stop now
+            raise KeyboardInterrupt
+        stop.set()
+
+    # Our own SIGINT/SIGTERM handlers: stop spinning, drain, close the bag, exit 0.
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    node = None
+    code = 0
+    try:
+        node = recorder_class()()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        spin_until_stopped(node, executor, stop)
+    except BagError as exc:
+        print(f'record: error: {exc}', file=sys.stderr)
+        code = 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as exc:
+        print(f'record: error: {exc}', file=sys.stderr)
+        code = 2
+    finally:
+        # closing takes milliseconds: a further Ctrl-C must not cut the summary in half
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if node is not None:
+            try:
+                stats = node.close()
+                print(format_stats(stats), flush=True)
+            except Exception as exc:  # a broken disk must not hide behind a traceback
+                print(f'record: error while closing the bag: {exc}', file=sys.stderr)
+                code = 1
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+# ------------------------------------------------------------------------------------------
+# Python API for the scenario launcher: the recorder as a subprocess
+# ------------------------------------------------------------------------------------------
+
+@dataclass
+class RecordingResult:
+    returncode: int
+    bag_dir: str
+    stats: dict | None
+    stdout: str
+    stderr: str
+
+
+class RecorderProcess:
+    """Runs ``record`` in a subprocess; :meth:`stop` sends SIGINT and returns the result.
+
+    ``env`` defaults to the current environment (ROS_DOMAIN_ID etc. are inherited); the
+    recorder is started as ``python -m birotor_tools.record_node`` so it works without
+    ``ros2 run``. Its output goes to temporary files (no pipe can fill up and block it).
+    """
+
+    def __init__(self, output: str, topics: list[str] | None = None, *,
+                 compression: str = 'none', use_sim_time: bool = False,
+                 extra_params: dict | None = None, env: dict | None = None,
+                 python: str | None = None):
+        self.bag_dir = os.path.abspath(output)
+        params = {'output': self.bag_dir, 'compression': compression,
+                  'use_sim_time': use_sim_time}
+        if topics:
+            params['topics'] = list(topics)
+        params.update(extra_params or {})
+        cmd = [python or sys.executable, '-m', 'birotor_tools.record_node', '--ros-args']
+        for key, value in params.items():
+            cmd += ['-p', f'{key}:={_param_text(value)}']
+        self.cmd = cmd
+        self._out = tempfile.TemporaryFile(mode='w+', encoding='utf-8')
+        self._err = tempfile.TemporaryFile(mode='w+', encoding='utf-8')
+        self.proc = subprocess.Popen(cmd, env=env, stdout=self._out, stderr=self._err,
+                                     stdin=subprocess.DEVNULL, text=True)
+
+    def _log(self) -> str:
+        self._err.flush()
+        self._err.seek(0)
+        return self._err.read()
+
+    def wait_started(self, timeout: float = 15.0) -> bool:
+        """True once the bag file exists (the recorder runs); False if it died or timed out."""
+        mcap = os.path.join(self.bag_dir, os.path.basename(self.bag_dir) + '_0.mcap')
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                return False
+            if os.path.exists(mcap):
+                return True
+            time.sleep(0.02)
+        return False
+
+    def wait_subscribed(self, topics: list[str], timeout: float = 15.0) -> bool:
+        """True once the recorder has subscribed to every one of ``topics`` (from its log)."""
+        wanted = {t if t.startswith('/') else '/' + t for t in topics}
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                return False
+            log = self._log()
+            if all(f'subscribed to {t} [' in log for t in wanted):
+                return True
+            time.sleep(0.02)
+        return False
+
+    def stop(self, timeout: float = 20.0, sig: int = signal.SIGINT) -> RecordingResult:
+        """Stop the recorder with ``sig`` (SIGINT or SIGTERM) and collect its result."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+        try:
+            self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        self._out.seek(0)
+        out = self._out.read()
+        err = self._log()
+        self._out.close()
+        self._err.close()
+        stats = None
+        stats_path = os.path.join(self.bag_dir, bag_format.STATS_FILE)
+        if os.path.exists(stats_path):
+            with open(stats_path, encoding='utf-8') as f:
+                stats = json.load(f)
+        return RecordingResult(self.proc.returncode, self.bag_dir, stats, out, err)
+
+    def kill(self) -> RecordingResult:
+        """SIGKILL (crash simulation); the bag is left as the crash leaves it."""
+        return self.stop(timeout=10.0, sig=signal.SIGKILL)
+
+
+def _param_text(value) -> str:
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, (list, tuple)):
+        return '[' + ','.join(f"'{v}'" for v in value) + ']'
+    return str(value)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
