@@ -1,0 +1,95 @@
+"""The law selection and the no-valid-state fallback of FlightControlSupervisor (no ROS)."""
+
+import numpy as np
+import pytest
+
+from birotor_control.frames import paper_reference_from_rep103, paper_state_from_rep103
+from birotor_control.mode_manager import FlightModeId
+from birotor_control.params import BirotorGains, ModelParams, NominalGains
+from birotor_control.supervisor import FlightControlSupervisor, InputStatus, LawId, ModeInput
+
+MODEL = ModelParams()
+HOVER_STATE = paper_state_from_rep103([0.0, 0.0, 1.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0],
+                                      [0.0, 0.0, 0.0])
+HOVER_REFERENCE = paper_reference_from_rep103([0.0, 0.0, 1.0], [0.0] * 3, [0.0] * 3, [0.0] * 3)
+NOMINAL = ModeInput(FlightModeId.NOMINAL)
+EMERGENCY_2 = ModeInput(FlightModeId.EMERGENCY_LANDING, 2, (False, True, False, True))
+
+
+def make(**kwargs) -> FlightControlSupervisor:
+    return FlightControlSupervisor(MODEL, BirotorGains(), NominalGains(), **kwargs)
+
+
+def test_nominal_hover_commands_the_hover_speed_on_all_rotors():
+    result = make().step(0.0, HOVER_STATE, HOVER_REFERENCE, 0.0, NOMINAL)
+    hover = np.sqrt(MODEL.mass_kg * MODEL.gravity_mps2 / (4 * MODEL.thrust_coefficient))
+    assert result.law == LawId.NOMINAL
+    np.testing.assert_allclose(result.rotor_speeds_rad_s, hover, rtol=1e-3)
+
+
+def test_emergency_mode_runs_the_birotor_law_with_the_pair_off():
+    supervisor = make()
+    result = supervisor.step(0.0, HOVER_STATE, HOVER_REFERENCE, 0.0, EMERGENCY_2)
+    assert result.law == LawId.BIROTOR_PAPER
+    assert result.controlled_axis == 1  # pitch
+    assert result.rotor_speeds_rad_s[1] == 0.0 and result.rotor_speeds_rad_s[3] == 0.0
+    assert result.rotor_speeds_rad_s[0] > 400.0 and result.rotor_speeds_rad_s[2] > 400.0
+
+
+def test_motors_off_are_forced_to_zero_even_in_nominal():
+    mode = ModeInput(FlightModeId.FAILURE_DETECTED, 3, (False, False, True, False))
+    result = make().step(0.0, HOVER_STATE, HOVER_REFERENCE, 0.0, mode)
+    assert result.rotor_speeds_rad_s[2] == 0.0
+    assert result.controlled_axis == 2  # roll, motors 1 and 3
+
+
+def test_disarmed_is_all_zero():
+    result = make().step(0.0, HOVER_STATE, HOVER_REFERENCE, 0.0,
+                         ModeInput(FlightModeId.DISARMED, 2, (True,) * 4))
+    assert result.law == LawId.NONE
+    assert not np.any(result.rotor_speeds_rad_s)
+
+
+def test_a_new_law_starts_at_each_switch():
+    created = []
+
+    class Spy:
+        def __init__(self, model, gains, failed_motor):
+            created.append(failed_motor)
+            from birotor_control.birotor_law import BirotorController
+            self._law = BirotorController(model, gains, failed_motor)
+
+        def update(self, state, reference):
+            return self._law.update(state, reference)
+
+    supervisor = make(birotor_law_factory=Spy)
+    supervisor.step(0.0, HOVER_STATE, HOVER_REFERENCE, 0.0, EMERGENCY_2)
+    supervisor.step(0.01, HOVER_STATE, HOVER_REFERENCE, 0.0, EMERGENCY_2)
+    supervisor.step(0.02, HOVER_STATE, HOVER_REFERENCE, 0.0, NOMINAL)
+    supervisor.step(0.03, HOVER_STATE, HOVER_REFERENCE, 0.0, EMERGENCY_2)
+    assert created == [2, 2]
+
+
+def test_without_state_it_holds_then_descends_blind():
+    supervisor = make(hold_last_command_s=0.05, blind_descent_thrust_fraction=0.9)
+    first = supervisor.step(0.0, HOVER_STATE, HOVER_REFERENCE, 0.0, EMERGENCY_2)
+    held = supervisor.step(0.04, None, None, 0.0, EMERGENCY_2, InputStatus.ODOMETRY_STALE)
+    assert held.holding and held.input_status == InputStatus.ODOMETRY_STALE
+    np.testing.assert_array_equal(held.rotor_speeds_rad_s, first.rotor_speeds_rad_s)
+    blind = supervisor.step(0.06, None, None, 0.0, EMERGENCY_2, InputStatus.ODOMETRY_STALE)
+    thrust = MODEL.thrust_coefficient * np.sum(blind.rotor_speeds_rad_s ** 2)
+    assert thrust == pytest.approx(0.9 * MODEL.mass_kg * MODEL.gravity_mps2)
+    assert blind.rotor_speeds_rad_s[1] == 0.0 and blind.rotor_speeds_rad_s[3] == 0.0
+    assert blind.rotor_speeds_rad_s[0] == blind.rotor_speeds_rad_s[2]  # no attitude torque
+
+
+def test_never_a_valid_state_commands_nothing():
+    result = make().step(0.0, None, None, 0.0, NOMINAL, InputStatus.ODOMETRY_INVALID)
+    assert not np.any(result.rotor_speeds_rad_s)
+
+
+@pytest.mark.parametrize('kwargs', [{'hold_last_command_s': -1.0},
+                                    {'blind_descent_thrust_fraction': 2.0}])
+def test_bad_configuration_is_refused(kwargs):
+    with pytest.raises(ValueError):
+        make(**kwargs)
