@@ -140,3 +140,14 @@ def test_killed_node_fails_the_run_fast(tmp_path):
     assert 'controller exited early with code -9' in stderr
     assert elapsed < 20.0
     assert _our_processes(marker) == []
+
+
+def test_paper_law_diverges_on_the_consistent_model_through_the_graph(tmp_path):
+    """Issue 8's finding, kept visible: the paper's law crashes on the consistent model."""
+    scenario = ROOT / 'ros_ws/scenarios/studies/study_paper_law_on_consistent_model.yaml'
+    result = _launch(scenario, tmp_path)
+    assert result.returncode == 1, result.stdout[-2000:] + result.stderr[-2000:]
+    summary = _summary(tmp_path)
+    assert summary['landed_within_tolerance'] is False
+    assert summary['max_tilt_deg'] > 60.0
+    assert summary['touchdown_speed_mps'] > 1.0
