@@ -45,6 +45,8 @@ scenarios: setup
 
 bench: setup
 	@$(ENV) && cd $(ROOT) && python birotor_sim/benchmark/bench_core.py && \
+	  python birotor_sim/benchmark/bench_node.py && \
+	  python birotor_control/benchmark/cases_table.py && \
 	  python ros_ws/tools/bench_graph.py
 
 clean:

@@ -308,10 +308,13 @@ class SimulatorNode(Node):
             twist_variances=[noise.velocity_variance_m2_s2] * 3
             + [noise.angular_velocity_variance_rad2_s2] * 3))
         self._clock_pub.publish(ClockMessage(clock=stamp))
-        self._truth_pub.publish(odometry_message(
-            self._time_ns, truth.position_m, truth.velocity_mps, truth.orientation_wxyz,
-            truth.angular_velocity_rad_s))
-        self._applied_pub.publish(rotor_speed_message(truth.rotor_speeds_rad_s))
+        # Messages nobody listens to are not built (it is the hot path of a lock-step run).
+        if self._truth_pub.get_subscription_count():
+            self._truth_pub.publish(odometry_message(
+                self._time_ns, truth.position_m, truth.velocity_mps, truth.orientation_wxyz,
+                truth.angular_velocity_rad_s))
+        if self._applied_pub.get_subscription_count():
+            self._applied_pub.publish(rotor_speed_message(truth.rotor_speeds_rad_s))
         if self._step % self._visualization_every == 0:
             self._publish_visualization(truth, stamp)
 
