@@ -246,30 +246,15 @@ def angle_acceleration_affine(axis: ControlledAxis, inertia: tuple[float, float,
     return float(Q_inv[k, k] / inertia_v[k]), float(Q_inv[k] @ rhs)
 
 
-class BirotorController:
-    """
-    The birotor emergency-landing law (paper Sec. III), one instance per failure.
+class BirotorPair:
+    """What every emergency law knows of its failure: the failed motor, the pair switched
+    off with it and the angle left to control (shared by the paper's law and the
+    momentum-aware one)."""
 
-    failed_motor: 1..4. 2 or 4 -> 2 and 4 off, pitch controlled; 1 or 3 -> 1 and 3 off, roll
-    controlled. update() is called every gains.control_period_s with the measured state and
-    the reference (paper frames). It can start from any state in the configuration space
-    (tilted, with body rates, not spinning): the filter starts at the first desired angle and
-    the integrators at zero.
-    """
-
-    def __init__(self, model: ModelParams, gains: BirotorGains, failed_motor: int) -> None:
-        self._model = model
-        self._gains = gains
+    def __init__(self, failed_motor: int) -> None:
         self._axis = axis_for_failed_motor(failed_motor)
         self._failed_motor = failed_motor
         self._motors_off = motors_off_for_axis(self._axis)
-        self._pair = PITCH_PAIR if self._axis is ControlledAxis.PITCH else ROLL_PAIR
-        # tau_psi = c u / rho (5) for the 1-3 pair; the 2-4 pair spins the other way.
-        self._yaw_sign = 1.0 if self._axis is ControlledAxis.PITCH else -1.0
-        self._filter = SecondOrderFilter(gains.filter_cutoff_rad_s, gains.filter_damping,
-                                         gains.control_period_s)
-        self._int_ez = 0.0
-        self._int_eangle = 0.0
 
     @property
     def controlled_axis(self) -> ControlledAxis:
@@ -285,6 +270,30 @@ class BirotorController:
     def failed_motor(self) -> int:
         """The failed motor (1-based)."""
         return self._failed_motor
+
+
+class BirotorController(BirotorPair):
+    """
+    The birotor emergency-landing law (paper Sec. III), one instance per failure.
+
+    failed_motor: 1..4. 2 or 4 -> 2 and 4 off, pitch controlled; 1 or 3 -> 1 and 3 off, roll
+    controlled. update() is called every gains.control_period_s with the measured state and
+    the reference (paper frames). It can start from any state in the configuration space
+    (tilted, with body rates, not spinning): the filter starts at the first desired angle and
+    the integrators at zero.
+    """
+
+    def __init__(self, model: ModelParams, gains: BirotorGains, failed_motor: int) -> None:
+        super().__init__(failed_motor)
+        self._model = model
+        self._gains = gains
+        self._pair = PITCH_PAIR if self._axis is ControlledAxis.PITCH else ROLL_PAIR
+        # tau_psi = c u / rho (5) for the 1-3 pair; the 2-4 pair spins the other way.
+        self._yaw_sign = 1.0 if self._axis is ControlledAxis.PITCH else -1.0
+        self._filter = SecondOrderFilter(gains.filter_cutoff_rad_s, gains.filter_damping,
+                                         gains.control_period_s)
+        self._int_ez = 0.0
+        self._int_eangle = 0.0
 
     def reset(self) -> None:
         """Zero the integrators and re-arm the desired-angle filter."""

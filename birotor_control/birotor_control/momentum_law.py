@@ -81,9 +81,8 @@ from birotor_control.birotor_law import (
     MIN_COS_CONFIGURATION,
     BirotorController,
     BirotorOutput,
+    BirotorPair,
     ControlledAxis,
-    axis_for_failed_motor,
-    motors_off_for_axis,
 )
 from birotor_control.frames import PaperReference, PaperState
 from birotor_control.params import BirotorGains, ModelParams
@@ -292,7 +291,7 @@ def design_attitude_lqr(model: ModelParams, weights: LqrWeights, axis: Controlle
     return AttitudeDesign(eq, A, B, Ad, Bd, K, P)
 
 
-class MomentumAwareController:
+class MomentumAwareController(BirotorPair):
     """
     Reduced-attitude LQR emergency law (module docstring); the interface of BirotorController.
 
@@ -311,30 +310,13 @@ class MomentumAwareController:
         self._model = model
         self._gains = gains
         self._weights = LqrWeights() if lqr is None else lqr
-        self._axis = axis_for_failed_motor(failed_motor)
-        self._failed_motor = failed_motor
-        self._motors_off = motors_off_for_axis(self._axis)
+        super().__init__(failed_motor)
         self._pair = PITCH_PAIR if self._axis is ControlledAxis.PITCH else ROLL_PAIR
         period = gains.control_period_s
         self._design = design_attitude_lqr(model, self._weights, self._axis, period)
         Q, R = lqr_cost(self._weights)
         self._Q, self._R = Q, R
         self._K = self._design.K[0]
-
-    @property
-    def controlled_axis(self) -> ControlledAxis:
-        """PITCH or ROLL."""
-        return self._axis
-
-    @property
-    def motors_off(self) -> tuple[int, int]:
-        """The switched-off motors (1-based)."""
-        return self._motors_off
-
-    @property
-    def failed_motor(self) -> int:
-        """The failed motor (1-based)."""
-        return self._failed_motor
 
     @property
     def design(self) -> AttitudeDesign:
