@@ -33,7 +33,11 @@ fi
 
 if [ -f "$_birotor_ws/install/local_setup.sh" ]; then
   # local_setup.sh is POSIX; it adds this workspace's packages (paths, PYTHONPATH, libraries).
+  # It reads unset variables, so `set -u` (make's shell, strict scripts) is lifted around it.
+  case $- in *u*) _birotor_nounset=1; set +u ;; *) _birotor_nounset=0 ;; esac
   COLCON_CURRENT_PREFIX="$_birotor_ws/install" . "$_birotor_ws/install/local_setup.sh"
+  [ "$_birotor_nounset" = 1 ] && set -u
+  unset _birotor_nounset
 else
   echo "birotor: $_birotor_ws/install is missing: run 'make setup' first" >&2
 fi
