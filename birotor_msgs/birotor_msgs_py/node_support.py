@@ -17,6 +17,7 @@ from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
@@ -139,12 +140,23 @@ def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) 
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        # SIGINT/SIGTERM shut the context down while a callback was publishing: the callback
+        # was cut off by the shutdown, which is not an error. Anything else is raised.
+        if node is None or node.context.ok():
+            raise
     except ParameterError as error:
         print(f'[FATAL] invalid configuration: {error}', file=sys.stderr, flush=True)
         code = 2
     except FatalNodeError as error:
         print(f'[FATAL] {error}', file=sys.stderr, flush=True)
         code = 3
+    except Exception:
+        # rclpy shuts the context down from its signal handler: a callback running at that
+        # moment fails on the invalid context (RCLError "publisher's context is invalid").
+        # That is the requested Ctrl-C / SIGTERM, not a crash; anything else is re-raised.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()
