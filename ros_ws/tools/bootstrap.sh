@@ -26,9 +26,11 @@ fi
 if [ "$real_jazzy" = 1 ]; then
   reqs=("$ROOT/requirements-py.txt")
   venv_flags=(--system-site-packages)
+  constraints=(-c "$WS/tools/constraints-apt-jazzy.txt")
 else
   reqs=("$ROOT/requirements.txt" "$ROOT/requirements-py.txt")
   venv_flags=()
+  constraints=()
 fi
 want="$(cat "${reqs[@]}" | sha256sum | cut -d' ' -f1)-$real_jazzy"
 stamp="$VENV/.birotor-requirements"
@@ -38,7 +40,8 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 if [ "$(cat "$stamp" 2>/dev/null || true)" != "$want" ]; then
   log "installing Python packages (${reqs[*]##*/})"
-  "$VENV/bin/python" -m pip install -q --disable-pip-version-check "${reqs[@]/#/-r}"
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check "${constraints[@]}" \
+    "${reqs[@]/#/-r}"
   if [ "$real_jazzy" = 0 ]; then
     "$VENV/bin/python" "$WS/tools/fix_wheel_cmake.py" "$VENV"
   fi
