@@ -61,6 +61,7 @@ from birotor_msgs_py.node_support import (
     declare_parameters,
     section,
     spin_node,
+    uses_sim_time,
 )
 from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
 from birotor_msgs_py.vehicle import vehicle_parameter_table
@@ -189,7 +190,8 @@ class ControllerNode(Node):
                                  topics.QOS_LATCHED_STREAM)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.01, self._on_sync_watchdog, clock=steady)
-        self.create_timer(values['control_period_s'], self._on_stale_watchdog)
+        if uses_sim_time(self):
+            self.create_timer(values['control_period_s'], self._on_stale_watchdog)
         self.get_logger().info(
             f"controller ready: emergency law '{values['emergency_law']}', input sync "
             f"'{values['input_sync']}'")

@@ -41,6 +41,7 @@ from birotor_msgs_py.node_support import (
     ParameterSpec,
     declare_parameters,
     spin_node,
+    uses_sim_time,
 )
 from birotor_msgs_py.stamps import from_nanoseconds, from_seconds, to_nanoseconds
 
@@ -95,6 +96,12 @@ PARAMETERS = (
 def config_from_parameters(values: dict) -> ModeManagerConfig:
     """ModeManagerConfig from the declared parameters (ParameterError on a bad value)."""
     motors = values['faults.motors']
+    lists = ('faults.motors', 'faults.effectiveness', 'faults.onset_time_s')
+    if motors != [0] and len({len(values[name]) for name in lists}) != 1:
+        raise ParameterError(
+            'parameters ' + ', '.join(f"'{name}'" for name in lists) + ' must have the same '
+            'length (one entry per fault), got ' + ', '.join(str(len(values[name]))
+                                                             for name in lists))
     try:
         if motors == [0]:
             faults = ()
@@ -142,7 +149,8 @@ class ModeManagerNode(Node):
         self.create_subscription(Touchdown, topics.TOUCHDOWN, self._on_touchdown,
                                  topics.QOS_LATCHED)
         self.create_service(InjectFault, topics.INJECT_FAULT_SERVICE, self._on_inject)
-        self.create_timer(self._config.control_period_s, self._on_timer)
+        if uses_sim_time(self):
+            self.create_timer(self._config.control_period_s, self._on_timer)
         faults = ', '.join(f'motor {f.motor} eff {f.effectiveness:g} at {f.onset_time_s:g} s'
                            for f in self._config.scheduled_faults) or 'none'
         self.get_logger().info(
@@ -210,14 +218,20 @@ class ModeManagerNode(Node):
 
     def _on_inject(self, request: InjectFault.Request,
                    response: InjectFault.Response) -> InjectFault.Response:
-        now_s = self.get_clock().now().nanoseconds * 1e-9
+        # "Now" in the graph's time: the step the last heartbeat was stamped for (the wall
+        # clock would be wrong without use_sim_time).
+        now_s = (self._last_stamp_ns or 0) * 1e-9
         accepted, text = self._core.inject(int(request.motor), float(request.effectiveness),
                                            now_s, float(request.delay))
         response.accepted = bool(accepted)
         response.message = text
-        log = self.get_logger().info if accepted else self.get_logger().warning
-        log(f'inject_fault(motor {request.motor}, effectiveness {request.effectiveness:g}, '
-            f'delay {request.delay:g} s): {text}')
+        line = (f'inject_fault(motor {request.motor}, effectiveness {request.effectiveness:g}, '
+                f'delay {request.delay:g} s): {text}')
+        # One call site per severity: rclpy refuses a call site whose severity changes.
+        if accepted:
+            self.get_logger().info(line)
+        else:
+            self.get_logger().warning(line)
         return response
 
 

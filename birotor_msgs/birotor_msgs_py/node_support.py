@@ -203,3 +203,17 @@ def section(values: dict[str, Any], prefix: str) -> dict[str, Any]:
     start = prefix + '.'
     return {key[len(start):]: tuple(value) if isinstance(value, list) else value
             for key, value in values.items() if key.startswith(start)}
+
+
+def uses_sim_time(node: Node) -> bool:
+    """True when the node runs on the simulator's /clock; else one warning why it should.
+
+    The graph's stamps are sim time. A flight-software node on the wall clock would compare
+    wall time with sim-time stamps in its watchdogs, so those watchdogs are left off then.
+    """
+    if node.get_parameter('use_sim_time').value:
+        return True
+    node.get_logger().warning(
+        "use_sim_time is false but the graph is stamped with the simulator's /clock: run "
+        'with --ros-args -p use_sim_time:=true (the sim-time watchdogs are off until then)')
+    return False

@@ -94,6 +94,7 @@ class NodeProcess:
         self._stdout_path = self._directory / 'stdout.txt'
         self._stderr_path = self._directory / 'stderr.txt'
         self._process: subprocess.Popen | None = None
+        self._final_output: tuple[str, str] | None = None  # kept once the files are gone
 
     # ---- life cycle -----------------------------------------------------------------------
     def start(self) -> NodeProcess:
@@ -113,7 +114,9 @@ class NodeProcess:
             except subprocess.TimeoutExpired:
                 self._process.kill()
                 self._process.wait()
-        shutil.rmtree(self._directory, ignore_errors=True)
+        if self._final_output is None:
+            self._final_output = (self.stdout(), self.stderr())
+            shutil.rmtree(self._directory, ignore_errors=True)
 
     @property
     def returncode(self) -> int | None:
@@ -141,15 +144,31 @@ class NodeProcess:
 
     # ---- output ---------------------------------------------------------------------------
     def stdout(self) -> str:
+        if self._final_output is not None:
+            return self._final_output[0]
         return self._stdout_path.read_text(errors='replace')
 
     def stderr(self) -> str:
+        if self._final_output is not None:
+            return self._final_output[1]
         return self._stderr_path.read_text(errors='replace')
 
     def output_tail(self, lines: int = 30) -> str:
         text = (self.stdout() + self.stderr()).splitlines()
         return f'--- output of {self.name} (last {lines} lines) ---\n' + '\n'.join(
             text[-lines:])
+
+    def wait_for_output(self, text: str, timeout_s: float = 20.0) -> None:
+        """Poll stdout and stderr until text shows; AssertionError on timeout or exit."""
+        deadline = time.monotonic() + timeout_s
+        while text not in self.stdout() + self.stderr():
+            if not self.running():
+                raise AssertionError(f'waiting for {text!r}: {self.name} ended with exit code '
+                                     f'{self.returncode}\n{self.output_tail()}')
+            if time.monotonic() > deadline:
+                raise AssertionError(f'timed out after {timeout_s} s waiting for {text!r} '
+                                     f'from {self.name}\n{self.output_tail()}')
+            time.sleep(0.01)
 
     def assert_exit(self, expected: int, code: int | None = None) -> None:
         """The process ended with `expected` and wrote no Python traceback."""
@@ -167,10 +186,20 @@ class Inbox(list):
 
 
 class RosTestNode:
-    """The test's Context, node and executor; a context manager that tears down in reverse."""
+    """The test's Context, node and executor; a context manager that tears down in reverse.
 
-    def __init__(self, name: str = 'birotor_test', parameter_overrides: Iterable = ()) -> None:
+    after: node processes to wait for first, until each has logged `ready_text` (the nodes
+    log '<name> ready: ...' once their endpoints exist). Joining after them matters: a
+    participant that joins a running one is matched in about 0.1 s here, while one that
+    starts after the test's participant was often matched only at Fast DDS's next periodic
+    announcement, about 3 s later (measured on this machine, UDP and shared memory alike).
+    """
+
+    def __init__(self, name: str = 'birotor_test', parameter_overrides: Iterable = (),
+                 after: Sequence[NodeProcess] = (), ready_text: str = 'ready:') -> None:
         ensure_test_environment()
+        for process in after:
+            process.wait_for_output(ready_text)
         self.context = Context()
         rclpy.init(context=self.context)
         self.node = Node(name, context=self.context,

@@ -202,10 +202,14 @@ class PlannerNode(Node):
         report = self._schedule.plan_landing(state.time_s, state.position_m, state.velocity_mps,
                                              duration_s=self._landing_duration)
         fallback = f' (fallback: {report.fallback})' if report.fallback else ''
-        log = self.get_logger().warning if report.fallback else self.get_logger().info
-        log(f'landing planned at t = {state.time_s:.3f} s from {np.round(state.position_m, 3)}'
-            f' m, {np.round(state.velocity_mps, 3)} m/s: {report.duration_s:.2f} s, limited by '
-            f'{report.limiting_factor}{fallback}')
+        line = (f'landing planned at t = {state.time_s:.3f} s from '
+                f'{np.round(state.position_m, 3)} m, {np.round(state.velocity_mps, 3)} m/s: '
+                f'{report.duration_s:.2f} s, limited by {report.limiting_factor}{fallback}')
+        # One call site per severity: rclpy refuses a call site whose severity changes.
+        if report.fallback:
+            self.get_logger().warning(line)
+        else:
+            self.get_logger().info(line)
         self._publish_path()
         self._publish_setpoint(stamp_ns)
         for queued in self._queued_stamps_ns:  # heartbeats that came while waiting

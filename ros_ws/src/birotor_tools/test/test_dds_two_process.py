@@ -3,9 +3,10 @@
 This file is also the program of both processes (`python test_dds_two_process.py publish` /
 `receive`): the publisher sends one message of each type, every field set to a value unlike
 its default (fixed arrays, nested headers and times, strings with non-ASCII text, integers at
-the ends of their range, doubles that float32 would round), latched; the receiver compares
-what it gets with the same construction, prints it as JSON and exits 0 only if all are equal.
-The test checks both exit codes and the JSON again. Loopback DDS, the run's ROS_DOMAIN_ID.
+the ends of their range, doubles that float32 would round), latched, and serves them until
+SIGINT; the receiver compares what it gets with the same construction, prints it as JSON and
+exits 0 only if all are equal. The test checks both exit codes (the publisher's after its
+SIGINT) and the JSON again. Loopback DDS, the run's ROS_DOMAIN_ID.
 """
 
 from __future__ import annotations
@@ -133,25 +134,27 @@ def _stop(context, node, executor) -> None:
 
     executor.shutdown()
     node.destroy_node()
-    rclpy.shutdown(context=context)
+    rclpy.try_shutdown(context=context)
 
 
 def publish_main() -> int:
-    """Publish one latched message of each type; exit 0 once the receiver came and went."""
+    """Publish one latched message of each type, then serve them until SIGINT (exit 0)."""
+    from rclpy.executors import ExternalShutdownException
+
     context, node, executor = _start('two_process_publisher')
     try:
         publishers = [node.create_publisher(message_class(n), topic_of(n), _qos())
                       for n in TYPES]
         for name, publisher in zip(TYPES, publishers, strict=True):
             publisher.publish(expected(name))
-        if not _spin_until(executor, lambda: all(p.get_subscription_count() for p in
-                                                    publishers), TIMEOUT_S):
-            print('publisher: no receiver matched', file=sys.stderr)
-            return 1
-        if not _spin_until(executor, lambda: not any(p.get_subscription_count() for p in
-                                                        publishers), TIMEOUT_S):
-            print('publisher: the receiver did not leave', file=sys.stderr)
-            return 1
+        deadline = time.monotonic() + 2 * TIMEOUT_S
+        while context.ok():
+            if time.monotonic() > deadline:
+                print('publisher: never stopped', file=sys.stderr)
+                return 1
+            executor.spin_once(timeout_sec=0.05)
+        return 0
+    except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:
         _stop(context, node, executor)
@@ -206,7 +209,7 @@ def test_dds_two_process_every_message_arrives_intact(first):
     second = processes['publish' if first == 'receive' else 'receive']
     with processes[first], second:
         receive_code = receiver.wait_exit(TIMEOUT_S + 10.0)
-        publish_code = publisher.wait_exit(TIMEOUT_S + 10.0)
+        publish_code = publisher.stop()  # SIGINT: it served until now, it must exit 0
         receiver.assert_exit(0, receive_code)
         publisher.assert_exit(0, publish_code)
         got = json.loads(receiver.stdout())

@@ -1,0 +1,150 @@
+"""The mode manager node over real DDS: heartbeat, latching, scheduled faults, the service.
+
+`mode_manager` runs as a subprocess with use_sim_time (as the launcher runs it) and no /clock,
+so its sim-time timer stays quiet and every FlightMode comes from an odometry message of the
+test. Waits poll a condition with a timeout.
+"""
+
+from nav_msgs.msg import Odometry
+import pytest
+
+from birotor_msgs.msg import FlightMode, MotorFault
+from birotor_msgs.srv import InjectFault
+from birotor_msgs_py import topics
+from birotor_msgs_py.conversions import odometry_message
+from birotor_msgs_py.stamps import to_nanoseconds
+from birotor_msgs_py.testing import NodeProcess, RosTestNode
+
+PERIOD_NS = 10_000_000
+
+
+def ros_after(process: NodeProcess) -> RosTestNode:
+    """The test's node, joining once the node under test is up (quick discovery)."""
+    return RosTestNode('mode_manager_node_test', after=[process])
+
+
+def mode_manager(**parameters) -> NodeProcess:
+    return NodeProcess('birotor_control', 'mode_manager', {'use_sim_time': True, **parameters})
+
+
+def stamps_ns(messages) -> list[int]:
+    return [to_nanoseconds(m.header.stamp) for m in messages]
+
+
+def hover_odometry(k: int) -> Odometry:
+    zero = (0.0, 0.0, 0.0)
+    return odometry_message(k * PERIOD_NS, (0.0, 0.0, 1.0), zero, (1.0, 0.0, 0.0, 0.0), zero)
+
+
+def feed_odometry(ros, process, modes, steps: int, lookahead: int) -> None:
+    """Odometry stamped 0 .. steps-1 periods; wait for the heartbeat of the last one."""
+    publisher = ros.node.create_publisher(Odometry, topics.ODOMETRY, topics.QOS_STREAM)
+    ros.wait_for_subscribers(publisher, processes=[process])
+    for k in range(steps):
+        publisher.publish(hover_odometry(k))
+    last_ns = (steps - 1 + lookahead) * PERIOD_NS
+    ros.wait_for(lambda: modes and to_nanoseconds(modes[-1].header.stamp) == last_ns, 10.0,
+                 f'the heartbeat stamped {last_ns * 1e-9:.2f} s', [process])
+
+
+@pytest.mark.parametrize('lookahead', [1, 2])
+def test_mode_manager_heartbeat_is_stamped_ahead_and_latched(lookahead):
+    steps = 10
+    with mode_manager(lookahead_periods=lookahead) as process, ros_after(process) as ros:
+        modes = ros.collect(FlightMode, topics.FLIGHT_MODE, topics.QOS_LATCHED_STREAM)
+        ros.wait_for_publishers(modes.subscription, processes=[process])
+        feed_odometry(ros, process, modes, steps, lookahead)
+        # Late subscribers: depth 1 gets the newest heartbeat, depth 100 the whole history.
+        newest = ros.collect(FlightMode, topics.FLIGHT_MODE, topics.QOS_LATCHED)
+        history = ros.collect(FlightMode, topics.FLIGHT_MODE, topics.QOS_LATCHED_STREAM)
+        expected = [k * PERIOD_NS for k in range(steps + lookahead)]
+        ros.wait_for(lambda: newest and len(history) == len(expected), 10.0,
+                     'the latched heartbeats', [process])
+        code = process.stop()
+    process.assert_exit(0, code)
+    # The first odometry (t = 0) gives the modes of 0 .. lookahead, then t_k gives t_k + n T.
+    assert stamps_ns(modes) == expected
+    assert stamps_ns(history) == expected
+    assert stamps_ns(newest)[-1] == expected[-1]
+    for message in modes:
+        assert message.mode == FlightMode.MODE_NOMINAL
+        assert message.reason == FlightMode.REASON_STARTUP
+        assert message.failed_motor == FlightMode.MOTOR_NONE
+        assert list(message.motors_off) == [False] * 4
+
+
+def test_mode_manager_scheduled_fault_released_ahead_and_modes_at_the_right_stamps():
+    onset_ns, latency_ns = 10 * PERIOD_NS, PERIOD_NS
+    parameters = {'faults.motors': [2], 'faults.effectiveness': [0.0],
+                  'faults.onset_time_s': [onset_ns * 1e-9],
+                  'detection_latency_s': latency_ns * 1e-9}
+    with mode_manager(**parameters) as process, ros_after(process) as ros:
+        modes = ros.collect(FlightMode, topics.FLIGHT_MODE, topics.QOS_LATCHED_STREAM)
+        faults = ros.collect(MotorFault, topics.FAULT_INJECTED, topics.QOS_LATCHED_LIST)
+        ros.wait_for_publishers(faults.subscription, processes=[process])
+        feed_odometry(ros, process, modes, 20, lookahead=2)
+        code = process.stop()
+    process.assert_exit(0, code)
+    assert len(faults) == 1
+    fault = faults[0]
+    assert (fault.motor, fault.effectiveness) == (2, 0.0)
+    assert to_nanoseconds(fault.onset) == onset_ns
+    # Released one period ahead of the onset, so the simulator holds it before that step.
+    assert to_nanoseconds(fault.header.stamp) == onset_ns - PERIOD_NS
+    detected_ns = onset_ns + latency_ns
+    by_stamp = {to_nanoseconds(m.header.stamp): m for m in modes}
+    assert len(by_stamp) == len(modes)
+    for stamp, message in sorted(by_stamp.items()):
+        if stamp < detected_ns:
+            assert message.mode == FlightMode.MODE_NOMINAL, stamp
+            assert list(message.motors_off) == [False] * 4
+        elif stamp == detected_ns:
+            assert message.mode == FlightMode.MODE_FAILURE_DETECTED
+            assert message.reason == FlightMode.REASON_FAULT_DETECTED
+            assert message.failed_motor == 2
+            assert list(message.motors_off) == [False, True, False, False]
+            assert to_nanoseconds(message.transition_stamp) == detected_ns
+        else:
+            assert message.mode == FlightMode.MODE_EMERGENCY_LANDING, stamp
+            assert message.reason == FlightMode.REASON_LAW_SWITCHED
+            assert message.failed_motor == 2
+            assert list(message.motors_off) == [False, True, False, True]
+            assert to_nanoseconds(message.transition_stamp) == detected_ns + PERIOD_NS
+    assert max(by_stamp) > detected_ns + PERIOD_NS
+
+
+def test_mode_manager_inject_fault_service_accepts_motor_3_and_refuses_motor_7():
+    with mode_manager() as process, ros_after(process) as ros:
+        modes = ros.collect(FlightMode, topics.FLIGHT_MODE, topics.QOS_LATCHED_STREAM)
+        faults = ros.collect(MotorFault, topics.FAULT_INJECTED, topics.QOS_LATCHED_LIST)
+        client = ros.node.create_client(InjectFault, topics.INJECT_FAULT_SERVICE)
+        refused = ros.call(client, InjectFault.Request(motor=7, effectiveness=0.0, delay=0.05),
+                           processes=[process])
+        accepted = ros.call(client, InjectFault.Request(motor=3, effectiveness=0.0,
+                                                        delay=0.05), processes=[process])
+        ros.wait_for_publishers(faults.subscription, processes=[process])
+        feed_odometry(ros, process, modes, 12, lookahead=2)
+        code = process.stop()
+    process.assert_exit(0, code)
+    assert not refused.accepted
+    assert 'motor must be an integer in [1, 4], got 7' in refused.message
+    assert accepted.accepted, accepted.message
+    assert 'accepted: motor 3' in accepted.message
+    # Sim time is 0 (no /clock): onset 0.05 s, released at 0.04 s, detected at 0.06 s.
+    assert [(f.motor, to_nanoseconds(f.onset)) for f in faults] == [(3, 5 * PERIOD_NS)]
+    detected = [m for m in modes if m.mode == FlightMode.MODE_FAILURE_DETECTED]
+    assert stamps_ns(detected) == [6 * PERIOD_NS] and detected[0].failed_motor == 3
+    assert list(modes[-1].motors_off) == [True, False, True, False]
+
+
+@pytest.mark.parametrize('parameters, named', [
+    ({'faults.motors': [7]}, "parameter 'faults.motors'"),
+    ({'start_mode': 'cruise'}, "parameter 'start_mode'"),
+    ({'faults.motors': [2, 3], 'faults.effectiveness': [0.0], 'faults.onset_time_s': [1.0]},
+     "parameters 'faults.motors', 'faults.effectiveness', 'faults.onset_time_s'"),
+])
+def test_mode_manager_bad_parameter_exits_2_naming_it(parameters, named):
+    with mode_manager(**parameters) as process:
+        code = process.wait_exit(20.0)
+    process.assert_exit(2, code)
+    assert f'[FATAL] invalid configuration: {named}' in process.stderr()

@@ -1,0 +1,260 @@
+"""The simulator node over real DDS: lock-step, real time, bad input, faults, exit codes.
+
+Each test runs `simulator` as a subprocess (birotor_msgs_py.testing.NodeProcess) and talks to it
+from a node of its own rclpy Context, created once the simulator is up (RosTestNode(after=...):
+quick discovery); DDS stays on loopback and on the run's ROS_DOMAIN_ID.
+Waits poll a condition with a timeout; the few fixed windows (`observe`) are the checks that
+something does NOT happen (no step without a command), not synchronisation.
+"""
+
+import math
+import signal
+
+from nav_msgs.msg import Odometry
+import pytest
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray
+
+from birotor_msgs.msg import MotorFault
+from birotor_msgs_py import topics
+from birotor_msgs_py.conversions import rotor_speed_message
+from birotor_msgs_py.stamps import from_seconds, to_nanoseconds
+from birotor_msgs_py.testing import NodeProcess, RosTestNode
+from birotor_sim.vehicle import VehicleParams
+
+PERIOD_NS = 10_000_000  # the default control_period_s, 10 ms
+HOVER_RAD_S = VehicleParams().hover_rotor_speed_rad_s(4)
+LOCKSTEP = {'lockstep': True, 'wait_for_subscribers': 1, 'lockstep_timeout_s': 30.0}
+NO_STEP_WINDOW_S = 0.4  # 40 control periods of wall time at 1x: a wrong step would show
+
+
+def simulator(parameters: dict, ros_arguments=()) -> NodeProcess:
+    return NodeProcess('birotor_sim', 'simulator', parameters, ros_arguments)
+
+
+def ros_after(*processes) -> RosTestNode:
+    return RosTestNode('sim_node_test', after=processes)
+
+
+def stamps_ns(messages) -> list[int]:
+    return [to_nanoseconds(m.header.stamp) for m in messages]
+
+
+def command_publisher(ros, namespace=''):
+    return ros.node.create_publisher(Float64MultiArray,
+                                     f'{namespace}/{topics.ROTOR_SPEEDS_COMMAND}'.lstrip('/'),
+                                     topics.QOS_STREAM)
+
+
+def step(ros, sim, publisher, odometry, speeds, count_after):
+    """Send one command; wait until odometry holds count_after messages."""
+    publisher.publish(rotor_speed_message(speeds))
+    ros.wait_for(lambda: len(odometry) >= count_after, 10.0,
+                 f'odometry message {count_after}', [sim])
+
+
+def test_sim_lockstep_starts_when_subscribed_steps_per_command_and_holds():
+    with simulator({**LOCKSTEP, 'wait_for_subscribers': 2}) as sim, ros_after(sim) as ros:
+        clock = ros.collect(Clock, topics.CLOCK, topics.QOS_CLOCK)
+        first = ros.collect(Odometry, topics.ODOMETRY, topics.QOS_STREAM)
+        applied = ros.collect(Float64MultiArray, topics.ROTOR_SPEEDS_APPLIED,
+                              topics.QOS_STREAM)
+        for inbox in (clock, first, applied):
+            ros.wait_for_publishers(inbox.subscription, processes=[sim])
+        # One odometry subscriber of the two it waits for: nothing may be published yet.
+        ros.observe(NO_STEP_WINDOW_S)
+        assert (clock, first, applied) == ([], [], [])
+        second = ros.collect(Odometry, topics.ODOMETRY, topics.QOS_STREAM)
+        ros.wait_for(lambda: len(first) == 1 and len(second) == 1 and len(clock) == 1, 10.0,
+                     'the state at t = 0', [sim])
+        assert stamps_ns(first) == [0] and stamps_ns(second) == [0]
+        assert to_nanoseconds(clock[0].clock) == 0
+
+        publisher = command_publisher(ros)
+        ros.wait_for_subscribers(publisher, processes=[sim])
+        commands = ([HOVER_RAD_S] * 4, [HOVER_RAD_S + 1.0] * 4, [HOVER_RAD_S + 2.0] * 4)
+        for k, speeds in enumerate(commands, start=1):
+            step(ros, sim, publisher, first, speeds, k + 1)
+        ros.observe(NO_STEP_WINDOW_S)  # no command: the simulator holds
+
+        expected = [k * PERIOD_NS for k in range(len(commands) + 1)]
+        assert stamps_ns(first) == expected
+        ros.wait_for(lambda: len(second) == len(expected), 5.0, 'the same on the 2nd reader')
+        assert stamps_ns(second) == expected
+        assert [to_nanoseconds(c.clock) for c in clock] == expected
+        assert [list(a.data) for a in applied] == [[0.0] * 4] + [list(c) for c in commands]
+        assert first[0].header.frame_id == topics.WORLD_FRAME
+        assert first[0].child_frame_id == topics.BODY_FRAME
+        assert first[0].pose.pose.position.z == 1.0  # initial.position_m default
+        sim.assert_exit(0, sim.stop())
+
+
+BAD_COMMANDS = {
+    'wrong_length': ([400.0, 400.0, 400.0], 'need 4 values'),
+    'nan': ([400.0, math.nan, 400.0, 400.0], 'not finite'),
+    'inf': ([400.0, 400.0, math.inf, 400.0], 'not finite'),
+    'negative': ([400.0, 400.0, 400.0, -1.0], 'negative rotor speed'),
+}
+
+
+def test_sim_lockstep_rejects_bad_commands_without_a_step():
+    with simulator(LOCKSTEP) as sim, ros_after(sim) as ros:
+        odometry = ros.collect(Odometry, topics.ODOMETRY, topics.QOS_STREAM)
+        applied = ros.collect(Float64MultiArray, topics.ROTOR_SPEEDS_APPLIED,
+                              topics.QOS_STREAM)
+        ros.wait_for(lambda: len(odometry) == 1 and len(applied) == 1, 10.0, 'state at t = 0',
+                     [sim])
+        publisher = command_publisher(ros)
+        ros.wait_for_subscribers(publisher, processes=[sim])
+        valid = [[HOVER_RAD_S + k, HOVER_RAD_S, HOVER_RAD_S + k, HOVER_RAD_S] for k in range(5)]
+        step(ros, sim, publisher, odometry, valid[0], 2)
+        for k, (values, _) in enumerate(BAD_COMMANDS.values(), start=1):
+            publisher.publish(Float64MultiArray(data=values))
+            # Same topic, same writer: the bad command is handled before this valid one, so a
+            # step made on the bad command would show as a repeat of the previous speeds.
+            publisher.publish(rotor_speed_message(valid[k]))
+            ros.wait_for(lambda k=k: applied and list(applied[-1].data) == valid[k], 10.0,
+                         f'valid command {k} applied', [sim])
+        ros.wait_for(lambda: len(odometry) == len(applied), 5.0, 'odometry of every step')
+        assert [list(a.data) for a in applied] == [[0.0] * 4] + valid
+        assert stamps_ns(odometry) == [k * PERIOD_NS for k in range(len(valid) + 1)]
+        # The log is throttled to a line a second: the first rejection (wrong length) shows.
+        ros.wait_for(lambda: 'rotor command rejected' in sim.stderr(), 5.0, 'the log', [sim])
+        log = sim.stderr()
+        assert 'need 4 values' in log and 'keeping the last valid one' in log, log
+        sim.assert_exit(0, sim.stop())
+
+
+def test_sim_real_time_keeps_the_last_valid_command():
+    with simulator({'ground_enabled': False}) as sim, ros_after(sim) as ros:
+        applied = ros.collect(Float64MultiArray, topics.ROTOR_SPEEDS_APPLIED,
+                              topics.QOS_STREAM)
+        ros.wait_for_publishers(applied.subscription, processes=[sim])
+        publisher = command_publisher(ros)
+        ros.wait_for_subscribers(publisher, processes=[sim])
+        first, second = [500.0, 510.0, 520.0, 530.0], [450.0] * 4
+        publisher.publish(rotor_speed_message(first))
+        ros.wait_for(lambda: any(list(a.data) == first for a in applied), 10.0,
+                     'the first command applied', [sim])
+        for values, _ in BAD_COMMANDS.values():
+            publisher.publish(Float64MultiArray(data=values))
+        ros.wait_for(lambda: 'rotor command rejected' in sim.stderr(), 10.0,
+                     'the rejection in the log', [sim])
+        count = len(applied)
+        ros.wait_for(lambda: len(applied) >= count + 5, 10.0, 'five more periods', [sim])
+        publisher.publish(rotor_speed_message(second))
+        ros.wait_for(lambda: list(applied[-1].data) == second, 10.0,
+                     'the second command applied', [sim])
+        sequence = [list(a.data) for a in applied]
+        start, end = sequence.index(first), sequence.index(second)
+        assert all(v == [0.0] * 4 for v in sequence[:start])
+        assert end - start >= 5
+        assert all(v == first for v in sequence[start:end]), sequence[start:end]
+        assert all(v == second for v in sequence[end:])
+        sim.assert_exit(0, sim.stop())
+
+
+@pytest.mark.parametrize('period_s', [0.02])
+def test_sim_real_time_publishes_odometry_at_the_configured_period(period_s):
+    parameters = {'control_period_s': period_s, 'real_time_factor': 2.0,
+                  'wait_for_subscribers': 1, 'ground_enabled': False}
+    with simulator(parameters) as sim, ros_after(sim) as ros:
+        truth = ros.collect(Odometry, topics.ODOMETRY_GROUND_TRUTH, topics.QOS_STREAM)
+        ros.wait_for_publishers(truth.subscription, processes=[sim])
+        odometry = ros.collect(Odometry, topics.ODOMETRY, topics.QOS_STREAM)  # starts it
+        ros.wait_for(lambda: len(odometry) >= 30 and len(truth) >= 30, 20.0,
+                     '30 odometry messages', [sim])
+        sim.assert_exit(0, sim.stop())
+    period_ns = round(period_s * 1e9)
+    got = stamps_ns(odometry[:30])
+    assert got == [k * period_ns for k in range(30)]
+    # The ground truth may have matched a little later than odometry (the start condition).
+    truth_ns = stamps_ns(truth)
+    steps = [b - a for a, b in zip(truth_ns, truth_ns[1:], strict=False)]
+    assert steps == [period_ns] * (len(truth_ns) - 1)
+    assert set(truth_ns[:10]) <= set(stamps_ns(odometry))
+    # Without a command the vehicle falls freely: z(t) = 1 - g t^2 / 2 (ground off).
+    t = got[-1] * 1e-9
+    assert odometry[29].pose.pose.position.z == pytest.approx(1.0 - 9.81 * t * t / 2, abs=1e-6)
+
+
+def test_sim_motor_fault_message_is_applied_from_its_onset():
+    """Two simulators, hover command: motor 2 at effectiveness 0 from 0.05 s vs a control."""
+    onset_s, steps = 0.05, 15
+    runs = {}
+    faulty = simulator(LOCKSTEP, ['-r', '__ns:=/faulty'])
+    control = simulator(LOCKSTEP, ['-r', '__ns:=/control'])
+    with faulty, control, ros_after(faulty, control) as ros:
+        fault = MotorFault(motor=2, effectiveness=0.0, onset=from_seconds(onset_s))
+        fault_publisher = ros.node.create_publisher(
+            MotorFault, f'/faulty/{topics.FAULT_INJECTED}', topics.QOS_LATCHED_LIST)
+        fault_publisher.publish(fault)
+        ros.wait_for(lambda: 'motor 2 fault: effectiveness 0 from t = 0.050 s'
+                     in faulty.stderr(), 10.0, 'the fault in the log', [faulty, control])
+        for name, sim in (('faulty', faulty), ('control', control)):
+            runs[name] = (sim, ros.collect(Odometry, f'/{name}/{topics.ODOMETRY}',
+                                           topics.QOS_STREAM), command_publisher(ros, name))
+        for sim, odometry, publisher in runs.values():
+            ros.wait_for(lambda odometry=odometry: len(odometry) == 1, 10.0, 'state at t = 0',
+                         [sim])
+            ros.wait_for_subscribers(publisher, processes=[sim])
+        for k in range(1, steps + 1):
+            for sim, odometry, publisher in runs.values():
+                step(ros, sim, publisher, odometry, [HOVER_RAD_S] * 4, k + 1)
+        for sim, _, _ in runs.values():
+            sim.assert_exit(0, sim.stop())
+    onset_index = round(onset_s * 1e9 / PERIOD_NS)
+    got, ref = runs['faulty'][1], runs['control'][1]
+    assert stamps_ns(got) == stamps_ns(ref) == [k * PERIOD_NS for k in range(steps + 1)]
+    for k, (a, b) in enumerate(zip(got, ref, strict=True)):
+        if k <= onset_index:  # identical up to the onset
+            assert a.pose == b.pose and a.twist == b.twist, f'differs before the onset, k={k}'
+    # The control hovers exactly: thrust m g, torques balanced.
+    assert ref[-1].pose.pose.position.z == pytest.approx(1.0, abs=1e-9)
+    assert abs(ref[-1].twist.twist.angular.x) < 1e-9 and abs(ref[-1].twist.twist.angular.z) < 1e-9
+    # Motor 2 (left, +y, clockwise) lost: it sinks (3/4 of the thrust), rolls left side down
+    # (tau_x = l rho (w2^2 - w4^2) < 0) and yaws negative (tau_z = -c w^2).
+    end = got[-1]
+    assert end.pose.pose.position.z < 1.0 - 0.005
+    assert end.twist.twist.angular.x < -5.0
+    assert end.twist.twist.angular.z < -0.5
+
+
+def test_sim_lockstep_timeout_exits_3_with_a_fatal_line():
+    with simulator({**LOCKSTEP, 'lockstep_timeout_s': 0.5}) as sim, ros_after(sim) as ros:
+        odometry = ros.collect(Odometry, topics.ODOMETRY, topics.QOS_STREAM)
+        ros.wait_for(lambda: len(odometry) == 1, 10.0, 'state at t = 0', [sim])
+        publisher = command_publisher(ros)
+        ros.wait_for_subscribers(publisher, processes=[sim])
+        for k in (2, 3):
+            step(ros, sim, publisher, odometry, [HOVER_RAD_S] * 4, k)
+        code = sim.wait_exit(10.0)
+        sim.assert_exit(3, code)
+        assert ('[FATAL] lock-step: no rotor command for step t = 0.020 s within 0.5 s'
+                in sim.stderr())
+
+
+@pytest.mark.parametrize('parameters, named', [
+    ({'physics_dt_s': -1.0}, "parameter 'physics_dt_s'"),
+    ({'gyroscopic_model': 'foo'}, "parameter 'gyroscopic_model'"),
+    ({'physics_dt_s': 0.003}, "parameter 'control_period_s'"),
+])
+def test_sim_bad_parameter_exits_2_naming_it(parameters, named):
+    with simulator(parameters) as sim:
+        code = sim.wait_exit(20.0)
+        sim.assert_exit(2, code)
+        assert f'[FATAL] invalid configuration: {named}' in sim.stderr()
+
+
+@pytest.mark.parametrize('signal_number, lockstep', [
+    (signal.SIGINT, False), (signal.SIGTERM, False), (signal.SIGTERM, True)])
+def test_sim_signal_ends_it_quietly(signal_number, lockstep):
+    # Real time at 50x: the signal lands while a callback publishes (rclpy shuts the context
+    # down from its signal handler); lock-step: while it waits for the command of t = 0.
+    parameters = {'lockstep': lockstep, 'wait_for_subscribers': 1, 'real_time_factor': 50.0,
+                  'ground_enabled': False}
+    with simulator(parameters) as sim, ros_after(sim) as ros:
+        odometry = ros.collect(Odometry, topics.ODOMETRY, topics.QOS_STREAM)
+        ros.wait_for(lambda: len(odometry) >= (1 if lockstep else 50), 10.0, 'odometry', [sim])
+        sim.assert_exit(0, sim.stop(signal_number))
+    assert '[FATAL]' not in sim.stderr()
