@@ -107,6 +107,9 @@ SIM_PARAMETERS = (
                   0.01, 100.0),
     ParameterSpec('wait_for_subscribers', 0,
                   'start only once this many subscriptions match on odometry', '', 0, 100),
+    ParameterSpec('startup_settle_s', 0.5,
+                  'wall time to wait after the subscribers matched, so that every reader has '
+                  'matched this writer too before the first state', 's', 0.0, 10.0),
     ParameterSpec('end_time_s', 0.0, 'stop advancing at this sim time (0 = never)', 's', 0.0,
                   1e6),
     ParameterSpec('visualization_rate_hz', 10.0,
@@ -172,6 +175,8 @@ class SimulatorNode(Node):
         self._lockstep = values['lockstep']
         self._lockstep_timeout_s = values['lockstep_timeout_s']
         self._wait_for_subscribers = values['wait_for_subscribers']
+        self._settle_s = values['startup_settle_s']
+        self._matched_at: float | None = None
         self._end_ns = round(values['end_time_s'] * 1e9)
         self._visualization_every = max(1, round(
             1.0 / (values['visualization_rate_hz'] * self._period_s)))
@@ -226,6 +231,11 @@ class SimulatorNode(Node):
         if self._started:
             return
         if self._odom_pub.get_subscription_count() < self._wait_for_subscribers:
+            self._matched_at = None
+            return
+        if self._matched_at is None:
+            self._matched_at = time.monotonic()
+        if time.monotonic() - self._matched_at < self._settle_s:
             return
         self._started = True
         self._startup.cancel()

@@ -97,6 +97,10 @@ def _stamp_ns(msg, log_time: int) -> int:
     return int(log_time)
 
 
+# Stamps below this are sim time (the graph's clock starts at 0), above it wall time.
+_SIM_TIME_LIMIT_NS = 10 * 365 * 86400 * 1_000_000_000
+
+
 def _time_ns(t) -> int:
     return int(t.sec) * 1_000_000_000 + int(t.nanosec)
 
@@ -163,6 +167,10 @@ def load_run(bag_dir: str) -> RunData:
     firsts = [min(v) for v in (ctrl['t'], odom['t'], setp['t'], [m[0] for m in modes_raw])
               if v]
     t0 = min(firsts) if firsts else 0
+    if t0 < _SIM_TIME_LIMIT_NS:
+        # Sim-time stamps: keep the simulator's own time axis (t = 0 at its start), so that
+        # times do not depend on which message happened to be recorded first.
+        t0 = 0
 
     def rel(values):
         return (np.asarray(values, dtype=np.int64) - t0) / 1e9 if values else np.zeros(0)

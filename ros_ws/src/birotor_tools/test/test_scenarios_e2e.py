@@ -22,8 +22,11 @@ from birotor_tools.scenario import ScenarioError, build_scenario, load_scenario
 
 ROOT = Path(__file__).resolve().parents[4]
 SCENARIOS = sorted((ROOT / 'ros_ws' / 'scenarios').glob('*.yaml'))
-# Wall-clock and machine-dependent entries of summary.json; all the others must repeat.
-NON_DETERMINISTIC = {'wall_time_s', 'real_time_factor', 'unclean_shutdown'}
+# Entries of summary.json that depend on the wall clock: the times, and the counts of what is
+# recorded after the end of the flight until the launcher has stopped every process (it
+# detects the end in wall time). Every flight metric must repeat exactly.
+NON_DETERMINISTIC = {'wall_time_s', 'real_time_factor', 'unclean_shutdown', 'messages_recorded',
+                     'controller_samples', 'sim_time_s'}
 
 
 def _env() -> dict[str, str]:
