@@ -12,7 +12,9 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 import enum
 import math
+import os
 import sys
+import threading
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -158,10 +160,30 @@ def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) 
         if rclpy.ok():
             raise
     finally:
+        _exit_if_shutdown_hangs(code)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+SHUTDOWN_GRACE_S = 5.0
+
+
+def _exit_if_shutdown_hangs(code: int) -> None:
+    """Guard the middleware's teardown: end the process if it has not ended in a while.
+
+    Under heavy load we saw a node's DDS teardown not return after Ctrl-C (twice in many
+    runs). A node must end on Ctrl-C, so a daemon timer ends the process with its exit code
+    if destroy_node / shutdown take longer than SHUTDOWN_GRACE_S, and says so.
+    """
+    def force_exit() -> None:
+        print(f'[WARN] shutdown did not finish within {SHUTDOWN_GRACE_S:g} s: exiting',
+              file=sys.stderr, flush=True)
+        os._exit(code)
+    timer = threading.Timer(SHUTDOWN_GRACE_S, force_exit)
+    timer.daemon = True
+    timer.start()
 
 
 class FatalNodeError(RuntimeError):

@@ -209,7 +209,7 @@ def test_dds_two_process_every_message_arrives_intact(first):
     second = processes['publish' if first == 'receive' else 'receive']
     with processes[first], second:
         receive_code = receiver.wait_exit(TIMEOUT_S + 10.0)
-        publish_code = publisher.stop()  # SIGINT: it served until now, it must exit 0
+        publish_code = publisher.stop(timeout_s=30.0)  # SIGINT: it served, it must exit 0
         receiver.assert_exit(0, receive_code)
         publisher.assert_exit(0, publish_code)
         got = json.loads(receiver.stdout())

@@ -18,7 +18,7 @@ from birotor_tools.bag_format import qos_dict  # noqa: E402
 from birotor_tools.bag_reader import BagError  # noqa: E402
 from birotor_tools.bag_writer import BagWriter  # noqa: E402
 
-T_START_NS = 1_000_000_000_000  # sim time of the first sample
+T_START_NS = 0  # sim time of the first sample (the graph's clock starts at 0)
 FAULT_T = 2.0
 DETECT_T = 2.1
 SWITCH_T = 2.2
