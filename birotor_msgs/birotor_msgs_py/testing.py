@@ -31,6 +31,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
+from birotor_msgs_py.node_support import reset_signals_in_child
+
 LOCALHOST = 'LOCALHOST'
 
 
@@ -100,7 +102,8 @@ class NodeProcess:
     def start(self) -> NodeProcess:
         with open(self._stdout_path, 'wb') as stdout, open(self._stderr_path, 'wb') as stderr:
             self._process = subprocess.Popen(self.command, stdout=stdout, stderr=stderr,
-                                             stdin=subprocess.DEVNULL, env=self._env)
+                                             stdin=subprocess.DEVNULL, env=self._env,
+                                             preexec_fn=reset_signals_in_child)
         return self
 
     def __enter__(self) -> NodeProcess:

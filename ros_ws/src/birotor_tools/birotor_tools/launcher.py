@@ -114,9 +114,10 @@ def child_environment() -> dict[str, str]:
 def start_process(name: str, arguments: list[str], log_path: Path) -> Process:
     package, exe = _EXECUTABLES[name]
     log = open(log_path, 'w')  # noqa: SIM115 - closed when the process ends
+    from birotor_msgs_py.node_support import reset_signals_in_child
     popen = subprocess.Popen([executable(package, exe), *arguments], stdout=log,
                              stderr=subprocess.STDOUT, env=child_environment(),
-                             start_new_session=True)
+                             start_new_session=True, preexec_fn=reset_signals_in_child)
     return Process(name, popen, log_path)
 
 
@@ -252,6 +253,10 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool)
         (run_dir / 'params').mkdir()
         monitor = Monitor()
         for name in NODES:
+            if name == 'simulator':
+                # The clock starts with the simulator: first let the recorder subscribe to
+                # what the flight software publishes and let the peers discover each other.
+                _wait_for_flight_software(monitor, recorder_log, topics, processes)
             parameters = dict(scenario.node_parameters[name])
             parameters['use_sim_time'] = name != 'simulator'
             if name == 'simulator':
@@ -297,6 +302,42 @@ def _wait_for(condition, timeout_s: float, what: str, processes: list[Process]) 
         if time.monotonic() > deadline:
             raise LaunchError(f'timed out after {timeout_s:g} s waiting for {what}')
         time.sleep(0.05)
+
+
+# Topics of the flight software (publisher count, subscribers expected besides the recorder
+# and this launcher): the launcher waits for them before it starts the simulator.
+_FLIGHT_SOFTWARE_TOPICS = {
+    '/flight_mode': (1, 2),            # controller, planner
+    '/trajectory/setpoint': (1, 1),    # controller
+    '/trajectory/path': (1, 0),
+    '/controller/state': (1, 0),
+    '/rotor_speeds/command': (1, 0),   # the simulator comes later
+    '/fault/injected': (1, 0),
+}
+
+
+def _wait_for_flight_software(monitor: Monitor, recorder_log: Path, recorded: list[str],
+                              processes: list[Process], timeout_s: float = 30.0) -> None:
+    """Wait until the recorder has subscribed to, and this launcher sees, every publisher
+    and subscriber of the flight software's topics (DDS discovery can take a few seconds;
+    a message sent before it completes would be missing from the bag)."""
+    node = monitor.node
+    wanted = {t: c for t, c in _FLIGHT_SOFTWARE_TOPICS.items() if t in recorded}
+    own = {'/flight_mode': 1}  # the launcher's own subscription
+
+    def ready() -> bool:
+        monitor.spin(0.02)
+        log = recorder_log.read_text(errors='replace') if recorder_log.exists() else ''
+        for topic, (publishers, subscribers) in wanted.items():
+            if f'subscribed to {topic} ' not in log:
+                return False
+            if node.count_publishers(topic) < publishers:
+                return False
+            if node.count_subscribers(topic) < subscribers + 1 + own.get(topic, 0):
+                return False
+        return True
+    _wait_for(ready, timeout_s, 'the flight software and the recorder to discover each other',
+              processes)
 
 
 def _check_alive(processes: list[Process]) -> None:

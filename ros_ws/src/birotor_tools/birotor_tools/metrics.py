@@ -196,7 +196,10 @@ def load_run(bag_dir: str) -> RunData:
     for t, mode, reason, detail, t_transition in sorted(modes_raw, key=lambda m: m[0]):
         if mode != last_mode:
             # the heartbeat carries the time of the transition; else the first heartbeat's
-            when = t_transition if (t_transition > 0 and last_mode is not None) else t
+            # (the startup transition is stamped 0: the start of sim time)
+            startup = last_mode is None and reason == 0
+            when = t_transition if (t_transition > 0 or startup) and (
+                last_mode is not None or startup) else t
             run.modes.append(((when - t0) / 1e9, mode, reason, detail))
             last_mode = mode
     if touchdown is not None:

@@ -18,6 +18,7 @@ import time
 import pytest
 import yaml
 
+from birotor_msgs_py.node_support import reset_signals_in_child
 from birotor_tools.scenario import ScenarioError, build_scenario, load_scenario
 
 ROOT = Path(__file__).resolve().parents[4]
@@ -42,7 +43,7 @@ def _launch(scenario: Path, bags: Path, *extra: str, timeout_s: float = 240.0
     return subprocess.run(
         [sys.executable, '-m', 'birotor_tools.launcher', str(scenario), '--bags', str(bags),
          '--no-report', *extra], env=_env(), capture_output=True, text=True,
-        timeout=timeout_s, cwd=ROOT)
+        timeout=timeout_s, cwd=ROOT, preexec_fn=reset_signals_in_child)
 
 
 def _summary(bags: Path) -> dict:
@@ -118,7 +119,7 @@ def test_killed_node_fails_the_run_fast(tmp_path):
     process = subprocess.Popen(
         [sys.executable, '-m', 'birotor_tools.launcher', str(scenario), '--bags',
          str(tmp_path), '--no-report'], env=_env(), stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, text=True, cwd=ROOT)
+        stderr=subprocess.PIPE, text=True, cwd=ROOT, preexec_fn=reset_signals_in_child)
     marker = str(tmp_path)
     try:
         deadline = time.monotonic() + 90.0
