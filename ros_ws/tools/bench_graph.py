@@ -49,17 +49,18 @@ def main(argv: list[str]) -> int:
             summary = json.loads((run_dir / 'summary.json').read_text())
             rows.append((name, summary, compute_times(run_dir)))
     print()
-    print('| scenario | sim s | wall s | RTF (all) | controller us mean / p99 | '
+    print('| scenario | sim s | wall s | RTF (all) | RTF (stepping) | controller us mean / p99 | '
           'recorder msg/s | RMS / max tracking cm | landing error cm |')
-    print('| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
+    print('| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
     for name, summary, times in rows:
         if summary is None:
-            print(f'| {name} | failed | | | | | | |')
+            print(f'| {name} | failed | | | | | | | |')
             continue
         wall = summary['wall_time_s']
         rate = summary['messages_recorded'] / wall if summary['messages_recorded'] else 0
         print(f"| {name} | {summary['sim_time_s']:.1f} | {wall:.1f} | "
-              f"{summary['real_time_factor']:.2f} | {times.mean() * 1e6:.0f} / "
+              f"{summary['real_time_factor']:.2f} | {summary['stepping_real_time_factor']:.2f} | "
+              f"{times.mean() * 1e6:.0f} / "
               f'{np.percentile(times, 99) * 1e6:.0f} | {rate:.0f} | '
               f"{summary['rms_tracking_error_m'] * 100:.2f} / "
               f"{summary['max_tracking_error_m'] * 100:.2f} | "

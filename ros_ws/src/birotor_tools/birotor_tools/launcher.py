@@ -164,6 +164,9 @@ def stop_processes(processes: list[Process], grace_s: float = 10.0) -> dict[str,
     return codes
 
 
+# Real-time factor of the stepping alone (sim seconds per wall second once the clock runs).
+STEPPING_RTF: list[float] = []
+
 # Names of processes that needed more than SIGINT to stop in this run (reported in the
 # summary: a node must end on Ctrl-C).
 UNCLEAN_SHUTDOWN: list[str] = []
@@ -190,6 +193,8 @@ class Monitor:
         self.time_s = 0.0
         self.position = None
         self.touchdown = None
+        self.first_seen: tuple[float, float] | None = None  # (wall, sim) of the first step
+        self.last_seen: tuple[float, float] | None = None
         self.node.create_subscription(FlightMode, topics.FLIGHT_MODE, self._on_mode,
                                       topics.QOS_LATCHED_STREAM)
         # The 10 Hz transform is enough for progress and costs far less than odometry.
@@ -207,6 +212,10 @@ class Monitor:
 
     def _on_transform(self, message) -> None:
         self.time_s = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+        now = time.monotonic()
+        if self.first_seen is None:
+            self.first_seen = (now, self.time_s)
+        self.last_seen = (now, self.time_s)
         p = message.transform.translation
         self.position = (p.x, p.y, p.z)
 
@@ -268,6 +277,10 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool)
                 arguments[1:1] = ['--params-file', str(scenario.vehicle_file)]
             processes.append(start_process(name, arguments, run_dir / 'logs' / f'{name}.log'))
         failure = _supervise(scenario, processes, monitor, timeout_s)
+        if monitor.first_seen and monitor.last_seen and \
+                monitor.last_seen[0] > monitor.first_seen[0]:
+            STEPPING_RTF.append((monitor.last_seen[1] - monitor.first_seen[1])
+                                / (monitor.last_seen[0] - monitor.first_seen[0]))
     except LaunchError as error:
         failure = str(error)
     except KeyboardInterrupt:
@@ -395,6 +408,7 @@ def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
         'scenario': scenario.name,
         'wall_time_s': round(wall_s, 3),
         'real_time_factor': round(sim_time / wall_s, 3) if wall_s > 0 else None,
+        'stepping_real_time_factor': round(STEPPING_RTF[-1], 3) if STEPPING_RTF else None,
         'messages_recorded': recorded,
         'messages_dropped': dropped,
         'landing_tolerance_m': scenario.landing_tolerance_m,
@@ -414,7 +428,8 @@ def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
     print(f'launcher: summary {run_dir / "summary.json"}')
     for key in ('landed', 'landing_error_m', 'touchdown_speed_mps', 'max_tilt_deg',
                 'rms_tracking_error_m', 'max_tracking_error_m', 'saturation_fraction',
-                'sim_time_s', 'wall_time_s', 'real_time_factor', 'messages_recorded',
+                'sim_time_s', 'wall_time_s', 'real_time_factor', 'stepping_real_time_factor',
+                'messages_recorded',
                 'messages_dropped'):
         print(f'  {key:22} {summary.get(key)}')
     verdict = 'LANDED within tolerance' if landed else 'NOT landed within tolerance'

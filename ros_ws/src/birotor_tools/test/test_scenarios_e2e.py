@@ -26,7 +26,8 @@ SCENARIOS = sorted((ROOT / 'ros_ws' / 'scenarios').glob('*.yaml'))
 # Entries of summary.json that depend on the wall clock: the times, and the counts of what is
 # recorded after the end of the flight until the launcher has stopped every process (it
 # detects the end in wall time). Every flight metric must repeat exactly.
-NON_DETERMINISTIC = {'wall_time_s', 'real_time_factor', 'unclean_shutdown', 'messages_recorded',
+NON_DETERMINISTIC = {'wall_time_s', 'real_time_factor', 'stepping_real_time_factor',
+                     'unclean_shutdown', 'messages_recorded',
                      'controller_samples', 'sim_time_s'}
 
 
