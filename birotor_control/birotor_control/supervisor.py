@@ -4,9 +4,9 @@ Plain Python (no ROS): the controller node converts messages and calls
 `FlightControlSupervisor.step` once per control period. The supervisor
 
 * picks the law from the flight mode: NOMINAL -> the four-rotor law; FAILURE_DETECTED,
-  EMERGENCY_LANDING and LANDED -> the birotor law for the failed motor (a new, reset law at
-  every switch, so integrators and the desired-angle filter start from the state at the
-  switch); DISARMED -> all motors at zero;
+  EMERGENCY_LANDING and LANDED -> the birotor law for the failed motor (built at start-up,
+  reset at every switch, so integrators and the desired-angle filter start from the state
+  at the switch); DISARMED -> all motors at zero;
 * forces to zero every motor the mode manager switched off (defence in depth: the birotor
   law already commands them to zero);
 * without a valid state (stale, non-finite or jumping odometry: the node passes None), holds
@@ -109,6 +109,11 @@ class FlightControlSupervisor:
         self._factory: BirotorLawFactory = birotor_law_factory or BirotorController
         self._hold_s = hold_last_command_s
         self._blind_fraction = blind_descent_thrust_fraction
+        # One emergency law per possible failed motor, built now: building one (the momentum
+        # law solves its Riccati equation) takes tens of ms, which in real time would stall
+        # the loop at the worst moment, the switch. A switch only resets the law.
+        self._birotor_laws = {motor: self._factory(model, birotor_gains, motor)
+                              for motor in (1, 2, 3, 4)}
         self._birotor: BirotorController | None = None
         self._birotor_motor = 0
         self._active = LawId.NONE
@@ -158,7 +163,8 @@ class FlightControlSupervisor:
             raise ValueError(f'birotor mode {mode.mode.name} without a failed motor (1..4)')
         if self._birotor is None or self._birotor_motor != mode.failed_motor \
                 or self._active not in (LawId.BIROTOR_PAPER, LawId.BIROTOR_LQR):
-            self._birotor = self._factory(self._model, self._birotor_gains, mode.failed_motor)
+            self._birotor = self._birotor_laws[mode.failed_motor]
+            self._birotor.reset()
             self._birotor_motor = mode.failed_motor
             self._active = self._emergency_law
         out = self._birotor.update(state, reference)

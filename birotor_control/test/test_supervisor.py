@@ -50,24 +50,31 @@ def test_disarmed_is_all_zero():
     assert not np.any(result.rotor_speeds_rad_s)
 
 
-def test_a_new_law_starts_at_each_switch():
-    created = []
+def test_laws_are_built_up_front_and_reset_at_each_switch():
+    created, resets = [], []
 
     class Spy:
         def __init__(self, model, gains, failed_motor):
             created.append(failed_motor)
             from birotor_control.birotor_law import BirotorController
             self._law = BirotorController(model, gains, failed_motor)
+            self._motor = failed_motor
+
+        def reset(self):
+            resets.append(self._motor)
+            self._law.reset()
 
         def update(self, state, reference):
             return self._law.update(state, reference)
 
     supervisor = make(birotor_law_factory=Spy)
+    assert created == [1, 2, 3, 4]  # nothing is built in the control loop
     supervisor.step(0.0, HOVER_STATE, HOVER_REFERENCE, 0.0, EMERGENCY_2)
     supervisor.step(0.01, HOVER_STATE, HOVER_REFERENCE, 0.0, EMERGENCY_2)
     supervisor.step(0.02, HOVER_STATE, HOVER_REFERENCE, 0.0, NOMINAL)
     supervisor.step(0.03, HOVER_STATE, HOVER_REFERENCE, 0.0, EMERGENCY_2)
-    assert created == [2, 2]
+    assert created == [1, 2, 3, 4]
+    assert resets == [2, 2]
 
 
 def test_without_state_it_holds_then_descends_blind():

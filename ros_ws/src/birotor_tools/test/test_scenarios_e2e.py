@@ -156,3 +156,13 @@ def test_paper_law_diverges_on_the_consistent_model_through_the_graph(tmp_path):
     assert summary['landed_within_tolerance'] is False
     assert summary['max_tilt_deg'] > 60.0
     assert summary['touchdown_speed_mps'] > 1.0
+
+
+def test_real_time_mode_lands(tmp_path):
+    """--real-time: the simulator paces itself, the controller uses the latest inputs."""
+    scenario = ROOT / 'ros_ws/scenarios/demo_inflight_failure.yaml'
+    result = _launch(scenario, tmp_path, '--real-time')
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    summary = _summary(tmp_path)
+    assert summary['landed_within_tolerance'] is True
+    assert 0.8 < summary['stepping_real_time_factor'] < 1.2
