@@ -161,9 +161,14 @@ def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) 
             raise
     finally:
         _exit_if_shutdown_hangs(code)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+        except RCLError:
+            # A second signal's handler shut the context down between our check and our
+            # shutdown ("rcl_shutdown already called"): already done, not an error.
+            pass
     return code
 
 

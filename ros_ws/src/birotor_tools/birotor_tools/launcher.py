@@ -130,7 +130,7 @@ def cpu_seconds(pid: int) -> float | None:
         return None
 
 
-def stop_processes(processes: list[Process], grace_s: float = 10.0) -> dict[str, int]:
+def stop_processes(processes: list[Process], grace_s: float = 20.0) -> dict[str, int]:
     """SIGINT every process (reverse start order), SIGKILL after grace_s; exit codes."""
     usage = {p.name: cpu_seconds(p.popen.pid) for p in processes if p.popen.poll() is None}
     if usage:
