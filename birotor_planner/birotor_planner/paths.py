@@ -18,7 +18,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from birotor_planner.polynomial import Polynomial7, rest_to_rest_law
-from birotor_planner.trajectory import N_ORDERS, Trajectory, as_vector3, check_duration
+from birotor_planner.trajectory import (
+    N_ORDERS,
+    FixedEndsTrajectory,
+    as_vector3,
+    check_duration,
+)
 
 #: Tolerance [m, or dimensionless for unit vectors] of the geometric checks below.
 GEOMETRY_TOLERANCE = 1e-9
@@ -258,7 +263,7 @@ def semicircle_through(
     return ArcPath(centre, radius, u, w, np.pi)
 
 
-class ArclengthTrajectory(Trajectory):
+class ArclengthTrajectory(FixedEndsTrajectory):
     """
     Traverse ``path`` with the rest-to-rest seventh-order law s(t) = L h(t / T).
 
@@ -269,8 +274,7 @@ class ArclengthTrajectory(Trajectory):
     def __init__(self, path: Path, duration_s: float) -> None:
         self._path = path
         self._law = rest_to_rest_law(path.length_m, check_duration(duration_s))
-        self._start = path.start
-        self._end = path.end
+        super().__init__(path.start, path.end, self._law.duration_s)
 
     @property
     def path(self) -> Path:
@@ -282,17 +286,6 @@ class ArclengthTrajectory(Trajectory):
         """s(t) [m], one-dimensional."""
         return self._law
 
-    @property
-    def duration_s(self) -> float:
-        return self._law.duration_s
-
-    @property
-    def start_position(self) -> np.ndarray:
-        return self._start.copy()
-
-    @property
-    def end_position(self) -> np.ndarray:
-        return self._end.copy()
 
     def arclength(self, times_s: ArrayLike) -> np.ndarray:
         """s and its time derivatives 1..4 at ``times_s`` in [0, T]: shape (5, N) [m, m/s...]."""

@@ -16,7 +16,12 @@ T in 0.5..100 s (and well beyond).
 import numpy as np
 from numpy.typing import ArrayLike
 
-from birotor_planner.trajectory import N_ORDERS, Trajectory, as_vector3, check_duration
+from birotor_planner.trajectory import (
+    N_ORDERS,
+    FixedEndsTrajectory,
+    as_vector3,
+    check_duration,
+)
 
 #: Inverse of the end-condition matrix [[1, 1, 1, 1], [4, 5, 6, 7], [12, 20, 30, 42],
 #: [24, 60, 120, 210]] (value, d/dtau, d2/dtau2, d3/dtau3 of tau^4..tau^7 at tau = 1), exact.
@@ -129,7 +134,7 @@ class Polynomial7:
         return out
 
 
-class PolynomialSegment(Trajectory):
+class PolynomialSegment(FixedEndsTrajectory):
     """
     A seventh-order polynomial trajectory in ``odom`` on [0, duration_s] (paper Sec. IV-B).
 
@@ -142,8 +147,9 @@ class PolynomialSegment(Trajectory):
         self._polynomial = Polynomial7(coefficients, duration_s)
         if self._polynomial.dimension != 3:
             raise ValueError('PolynomialSegment needs coefficients of shape (8, 3)')
-        self._start = self._polynomial.evaluate([0.0])[0, 0]
-        self._end = self._polynomial.evaluate([duration_s])[0, 0]
+        super().__init__(self._polynomial.evaluate([0.0])[0, 0],
+                         self._polynomial.evaluate([duration_s])[0, 0],
+                         self._polynomial.duration_s)
 
     @classmethod
     def rest_to_rest(
@@ -202,17 +208,6 @@ class PolynomialSegment(Trajectory):
         """The underlying normalised-time polynomial."""
         return self._polynomial
 
-    @property
-    def duration_s(self) -> float:
-        return self._polynomial.duration_s
-
-    @property
-    def start_position(self) -> np.ndarray:
-        return self._start.copy()
-
-    @property
-    def end_position(self) -> np.ndarray:
-        return self._end.copy()
 
     def _evaluate(self, times_s: np.ndarray) -> np.ndarray:
         return self._polynomial.evaluate(times_s)

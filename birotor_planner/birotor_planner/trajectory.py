@@ -155,6 +155,27 @@ class Trajectory(ABC):
         return self.sample_many(np.linspace(0.0, self.duration_s, n_samples))
 
 
+class FixedEndsTrajectory(Trajectory):
+    """A trajectory whose duration and end positions are known when it is built."""
+
+    def __init__(self, start: np.ndarray, end: np.ndarray, duration_s: float) -> None:
+        self._start = np.array(start, dtype=float)
+        self._end = np.array(end, dtype=float)
+        self._duration_s = float(duration_s)
+
+    @property
+    def duration_s(self) -> float:
+        return self._duration_s
+
+    @property
+    def start_position(self) -> np.ndarray:
+        return self._start.copy()
+
+    @property
+    def end_position(self) -> np.ndarray:
+        return self._end.copy()
+
+
 class HoldTrajectory(Trajectory):
     """
     Stay at ``position`` [m, odom] for ``duration_s`` >= 0 s (hover, dwell, steady state).
