@@ -18,7 +18,7 @@ Plain Python (no ROS): the controller node converts messages and calls
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import enum
 import math
 
@@ -142,7 +142,7 @@ class FlightControlSupervisor:
             result = self._birotor_step(state, reference, mode, input_status)
         speeds = _apply_motors_off(result.rotor_speeds_rad_s, mode.motors_off)
         self._last_command = speeds
-        return _replace_speeds(result, speeds)
+        return replace(result, rotor_speeds_rad_s=speeds)
 
     # ---- laws ---------------------------------------------------------------------------
     def _nominal_step(self, state: PaperState, reference: PaperReference, yaw_ref: float,
@@ -209,6 +209,3 @@ def _apply_motors_off(speeds: np.ndarray, motors_off: Sequence[bool]) -> np.ndar
     return out
 
 
-def _replace_speeds(result: StepResult, speeds: np.ndarray) -> StepResult:
-    from dataclasses import replace
-    return replace(result, rotor_speeds_rad_s=speeds)

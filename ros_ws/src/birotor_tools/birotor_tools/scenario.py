@@ -346,7 +346,5 @@ def resolve_hover(scenario: Scenario) -> None:
 
 def write_params_file(path: Path, node: str, parameters: Mapping[str, Any]) -> None:
     """A ROS 2 params file for one node (what the launcher passes with --params-file)."""
-    nested: dict[str, Any] = {}
-    for key, value in parameters.items():
-        nested[key] = value
-    path.write_text(yaml.safe_dump({node: {'ros__parameters': nested}}, sort_keys=True))
+    path.write_text(yaml.safe_dump({node: {'ros__parameters': dict(parameters)}},
+                                   sort_keys=True))
