@@ -15,6 +15,7 @@ import math
 import os
 import sys
 import threading
+import time
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -142,11 +143,6 @@ def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) 
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RCLError:
-        # SIGINT/SIGTERM shut the context down while a callback was publishing: the callback
-        # was cut off by the shutdown, which is not an error. Anything else is raised.
-        if node is None or node.context.ok():
-            raise
     except ParameterError as error:
         print(f'[FATAL] invalid configuration: {error}', file=sys.stderr, flush=True)
         code = 2
@@ -154,10 +150,15 @@ def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) 
         print(f'[FATAL] {error}', file=sys.stderr, flush=True)
         code = 3
     except Exception:
-        # rclpy shuts the context down from its signal handler: a callback running at that
-        # moment fails on the invalid context (RCLError "publisher's context is invalid").
-        # That is the requested Ctrl-C / SIGTERM, not a crash; anything else is re-raised.
-        if rclpy.ok():
+        # SIGINT/SIGTERM shut the context down while the executor was inside a callback or
+        # a take: rclpy then raises from the middle of it (RCLError "context is invalid",
+        # RuntimeError from a take), sometimes just before the context reads as shut down.
+        # If the context goes down within half a second, it was the shutdown, not an error;
+        # anything raised while the context stays up is re-raised.
+        deadline = time.monotonic() + 0.5
+        while node is not None and node.context.ok() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        if node is None or node.context.ok():
             raise
     finally:
         _exit_if_shutdown_hangs(code)
