@@ -21,13 +21,12 @@ Exit code 0 (also on Ctrl-C / SIGTERM), 1 if the bag cannot be read (message nam
 
 from __future__ import annotations
 
-import signal
 import sys
 import threading
 import time
 
 from birotor_tools.bag_reader import BagError, BagReader, cli_warnings
-from birotor_tools.record_node import import_message_class
+from birotor_tools.record_node import import_message_class, init_with_stop_signals
 
 NODE_NAME = 'player'
 CLOCK_TOPIC = '/clock'
@@ -261,7 +260,6 @@ def _names(value) -> list[str]:
 def main(args=None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args
 
     argv = sys.argv if args is None else args
@@ -270,17 +268,8 @@ def main(args=None) -> int:
         print(__doc__)
         return 0
     bag = plain[0] if plain else None
-    stop = threading.Event()
     cli_warnings('play')
-
-    def on_signal(signum, _frame):
-        if stop.is_set():
-            raise KeyboardInterrupt
-        stop.set()
-
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    stop = init_with_stop_signals(argv)
     node = None
     code = 0
     try:

@@ -260,12 +260,14 @@ def spin_until_stopped(node, executor, stop: threading.Event, drain_idle_s: floa
             break
 
 
-def main(args=None) -> int:
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
+def init_with_stop_signals(argv) -> threading.Event:
+    """rclpy.init without rclpy's signal handlers; SIGINT/SIGTERM set the returned event.
 
-    argv = sys.argv if args is None else args
+    The recorder and the player stop on it themselves (drain, close, report); a second
+    signal raises KeyboardInterrupt to stop at once.
+    """
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
     stop = threading.Event()
 
     def on_signal(signum, _frame):
@@ -273,10 +275,19 @@ def main(args=None) -> int:
             raise KeyboardInterrupt
         stop.set()
 
-    # Our own SIGINT/SIGTERM handlers: stop spinning, drain, close the bag, exit 0.
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    return stop
+
+
+def main(args=None) -> int:
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    argv = sys.argv if args is None else args
+    # Our own SIGINT/SIGTERM handlers: stop spinning, drain, close the bag, exit 0.
+    stop = init_with_stop_signals(argv)
     node = None
     code = 0
     try:
