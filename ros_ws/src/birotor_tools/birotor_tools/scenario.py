@@ -286,8 +286,12 @@ def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
         planner[f'limits.{key}'] = float(value)
 
     controller_section = dict(data.get('controller', {}))
+    # In lock-step a late setpoint or mode is waited for (up to 3 s of wall time, under the
+    # simulator's 5 s lock-step timeout) instead of replaced by the latest one, which would
+    # make the run differ from its replay; a CI run on a loaded machine needed more than 1 s.
     controller: dict[str, Any] = {'control_period_s': period,
-                                  'input_sync': 'exact' if lockstep else 'latest'}
+                                  'input_sync': 'exact' if lockstep else 'latest',
+                                  'input_sync_timeout_s': 3.0}
     if 'emergency_law' in controller_section:
         controller['emergency_law'] = controller_section['emergency_law']
     for group in ('birotor', 'nominal', 'momentum'):
