@@ -54,6 +54,7 @@ from birotor_msgs_py.conversions import (
     rotor_speed_message,
     setpoint_sample,
 )
+from birotor_msgs_py.executor import set_passive
 from birotor_msgs_py.node_support import (
     ParameterError,
     ParameterSpec,
@@ -178,16 +179,21 @@ class ControllerNode(Node):
         self.sync_fallbacks = 0
         self.rejected_odometry = 0
         self.compute_times_s: list[float] = []
+        self.input_waits_s: list[float] = []
 
         self._command_pub = self.create_publisher(
             Float64MultiArray, topics.ROTOR_SPEEDS_COMMAND, topics.QOS_STREAM)
         self._state_pub = self.create_publisher(
             ControllerState, topics.CONTROLLER_STATE, topics.QOS_STREAM)
         self.create_subscription(Odometry, topics.ODOMETRY, self._on_odometry, topics.QOS_STREAM)
-        self.create_subscription(TrajectorySetpoint, topics.TRAJECTORY_SETPOINT,
-                                 self._on_setpoint, topics.QOS_STREAM)
-        self.create_subscription(FlightMode, topics.FLIGHT_MODE, self._on_mode,
-                                 topics.QOS_LATCHED_STREAM)
+        # The setpoint and the mode of a step come before its odometry (they are stamped ahead):
+        # in exact sync they wake the node only while a step waits for them (set_passive).
+        self._step_inputs = [
+            self.create_subscription(TrajectorySetpoint, topics.TRAJECTORY_SETPOINT,
+                                     self._on_setpoint, topics.QOS_STREAM),
+            self.create_subscription(FlightMode, topics.FLIGHT_MODE, self._on_mode,
+                                     topics.QOS_LATCHED_STREAM)]
+        self._inputs_wake(not self._exact)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.01, self._on_sync_watchdog, clock=steady)
         if uses_sim_time(self):
@@ -240,9 +246,17 @@ class ControllerNode(Node):
             return
         if self._exact and not force and (sample.stamp_ns not in self._setpoints
                                           or sample.stamp_ns not in self._modes):
+            self._inputs_wake(True)
             return
+        if self._exact:
+            self._inputs_wake(False)
         self._pending = None
+        self.input_waits_s.append(time.monotonic() - self._pending_since)
         self._run_step(sample.stamp_ns, sample, InputStatus.OK)
+
+    def _inputs_wake(self, wake: bool) -> None:
+        for subscription in self._step_inputs:
+            set_passive(subscription, not wake)
 
     def _on_sync_watchdog(self) -> None:
         if self._pending is not None and \
@@ -303,6 +317,12 @@ class ControllerNode(Node):
 
     def destroy_node(self) -> None:
         times = np.asarray(self.compute_times_s)
+        waits = np.asarray(self.input_waits_s)
+        if waits.size:
+            self.get_logger().info(
+                f'waited for the setpoint/mode after odometry on {np.mean(waits > 1e-4):.0%} '
+                f'of {waits.size} steps: mean {waits.mean() * 1e6:.0f} us, p99 '
+                f'{np.percentile(waits, 99) * 1e6:.0f} us')
         if times.size:
             self.get_logger().info(
                 f'{times.size} steps: compute time mean {times.mean() * 1e6:.0f} us, p99 '

@@ -24,6 +24,8 @@ from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from birotor_msgs_py.executor import make_executor
+
 
 class ParameterError(ValueError):
     """A parameter value outside its valid range (the message names both)."""
@@ -139,8 +141,10 @@ def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) 
     node = None
     code = 0
     try:
+        executor = make_executor()
         node = make_node()
-        rclpy.spin(node)
+        executor.add_node(node)
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParameterError as error:

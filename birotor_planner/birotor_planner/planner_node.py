@@ -31,6 +31,7 @@ from birotor_msgs_py.conversions import (
     odometry_sample,
     setpoint_message,
 )
+from birotor_msgs_py.executor import set_passive
 from birotor_msgs_py.node_support import (
     ParameterError,
     ParameterSpec,
@@ -144,7 +145,11 @@ class PlannerNode(Node):
         self._path_pub = self.create_publisher(Path, topics.TRAJECTORY_PATH, topics.QOS_LATCHED)
         self.create_subscription(FlightMode, topics.FLIGHT_MODE, self._on_mode,
                                  topics.QOS_LATCHED_STREAM)
-        self.create_subscription(Odometry, topics.ODOMETRY, self._on_odometry, topics.QOS_STREAM)
+        # The odometry is needed only at the switch (and for plan_landing): it does not wake
+        # the node, except while a plan waits for the odometry of its switch (set_passive).
+        self._odometry_sub = self.create_subscription(
+            Odometry, topics.ODOMETRY, self._on_odometry, topics.QOS_STREAM)
+        set_passive(self._odometry_sub)
         self.create_service(PlanLanding, topics.PLAN_LANDING_SERVICE, self._on_plan_landing)
         self._publish_path()
         self.get_logger().info(
@@ -197,8 +202,10 @@ class PlannerNode(Node):
             state = self._latest_odometry
         if state is None:
             self._pending_plan_stamp_ns = stamp_ns
+            set_passive(self._odometry_sub, False)
             return
         self._pending_plan_stamp_ns = None
+        set_passive(self._odometry_sub, True)
         report = self._schedule.plan_landing(state.time_s, state.position_m, state.velocity_mps,
                                              duration_s=self._landing_duration)
         fallback = f' (fallback: {report.fallback})' if report.fallback else ''

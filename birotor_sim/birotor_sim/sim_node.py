@@ -189,6 +189,10 @@ class SimulatorNode(Node):
         self._waiting_since = time.monotonic()
         self.rejected_commands = 0
         self.applied_commands = 0
+        # Lock-step timing (logged at exit): wall time from publishing a step's state to the
+        # command for it (the rest of the graph), and the simulator's own time per step.
+        self.command_waits_s: list[float] = []
+        self.step_times_s: list[float] = []
         self._faulted_motors: set[int] = set()
 
         self._clock_pub = self.create_publisher(ClockMessage, topics.CLOCK, topics.QOS_CLOCK)
@@ -281,7 +285,10 @@ class SimulatorNode(Node):
             return
         self.applied_commands += 1
         if self._lockstep and self._started and not self._finished:
+            started = time.monotonic()
+            self.command_waits_s.append(started - self._waiting_since)
             self._advance_one_period()
+            self.step_times_s.append(time.monotonic() - started)
 
     def _on_fault(self, message: MotorFaultMessage) -> None:
         onset_s = to_nanoseconds(message.onset) * 1e-9
@@ -368,6 +375,11 @@ class SimulatorNode(Node):
         if self._step % self._trail_every == 0:
             self._trail_pub.publish(self._trail)
 
+    def destroy_node(self) -> None:
+        if self.step_times_s:
+            self.get_logger().info(_timing_summary(self.command_waits_s, self.step_times_s))
+        super().destroy_node()
+
     def _vehicle_markers(self, truth: State, stamp) -> MarkerArray:
         """Arms and rotors in base_link; rotors green running, grey off, red failed."""
         markers = MarkerArray()
@@ -407,6 +419,13 @@ class SimulatorNode(Node):
             label.text = f'{index + 1}'
             markers.markers.extend([arm, rotor, label])
         return markers
+
+
+def _timing_summary(command_waits_s: list[float], step_times_s: list[float]) -> str:
+    waits, steps = np.asarray(command_waits_s), np.asarray(step_times_s)
+    return (f'lock-step: {steps.size} steps; per step, simulator {steps.mean() * 1e6:.0f} us, '
+            f'waiting for the command {waits.mean() * 1e6:.0f} us '
+            f'(p99 {np.percentile(waits, 99) * 1e6:.0f} us)')
 
 
 def _point(x: float, y: float, z: float) -> Point:

@@ -1,26 +1,35 @@
 """Benchmark of the whole graph in lock-step: prints numbers, asserts nothing.
 
-    python ros_ws/tools/bench_graph.py [scenario ...]   (default: the main demo and case A)
+    python ros_ws/tools/bench_graph.py [--repeat N] [scenario ...]
+        (default: the main demo and case A, once each)
 
 For each scenario it runs the launcher (recorder on, report off) and prints the wall time,
-the real-time factor of the whole run (start-up of the processes included), the
-controller's compute time per step (from the recorded ControllerState.compute_time), the
-messages per second through the recorder, and the tracking numbers.
+the real-time factor of the whole run (start-up of the processes included) and while the
+simulator steps, the controller's compute time per step (from the recorded
+ControllerState.compute_time), the messages per second through the recorder, and the
+tracking numbers. A second table says where the CPU goes: each process's CPU time per
+control step (its main thread and its other threads, the middleware's), sampled from /proc
+over the middle 60 % of the stepping (Linux only; omitted elsewhere).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 from pathlib import Path
+import re
 import subprocess
 import sys
 import tempfile
+import time
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT = ('demo_inflight_failure', 'paper_case_a')
+PROCESSES = ('simulator', 'controller', 'mode_manager', 'planner', 'record', 'launcher')
+CLOCK_TICKS = os.sysconf('SC_CLK_TCK') if hasattr(os, 'sysconf') else 100
 
 
 def compute_times(run_dir: Path) -> np.ndarray:
@@ -29,30 +38,105 @@ def compute_times(run_dir: Path) -> np.ndarray:
     return np.array([m.compute_time for _, _, _, m in bag.iter_messages(['/controller/state'])])
 
 
+def process_label(cmdline: list[str]) -> str | None:
+    """Which graph process a command line is (by its executable or -m module)."""
+    if len(cmdline) < 2:
+        return None
+    program = cmdline[2] if cmdline[1] == '-m' and len(cmdline) > 2 else cmdline[1]
+    program = program.rsplit('/', 1)[-1]
+    return next((name for name in PROCESSES if name in program), None)
+
+
+def sample_cpu(root_pid: int) -> dict[str, tuple[float, float]]:
+    """CPU seconds (main thread, other threads) of the launcher and its children, by label."""
+    sample: dict[str, tuple[float, float]] = {}
+    for proc in Path('/proc').glob('[0-9]*'):
+        try:
+            cmdline = (proc / 'cmdline').read_bytes().decode(errors='replace').split('\0')
+            label = process_label(cmdline)
+            if label is None:
+                continue
+            stat = (proc / 'stat').read_text().rsplit(')', 1)[1].split()
+            if int(proc.name) != root_pid and int(stat[1]) != root_pid:  # stat[1]: the ppid
+                continue
+            main = other = 0.0
+            for task in (proc / 'task').iterdir():
+                fields = (task / 'stat').read_text().rsplit(')', 1)[1].split()
+                seconds = (int(fields[11]) + int(fields[12])) / CLOCK_TICKS
+                if task.name == proc.name:
+                    main += seconds
+                else:
+                    other += seconds
+            sample[label] = (main, other)
+        except (OSError, IndexError, ValueError):
+            continue  # the process ended while we read it
+    return sample
+
+
+def run_one(name: str, bags: str, env: dict) -> tuple[dict | None, np.ndarray | None, dict]:
+    scenario = ROOT / 'ros_ws' / 'scenarios' / f'{name}.yaml'
+    before = set(Path(bags).glob(f'{name}-*'))
+    launcher = subprocess.Popen(
+        [sys.executable, '-m', 'birotor_tools.launcher', str(scenario), '--bags', bags,
+         '--no-report'], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    samples: list[tuple[float, dict]] = []
+    linux = Path('/proc/self/task').is_dir()
+    while launcher.poll() is None:
+        if linux:
+            samples.append((time.time(), sample_cpu(launcher.pid)))
+        time.sleep(0.05)
+    output = launcher.stdout.read()
+    run_dirs = sorted(set(Path(bags).glob(f'{name}-*')) - before)
+    if launcher.returncode != 0 or not run_dirs:
+        print(output[-3000:])
+        return None, None, {}
+    run_dir = run_dirs[-1]
+    summary = json.loads((run_dir / 'summary.json').read_text())
+    import yaml
+    physics = (yaml.safe_load(scenario.read_text()) or {}).get('physics') or {}
+    period_s = float(physics.get('control_period_s', 0.01))
+    return summary, compute_times(run_dir), cpu_per_step(run_dir, summary, samples, period_s)
+
+
+def cpu_per_step(run_dir: Path, summary: dict, samples: list, period_s: float) -> dict:
+    """Per process, CPU microseconds per control step (main, other threads) while stepping."""
+    log = ''.join(path.read_text(errors='replace')
+                  for path in (run_dir / 'logs').glob('*simulator*'))
+    started = re.search(r'\[(\d+\.\d+)\] \[simulator\]: simulation started', log)
+    rate = summary.get('stepping_real_time_factor') or 0.0
+    if not samples or started is None or rate <= 0.0:
+        return {}
+    stepping_s = summary['sim_time_s'] / rate
+    begin = float(started.group(1)) + 0.2 * stepping_s
+    end = float(started.group(1)) + 0.8 * stepping_s
+    first = min(samples, key=lambda item: abs(item[0] - begin))
+    last = min(samples, key=lambda item: abs(item[0] - end))
+    window_s = last[0] - first[0]
+    steps = window_s * rate / period_s
+    if steps <= 0:
+        return {}
+    return {label: ((last[1][label][0] - first[1][label][0]) / steps * 1e6,
+                    (last[1][label][1] - first[1][label][1]) / steps * 1e6)
+            for label in PROCESSES if label in first[1] and label in last[1]}
+
+
 def main(argv: list[str]) -> int:
-    names = argv or list(DEFAULT)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('scenarios', nargs='*', default=list(DEFAULT))
+    parser.add_argument('--repeat', type=int, default=1, help='runs per scenario')
+    args = parser.parse_args(argv)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', BIROTOR_ROOT=str(ROOT))
     rows = []
     with tempfile.TemporaryDirectory() as bags:
-        for name in names:
-            scenario = ROOT / 'ros_ws' / 'scenarios' / f'{name}.yaml'
-            print(f'bench: running {name} ...', flush=True)
-            result = subprocess.run([sys.executable, '-m', 'birotor_tools.launcher',
-                                     str(scenario), '--bags', bags, '--no-report'],
-                                    env=env, capture_output=True, text=True)
-            run_dirs = sorted(Path(bags).glob(f'{name}-*'))
-            if result.returncode != 0 or not run_dirs:
-                print(result.stdout[-2000:], result.stderr[-2000:])
-                rows.append((name, None, None))
-                continue
-            run_dir = run_dirs[-1]
-            summary = json.loads((run_dir / 'summary.json').read_text())
-            rows.append((name, summary, compute_times(run_dir)))
+        for name in args.scenarios:
+            for attempt in range(args.repeat):
+                print(f'bench: running {name} ({attempt + 1}/{args.repeat}) ...', flush=True)
+                rows.append((name, *run_one(name, bags, env)))
     print()
     print('| scenario | sim s | wall s | RTF (all) | RTF (stepping) | controller us mean / p99 | '
           'recorder msg/s | RMS / max tracking cm | landing error cm |')
     print('| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
-    for name, summary, times in rows:
+    for name, summary, times, _ in rows:
         if summary is None:
             print(f'| {name} | failed | | | | | | | |')
             continue
@@ -65,6 +149,17 @@ def main(argv: list[str]) -> int:
               f"{summary['rms_tracking_error_m'] * 100:.2f} / "
               f"{summary['max_tracking_error_m'] * 100:.2f} | "
               f"{summary['landing_error_m'] * 100:.2f} |")
+    cpu_rows = [(name, cpu) for name, summary, _, cpu in rows if cpu]
+    if cpu_rows:
+        print()
+        print('CPU per control step while stepping, us (main thread + other threads):')
+        print('| scenario | ' + ' | '.join(PROCESSES) + ' | total |')
+        print('| --- |' + ' ---: |' * (len(PROCESSES) + 1))
+        for name, cpu in cpu_rows:
+            cells = [f'{cpu[p][0]:.0f} + {cpu[p][1]:.0f}' if p in cpu else '-'
+                     for p in PROCESSES]
+            total = sum(main + other for main, other in cpu.values())
+            print(f'| {name} | ' + ' | '.join(cells) + f' | {total:.0f} |')
     return 0
 
 

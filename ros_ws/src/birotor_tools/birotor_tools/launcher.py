@@ -181,11 +181,12 @@ class Monitor:
 
         from birotor_msgs.msg import FlightMode, Touchdown
         from birotor_msgs_py import topics
+        from birotor_msgs_py.executor import make_executor, set_passive
         self._rclpy = rclpy
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('scenario_launcher', context=self.context)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor = make_executor(context=self.context)
         self.executor.add_node(self.node)
         self.mode = None
         self.mode_stamp_s = 0.0
@@ -195,8 +196,10 @@ class Monitor:
         self.touchdown = None
         self.first_seen: tuple[float, float] | None = None  # (wall, sim) of the first step
         self.last_seen: tuple[float, float] | None = None
-        self.node.create_subscription(FlightMode, topics.FLIGHT_MODE, self._on_mode,
-                                      topics.QOS_LATCHED_STREAM)
+        # The mode heartbeat comes every control period: it is taken when the monitor wakes
+        # (every spin timeout, or for the transform) instead of waking it (set_passive).
+        set_passive(self.node.create_subscription(FlightMode, topics.FLIGHT_MODE,
+                                                  self._on_mode, topics.QOS_LATCHED_STREAM))
         # The 10 Hz transform is enough for progress and costs far less than odometry.
         self.node.create_subscription(TransformStamped, topics.VEHICLE_TRANSFORM,
                                       self._on_transform, topics.QOS_STREAM)

@@ -259,8 +259,10 @@ def _names(value) -> list[str]:
 
 def main(args=None) -> int:
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
     from rclpy.utilities import remove_ros_args
+
+    from birotor_msgs_py.executor import make_executor
 
     argv = sys.argv if args is None else args
     plain = remove_ros_args(args=argv)[1:]
@@ -274,7 +276,7 @@ def main(args=None) -> int:
     code = 0
     try:
         node = player_class()(bag=bag)
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         node.start()
         while not stop.is_set() and not node.done.is_set():

@@ -7,6 +7,8 @@ Parameters: ``topics`` (string[], empty = all topics), ``exclude`` (string[]), `
 (bag directory; default ``rosbag2_YYYY_MM_DD-HH_MM_SS``), ``compression`` (MCAP chunk
 compression), ``include_hidden`` (bool), ``queue_depth`` (int, subscription history depth,
 default 1000), ``discovery_period`` (s, default 0.1), ``flush_interval`` (s, default 1.0),
+``batch_period`` (s, default 0.005: messages queue that long between takes, so the recorder
+wakes up some 200 times a second instead of once per message; 0 takes each on arrival),
 ``chunk_size`` (bytes), ``custom_data`` (string[] of ``key=value``, as rosbag2's
 ``--custom-data``), ``use_sim_time`` (log times are then the ROS (sim) time of receipt).
 
@@ -82,6 +84,7 @@ def _make_recorder_class():
             self.declare_parameter('queue_depth', 1000)
             self.declare_parameter('discovery_period', 0.1)
             self.declare_parameter('flush_interval', 1.0)
+            self.declare_parameter('batch_period', 0.005)
             self.declare_parameter('chunk_size', 768 * 1024)
             self.declare_parameter('custom_data', None, dynamic)
 
@@ -95,6 +98,9 @@ def _make_recorder_class():
             self.excluded = set(names('exclude'))
             self.include_hidden = bool(self.get_parameter('include_hidden').value)
             self.queue_depth = max(1, int(self.get_parameter('queue_depth').value))
+            self.batch_period_s = float(self.get_parameter('batch_period').value)
+            if not 0.0 <= self.batch_period_s <= 1.0:
+                raise ValueError(f'batch_period must be in [0, 1] s, not {self.batch_period_s}')
             output = self.get_parameter('output').value or default_bag_name()
             custom = self.get_parameter('custom_data').value or []
             if isinstance(custom, str):
@@ -245,9 +251,26 @@ def format_stats(stats: dict) -> str:
 
 def spin_until_stopped(node, executor, stop: threading.Event, drain_idle_s: float = 0.2,
                        drain_max_s: float = 3.0) -> None:
-    """Spin until ``stop`` is set, then take what is still queued (until idle)."""
+    """Spin until ``stop`` is set, then take what is still queued (until idle).
+
+    With a StaticSingleThreadedExecutor and ``node.batch_period_s`` > 0, each wake-up takes
+    everything queued (spin_once(0) until a round runs no callback) and then lets messages
+    queue for the batch period: on this machine a wake-up costs about as much CPU as a
+    message, and the recorder receives every message of the graph.
+    """
+    from birotor_msgs_py.executor import StaticSingleThreadedExecutor
+    batch_s = getattr(node, 'batch_period_s', 0.0)
+    if not isinstance(executor, StaticSingleThreadedExecutor):
+        batch_s = 0.0  # rclpy's executor runs one callback per spin_once: it would fall behind
     while not stop.is_set():
         executor.spin_once(timeout_sec=0.05)
+        if batch_s > 0.0:
+            while True:
+                before = executor.callbacks_run
+                executor.spin_once(timeout_sec=0)
+                if executor.callbacks_run == before:
+                    break
+            stop.wait(batch_s)
     deadline = time.monotonic() + drain_max_s
     last = node.writer.message_count
     idle_since = time.monotonic()
@@ -283,7 +306,9 @@ def init_with_stop_signals(argv) -> threading.Event:
 
 def main(args=None) -> int:
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
+
+    from birotor_msgs_py.executor import make_executor
 
     argv = sys.argv if args is None else args
     # Our own SIGINT/SIGTERM handlers: stop spinning, drain, close the bag, exit 0.
@@ -292,7 +317,7 @@ def main(args=None) -> int:
     code = 0
     try:
         node = recorder_class()()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         spin_until_stopped(node, executor, stop)
     except BagError as exc:

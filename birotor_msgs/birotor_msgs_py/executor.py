@@ -1,0 +1,291 @@
+"""A single-threaded executor that builds its wait list once, not on every callback.
+
+Why: rclpy's SingleThreadedExecutor rebuilds the whole wait set (every subscription, timer,
+service, guard and event of every node, each entered as a context manager) and wraps each
+callback in a Task coroutine, on every spin_once. We measured about 300 us of CPU per
+callback for that on this 2-core machine (a ping-pong of Odometry / Float64MultiArray between
+two processes: 445 us of CPU per round trip with SingleThreadedExecutor, 139 us when the
+subscription is taken from a reused wait set). The lock-step graph runs some twenty
+callbacks per control step across its processes, so the executor alone was most of the
+graph's CPU (issue #7).
+
+This executor is rclcpp's StaticSingleThreadedExecutor idea for rclpy: the entities of its
+nodes are collected once and again only when the executor's guard condition fires, which
+rclpy does on add_node / remove_node and on every create_* / destroy_* of a node. Each
+spin_once then waits on the kept lists and calls ready callbacks directly, in the order
+timers, subscriptions, services, clients, guard conditions, waitables (rclpy's order).
+
+What it supports: subscriptions (raw or not, with or without MessageInfo), timers (wall, steady
+and ROS time), services, clients (their futures), guard conditions, waitables (e.g. QoS event
+handlers) and tasks (create_task; coroutine callbacks). Callback groups are not consulted:
+with one thread every callback already runs alone. The stock executor stays one environment
+variable away: ``BIROTOR_EXECUTOR=rclpy`` (see :func:`make_executor`).
+"""
+
+from __future__ import annotations
+
+import inspect
+import os
+import time
+
+from rclpy.event_handler import EventHandler
+from rclpy.executors import (
+    Executor,
+    ExternalShutdownException,
+    SingleThreadedExecutor,
+    timeout_sec_to_nsec,
+)
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.subscription import Subscription
+from rclpy.task import Task
+from rclpy.waitable import NumberOfEntities
+
+EXECUTOR_ENV = 'BIROTOR_EXECUTOR'
+EXECUTOR_CHOICES = ('static', 'rclpy')
+
+
+class StaticSingleThreadedExecutor(Executor):
+    """Runs callbacks in the spinning thread from a wait list rebuilt only on change.
+
+    ``slow_poll_period_s``: services (the parameter services, inject_fault, ...) and QoS event
+    handlers are operator-rate, yet they were two thirds of a node's wait set (a controller
+    node: 4 subscriptions, 2 timers, 7 services, 14 QoS events) and rmw_wait costs a few
+    microseconds per entity. They are waited on at most every ``slow_poll_period_s`` (wall
+    time), so a service answers within that period; subscriptions, timers, clients, guard
+    conditions and other waitables are waited on every time. 0 waits on everything always.
+    """
+
+    def __init__(self, *, context=None, slow_poll_period_s: float = 0.05) -> None:
+        super().__init__(context=context)
+        if not slow_poll_period_s >= 0.0:
+            raise ValueError(f'slow_poll_period_s must be >= 0, got {slow_poll_period_s}')
+        self._slow_poll_ns = int(slow_poll_period_s * 1e9)
+        self._next_slow_poll_ns = 0
+        self._stale = True
+        self._wait_set = None
+        self._subscriptions: list = []
+        self._timers: list = []
+        self._services: list = []
+        self._clients: list = []
+        self._guards: list = []
+        self._waitables: list = []
+        self._events: list = []
+        self._changes = 0
+        self.rebuild_count = 0
+        self.callbacks_run = 0
+
+    def wake(self) -> None:
+        """Something changed (entities created or destroyed, node added): rebuild the lists."""
+        self._stale = True
+        self._changes += 1
+        super().wake()
+
+    def _rebuild(self) -> None:
+        nodes = self.get_nodes()
+        self._subscriptions = [s for n in nodes for s in n.subscriptions]
+        self._timers = [t for n in nodes for t in n.timers]
+        self._services = [s for n in nodes for s in n.services]
+        self._clients = [c for n in nodes for c in n.clients]
+        self._guards = [g for n in nodes for g in n.guards]
+        waitables = [w for n in nodes for w in n.waitables]
+        self._events = [w for w in waitables if isinstance(w, EventHandler)]
+        self._waitables = [w for w in waitables if not isinstance(w, EventHandler)]
+        count = NumberOfEntities(len(self._subscriptions), len(self._guards) + 2,
+                                 len(self._timers), len(self._clients), len(self._services))
+        for waitable in waitables:
+            count += waitable.get_num_entities()
+        self._wait_set = _rclpy.WaitSet(
+            count.num_subscriptions, count.num_guard_conditions, count.num_timers,
+            count.num_clients, count.num_services, count.num_events, self._context.handle)
+        self._stale = False
+        self._next_slow_poll_ns = 0
+        self.rebuild_count += 1
+
+    def spin_once(self, timeout_sec: float | None = None) -> None:
+        """Wait up to ``timeout_sec`` (forever if None or negative) and run what is ready."""
+        self._spin_once_impl(timeout_sec)
+
+    def spin_once_until_future_complete(self, future, timeout_sec=None) -> None:
+        future.add_done_callback(lambda _: self.wake())
+        if not future.done():
+            self._spin_once_impl(getattr(timeout_sec, 'timeout', timeout_sec))
+
+    def _spin_once_impl(self, timeout_sec: float | None) -> None:
+        if self._is_shutdown:
+            return
+        if self._run_tasks():
+            return
+        if self._stale:
+            self._rebuild()
+        timeout_ns = timeout_sec_to_nsec(timeout_sec)
+        now_ns = time.monotonic_ns()
+        slow = now_ns >= self._next_slow_poll_ns
+        if slow:
+            self._next_slow_poll_ns = now_ns + self._slow_poll_ns
+        elif self._services or self._events:
+            # the slow entities are not in this wait: wake up in time for their next poll
+            until_poll = self._next_slow_poll_ns - now_ns
+            timeout_ns = until_poll if timeout_ns < 0 else min(timeout_ns, until_poll)
+
+        wait_set = self._wait_set
+        wait_set.clear_entities()
+        for sub in self._subscriptions:
+            if getattr(sub, PASSIVE_ATTRIBUTE, False):
+                continue
+            wait_set.add_subscription(sub.handle)
+        for timer in self._timers:
+            wait_set.add_timer(timer.handle)
+        for client in self._clients:
+            wait_set.add_client(client.handle)
+        for guard in self._guards:
+            wait_set.add_guard_condition(guard.handle)
+        wait_set.add_guard_condition(self._guard.handle)
+        wait_set.add_guard_condition(self._sigint_gc.handle)
+        for waitable in self._waitables:
+            waitable.add_to_wait_set(wait_set)
+        if slow:
+            for service in self._services:
+                wait_set.add_service(service.handle)
+            for event in self._events:
+                event.add_to_wait_set(wait_set)
+
+        wait_set.wait(timeout_ns)
+        if self._is_shutdown:
+            return
+        if not self._context.ok():
+            raise ExternalShutdownException()
+
+        ready_timers = wait_set.get_ready_entities('timer')
+        ready_subs = wait_set.get_ready_entities('subscription')
+        ready_clients = wait_set.get_ready_entities('client')
+        ready_guards = wait_set.get_ready_entities('guard_condition')
+        ready_waitables = [w for w in self._waitables if w.is_ready(wait_set)]
+        if slow:
+            ready_services = wait_set.get_ready_entities('service')
+            ready_waitables += [e for e in self._events if e.is_ready(wait_set)]
+        else:
+            ready_services = ()
+        if self._guard.handle.pointer in ready_guards:
+            self._stale = True  # add_node, remove_node, create_*, destroy_*, a new task
+        # A callback below may destroy an entity of these lists (wake() counts it): the rest of
+        # this round is then skipped; what was ready and not taken is ready again next time.
+        changes = self._changes
+        for timer in self._timers:
+            if timer.handle.pointer in ready_timers and timer.handle.is_timer_ready():
+                timer.handle.call_timer()
+                self._call(timer.callback)
+                if self._changes != changes:
+                    return
+        # Passive subscriptions first (everything they queued), so that the callback of the
+        # message that woke us sees them.
+        for sub in self._subscriptions:
+            if getattr(sub, PASSIVE_ATTRIBUTE, False):
+                self.callbacks_run += take_queued(sub)
+                if self._changes != changes:
+                    return
+        for sub in self._subscriptions:
+            if sub.handle.pointer in ready_subs:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is not None:
+                    if sub._callback_type is Subscription.CallbackType.MessageOnly:
+                        self._call(sub.callback, taken[0])
+                    else:
+                        self._call(sub.callback, *taken)
+                if self._changes != changes:
+                    return
+        if ready_services:
+            for service in self._services:
+                if service.handle.pointer in ready_services:
+                    request, header = service.handle.service_take_request(
+                        service.srv_type.Request)
+                    if header is not None:
+                        self.callbacks_run += 1
+                        response = service.callback(request, service.srv_type.Response())
+                        service.send_response(response, header)
+                    if self._changes != changes:
+                        return
+        for client in self._clients:
+            if client.handle.pointer in ready_clients:
+                header, response = client.handle.take_response(client.srv_type.Response)
+                if header is not None:
+                    try:
+                        future = client.get_pending_request(header.request_id.sequence_number)
+                    except KeyError:
+                        continue  # the request was cancelled
+                    future._set_executor(self)
+                    future.set_result(response)
+        for guard in self._guards:
+            if guard.handle.pointer in ready_guards and guard.callback is not None:
+                self._call(guard.callback)
+        for waitable in ready_waitables:
+            data = waitable.take_data()
+            for future in waitable._futures:
+                future._set_executor(self)
+            self._call(waitable.execute, data)
+
+    def _call(self, callback, *args) -> None:
+        """Call a callback; a coroutine (async callback) becomes a task run to its first await."""
+        self.callbacks_run += 1
+        result = callback(*args)
+        if inspect.iscoroutine(result):
+            task = Task(result, executor=self)
+            with self._tasks_lock:
+                self._tasks.append((task, None, None))
+            self._run_tasks()
+
+    def _run_tasks(self) -> bool:
+        """Advance the pending tasks once; True if any ran (rclpy's executor does the same)."""
+        with self._tasks_lock:
+            tasks = [task for task, _, _ in self._tasks if not task.done()]
+            self._tasks = [(task, None, None) for task in tasks]
+        ran = False
+        for task in tasks:
+            if not task.executing() and not task.done():
+                task()
+                ran = True
+                if task.exception() is not None:
+                    raise task.exception()
+        return ran
+
+
+PASSIVE_ATTRIBUTE = 'birotor_passive'
+
+
+def set_passive(subscription, passive: bool = True) -> None:
+    """Let a subscription's messages not wake the executor (StaticSingleThreadedExecutor).
+
+    Why: on this machine a process's wake-up costs about as much CPU as a callback, and in
+    the lock-step graph some inputs (the controller's setpoint and mode, stamped two periods
+    ahead) are only needed when another message (the odometry) arrives. A passive
+    subscription is not waited on; whatever it queued is taken, and its callback called,
+    each time the executor wakes for something else, before the callbacks of that round.
+    Its history depth must hold what arrives between two wake-ups. Other executors ignore
+    the mark (the subscription then simply wakes them).
+    """
+    if getattr(subscription, PASSIVE_ATTRIBUTE, False) != passive:
+        setattr(subscription, PASSIVE_ATTRIBUTE, passive)
+
+
+def take_queued(subscription) -> int:
+    """Take every message queued on ``subscription`` and call its callback; the count."""
+    count = 0
+    message_only = subscription._callback_type is Subscription.CallbackType.MessageOnly
+    while True:
+        taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+        if taken is None:
+            return count
+        count += 1
+        if message_only:
+            subscription.callback(taken[0])
+        else:
+            subscription.callback(*taken)
+
+
+def make_executor(context=None) -> Executor:
+    """The executor the birotor nodes spin in: static unless ``BIROTOR_EXECUTOR=rclpy``."""
+    choice = os.environ.get(EXECUTOR_ENV, 'static') or 'static'
+    if choice not in EXECUTOR_CHOICES:
+        raise ValueError(f'{EXECUTOR_ENV}={choice!r}: expected one of {EXECUTOR_CHOICES}')
+    if choice == 'rclpy':
+        return SingleThreadedExecutor(context=context)
+    return StaticSingleThreadedExecutor(context=context)

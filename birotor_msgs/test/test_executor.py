@@ -1,0 +1,268 @@
+"""StaticSingleThreadedExecutor: every kind of entity runs, passive subscriptions, changes.
+
+In-process, over real DDS (loopback, the run's domain): a publisher node spun by rclpy's own
+executor and a node under test spun by the static executor, each in its own Context.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray, String
+
+from birotor_msgs.srv import InjectFault as Trigger  # any request/response service
+from birotor_msgs_py.executor import (
+    EXECUTOR_ENV,
+    StaticSingleThreadedExecutor,
+    make_executor,
+    set_passive,
+    take_queued,
+)
+from birotor_msgs_py.testing import ensure_test_environment
+
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class Side:
+    """A Context, a node and an executor, torn down in reverse order."""
+
+    def __init__(self, name: str, executor_class=SingleThreadedExecutor, **kwargs) -> None:
+        ensure_test_environment()
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = Node(name, context=self.context)
+        self.executor = executor_class(context=self.context, **kwargs)
+        self.executor.add_node(self.node)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def sides():
+    made: list[Side] = []
+
+    def make(name: str, executor_class=SingleThreadedExecutor, **kwargs) -> Side:
+        made.append(Side(name, executor_class, **kwargs))
+        return made[-1]
+
+    yield make
+    for side in reversed(made):
+        side.close()
+
+
+def spin_until(side: Side, condition, timeout_s: float = 10.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        assert time.monotonic() < deadline, 'condition not reached in time'
+        side.executor.spin_once(timeout_sec=0.05)
+
+
+def settle(side: Side) -> None:
+    """Spin until a round waits its whole timeout (start-up guard triggers are consumed)."""
+    for _ in range(50):
+        started = time.monotonic()
+        side.executor.spin_once(0.1)
+        if time.monotonic() - started >= 0.09:
+            return
+    raise AssertionError('the executor never became idle')
+
+
+def matched_publisher(side: Side, topic: str, under_test: Side, msg_type=String):
+    publisher = side.node.create_publisher(msg_type, topic, QOS)
+    spin_until(under_test, lambda: publisher.get_subscription_count() > 0)
+    return publisher
+
+
+def test_subscription_timer_and_message_info(sides):
+    source = sides('source')
+    node = sides('under_test', StaticSingleThreadedExecutor)
+    received, infos, ticks = [], [], []
+    node.node.create_subscription(String, 'chatter', lambda m: received.append(m.data), QOS)
+    node.node.create_subscription(String, 'chatter', lambda data, info: infos.append(
+        (data, info)), QOS, raw=True)
+    node.node.create_timer(0.01, lambda: ticks.append(time.monotonic()))
+    publisher = matched_publisher(source, 'chatter', node)
+    for index in range(20):
+        publisher.publish(String(data=f'm{index}'))
+    spin_until(node, lambda: len(received) == 20 and len(infos) == 20)
+    assert received == [f'm{index}' for index in range(20)]
+    assert all(isinstance(data, bytes) for data, _ in infos)
+    assert all('publication_sequence_number' in info for _, info in infos)
+    spin_until(node, lambda: len(ticks) >= 10)
+
+
+def test_service_answers_within_the_slow_poll_period(sides):
+    node = sides('server', StaticSingleThreadedExecutor, slow_poll_period_s=0.05)
+    client_side = sides('client')
+    node.node.create_service(
+        Trigger, 'ping', lambda _req, res: setattr(res, 'accepted', True) or res)
+    client = client_side.node.create_client(Trigger, 'ping')
+    spinner = threading.Thread(target=lambda: [node.executor.spin_once(0.05)
+                                               for _ in range(100)], daemon=True)
+    spinner.start()
+    assert client.wait_for_service(timeout_sec=10.0)
+    future = client.call_async(Trigger.Request())
+    client_side.executor.spin_until_future_complete(future, timeout_sec=10.0)
+    spinner.join()
+    assert future.done() and future.result().accepted
+
+
+def test_client_future_completes_on_the_static_executor(sides):
+    server = sides('server')
+    node = sides('client', StaticSingleThreadedExecutor)
+    server.node.create_service(
+        Trigger, 'ping2', lambda _req, res: setattr(res, 'message', 'pong') or res)
+    client = node.node.create_client(Trigger, 'ping2')
+    spinner = threading.Thread(target=lambda: [server.executor.spin_once(0.05)
+                                               for _ in range(200)], daemon=True)
+    spinner.start()
+    assert client.wait_for_service(timeout_sec=10.0)
+    future = client.call_async(Trigger.Request())
+    node.executor.spin_until_future_complete(future, timeout_sec=10.0)
+    assert future.done() and future.result().message == 'pong'
+    spinner.join()
+
+
+def test_passive_subscription_does_not_wake_but_runs_first(sides):
+    source = sides('source')
+    # A long slow poll: nothing but the timeout or an active message ends a wait.
+    node = sides('under_test', StaticSingleThreadedExecutor, slow_poll_period_s=30.0)
+    order: list[str] = []
+    passive = node.node.create_subscription(String, 'setpoint',
+                                            lambda m: order.append('p:' + m.data), QOS)
+    node.node.create_subscription(String, 'odometry', lambda m: order.append('a:' + m.data), QOS)
+    set_passive(passive)
+    passive_pub = matched_publisher(source, 'setpoint', node)
+    active_pub = matched_publisher(source, 'odometry', node)
+    settle(node)
+
+    passive_pub.publish(String(data='1'))
+    time.sleep(0.3)  # delivered by now (loopback)
+    started = time.monotonic()
+    node.executor.spin_once(0.5)
+    assert time.monotonic() - started >= 0.45, 'a passive message woke the executor'
+    assert order == ['p:1'], 'the passive message is taken when the executor wakes'
+
+    passive_pub.publish(String(data='2'))
+    passive_pub.publish(String(data='3'))
+    time.sleep(0.3)
+    active_pub.publish(String(data='x'))
+    started = time.monotonic()
+    spin_until(node, lambda: 'a:x' in order, timeout_s=5.0)
+    assert time.monotonic() - started < 2.0
+    assert order[1:] == ['p:2', 'p:3', 'a:x'], 'all queued passive messages, then the active'
+
+    set_passive(passive, False)  # active again: it wakes the executor
+    order.clear()
+    passive_pub.publish(String(data='4'))
+    spin_until(node, lambda: order == ['p:4'], timeout_s=5.0)
+
+
+def test_take_queued_takes_everything(sides):
+    source = sides('source')
+    node = sides('under_test', StaticSingleThreadedExecutor)
+    got: list[list[float]] = []
+    sub = node.node.create_subscription(Float64MultiArray, 'cmd',
+                                        lambda m: got.append(list(m.data)), QOS)
+    publisher = matched_publisher(source, 'cmd', node, Float64MultiArray)
+    for value in range(5):
+        publisher.publish(Float64MultiArray(data=[float(value)]))
+    deadline = time.monotonic() + 5.0
+    while len(got) < 5 and time.monotonic() < deadline:
+        take_queued(sub)
+        time.sleep(0.01)
+    assert got == [[0.0], [1.0], [2.0], [3.0], [4.0]]
+    assert take_queued(sub) == 0
+
+
+def test_entity_destroyed_in_a_callback_and_one_created(sides):
+    source = sides('source')
+    node = sides('under_test', StaticSingleThreadedExecutor)
+    seen: list[str] = []
+    later: list[str] = []
+    subscription = None
+
+    def once(message: String) -> None:
+        seen.append(message.data)
+        node.node.destroy_subscription(subscription)
+        node.node.create_subscription(String, 'after', lambda m: later.append(m.data), QOS)
+
+    subscription = node.node.create_subscription(String, 'before', once, QOS)
+    publisher = matched_publisher(source, 'before', node)
+    rebuilds = node.executor.rebuild_count
+    publisher.publish(String(data='a'))
+    spin_until(node, lambda: seen == ['a'])
+    after = matched_publisher(source, 'after', node)
+    publisher.publish(String(data='b'))  # nobody subscribes any more
+    after.publish(String(data='c'))
+    spin_until(node, lambda: later == ['c'])
+    assert seen == ['a']
+    assert node.executor.rebuild_count > rebuilds
+
+
+def test_coroutine_callback_runs_to_completion(sides):
+    source = sides('source')
+    node = sides('under_test', StaticSingleThreadedExecutor)
+    done: list[str] = []
+
+    async def handler(message: String) -> None:
+        done.append(message.data)
+
+    node.node.create_subscription(String, 'async', handler, QOS)
+    matched_publisher(source, 'async', node).publish(String(data='ok'))
+    spin_until(node, lambda: done == ['ok'])
+
+
+def test_callback_exception_propagates(sides):
+    node = sides('under_test', StaticSingleThreadedExecutor)
+
+    def fail() -> None:
+        raise RuntimeError('boom')
+
+    node.node.create_timer(0.01, fail)
+    with pytest.raises(RuntimeError, match='boom'):
+        for _ in range(100):
+            node.executor.spin_once(0.05)
+
+
+def test_context_shutdown_ends_spin(sides):
+    node = sides('under_test', StaticSingleThreadedExecutor)
+    outcome: list[str] = []
+
+    def spin() -> None:
+        try:
+            node.executor.spin()
+            outcome.append('returned')
+        except ExternalShutdownException:
+            outcome.append('external shutdown')
+
+    thread = threading.Thread(target=spin, daemon=True)
+    thread.start()
+    time.sleep(0.2)
+    rclpy.shutdown(context=node.context)
+    thread.join(timeout=5.0)
+    assert not thread.is_alive()
+    assert outcome in (['returned'], ['external shutdown'])
+
+
+def test_make_executor_choice(sides, monkeypatch):
+    context = sides('context_only').context
+    monkeypatch.delenv(EXECUTOR_ENV, raising=False)
+    assert type(make_executor(context)) is StaticSingleThreadedExecutor
+    monkeypatch.setenv(EXECUTOR_ENV, 'rclpy')
+    assert type(make_executor(context)) is SingleThreadedExecutor
+    monkeypatch.setenv(EXECUTOR_ENV, 'fast')
+    with pytest.raises(ValueError, match=EXECUTOR_ENV):
+        make_executor(context)
+    with pytest.raises(ValueError, match='slow_poll_period_s'):
+        StaticSingleThreadedExecutor(context=context, slow_poll_period_s=float('nan'))
