@@ -44,5 +44,7 @@ fi
 
 # Loopback-only discovery unless the user chose otherwise.
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+# Faster participant announcements on loopback (the file says why), unless you set a profile.
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$_birotor_ws/config/fastdds_discovery.xml}"
 export BIROTOR_ROOT="$_birotor_root"
 unset _birotor_ws _birotor_root
