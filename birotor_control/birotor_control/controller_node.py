@@ -147,8 +147,9 @@ def _law_factory(name: str, momentum: dict):
 class ControllerNode(Node):
     """Thin wrapper of birotor_control.supervisor.FlightControlSupervisor."""
 
-    def __init__(self) -> None:
-        super().__init__('controller')
+    def __init__(self, **node_options) -> None:
+        """node_options go to rclpy's Node (context, parameter_overrides, ...)."""
+        super().__init__('controller', **node_options)
         table = (vehicle_parameter_table(asdict(ModelParams()))
                  + dataclass_parameter_table('birotor', BirotorGains(), _BIROTOR_DESCRIPTIONS)
                  + dataclass_parameter_table('nominal', NominalGains(), _NOMINAL_DESCRIPTIONS)

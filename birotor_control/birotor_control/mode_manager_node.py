@@ -131,8 +131,9 @@ def config_from_parameters(values: dict) -> ModeManagerConfig:
 class ModeManagerNode(Node):
     """Thin wrapper of birotor_control.mode_manager.ModeManager."""
 
-    def __init__(self) -> None:
-        super().__init__('mode_manager')
+    def __init__(self, **node_options) -> None:
+        """node_options go to rclpy's Node (context, parameter_overrides, ...)."""
+        super().__init__('mode_manager', **node_options)
         values = declare_parameters(self, PARAMETERS)
         self._config = config_from_parameters(values)
         self._core = ModeManager(self._config)

@@ -11,14 +11,19 @@ import math
 
 from nav_msgs.msg import Odometry
 import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
+from birotor_control.controller_node import ControllerNode
 from birotor_control.params import ModelParams
 from birotor_msgs.msg import ControllerState, FlightMode, TrajectorySetpoint
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import odometry_message, setpoint_message
+from birotor_msgs_py.executor import PASSIVE_ATTRIBUTE
 from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
-from birotor_msgs_py.testing import NodeProcess, RosTestNode
+from birotor_msgs_py.testing import NodeProcess, RosTestNode, ensure_test_environment
 
 PERIOD_NS = 10_000_000
 MODEL = ModelParams()
@@ -201,3 +206,34 @@ def test_controller_bad_parameter_exits_2_naming_it():
         code = process.wait_exit(20.0)
     process.assert_exit(2, code)
     assert "[FATAL] invalid configuration: parameter 'input_sync'" in process.stderr()
+
+
+def test_step_inputs_wake_the_node_only_while_a_step_waits():
+    """Exact sync: the setpoint and mode subscriptions are passive (birotor_msgs_py.executor)
+    except while an odometry step waits for them; then they wake the node."""
+    ensure_test_environment()
+    context = Context()
+    rclpy.init(context=context)
+    node = ControllerNode(context=context, parameter_overrides=[
+        Parameter('input_sync', value='exact'), Parameter('use_sim_time', value=True)])
+    try:
+        def passive() -> list[bool]:
+            return [getattr(s, PASSIVE_ATTRIBUTE, False) for s in node._step_inputs]
+
+        zero = (0.0, 0.0, 0.0)
+        assert passive() == [True, True]
+        node._on_setpoint(setpoint_message(0, HOVER_POINT, zero, zero, zero, zero, 0.0, 0, 1))
+        node._on_odometry(odometry_message(PERIOD_NS, HOVER_POINT, zero, (1.0, 0.0, 0.0, 0.0),
+                                           zero))
+        assert passive() == [False, False], 'a waiting step must be woken by its inputs'
+        node._on_setpoint(setpoint_message(PERIOD_NS, HOVER_POINT, zero, zero, zero, zero,
+                                           0.0, 0, 1))
+        assert passive() == [False, False] and len(node.compute_times_s) == 0
+        mode = FlightMode(mode=FlightMode.MODE_NOMINAL)
+        mode.header.stamp = from_nanoseconds(PERIOD_NS)
+        node._on_mode(mode)
+        assert len(node.compute_times_s) == 1, 'the step ran once its inputs were there'
+        assert passive() == [True, True]
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)

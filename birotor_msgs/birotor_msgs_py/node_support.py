@@ -9,6 +9,7 @@ with its name and its range.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
+import contextlib
 from dataclasses import dataclass
 import enum
 import math
@@ -144,7 +145,8 @@ def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) 
         executor = make_executor()
         node = make_node()
         executor.add_node(node)
-        executor.spin()
+        with _profiled(node):
+            executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParameterError as error:
@@ -175,6 +177,31 @@ def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) 
             # shutdown ("rcl_shutdown already called"): already done, not an error.
             pass
     return code
+
+
+PROFILE_ENV = 'BIROTOR_PROFILE_DIR'
+
+
+@contextlib.contextmanager
+def _profiled(node: Node):
+    """With BIROTOR_PROFILE_DIR set, cProfile the spin into DIR/<node name>.prof.
+
+    For finding where a node's time goes (python -m pstats DIR/controller.prof); the
+    profiler itself slows the node down, so never benchmark with it.
+    """
+    directory = os.environ.get(PROFILE_ENV)
+    if not directory:
+        yield
+        return
+    import cProfile
+    profiler = cProfile.Profile()
+    profiler.enable()
+    try:
+        yield
+    finally:
+        profiler.disable()
+        os.makedirs(directory, exist_ok=True)
+        profiler.dump_stats(os.path.join(directory, f'{node.get_name()}.prof'))
 
 
 SHUTDOWN_GRACE_S = 5.0

@@ -105,8 +105,9 @@ def _case_trajectory(name: str, landing_point: np.ndarray, hold_s: float,
 class PlannerNode(Node):
     """Thin wrapper of birotor_planner.schedule.ReferenceSchedule."""
 
-    def __init__(self) -> None:
-        super().__init__('planner')
+    def __init__(self, **node_options) -> None:
+        """node_options go to rclpy's Node (context, parameter_overrides, ...)."""
+        super().__init__('planner', **node_options)
         values = declare_parameters(self, PARAMETERS)
         self._period_ns = round(values['control_period_s'] * 1e9)
         self._lookahead_ns = values['lookahead_periods'] * self._period_ns

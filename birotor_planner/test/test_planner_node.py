@@ -11,14 +11,19 @@ from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
 
 from birotor_msgs.msg import FlightMode, TrajectorySetpoint
 from birotor_msgs.srv import PlanLanding
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import odometry_message
+from birotor_msgs_py.executor import PASSIVE_ATTRIBUTE
 from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
-from birotor_msgs_py.testing import NodeProcess, RosTestNode
+from birotor_msgs_py.testing import NodeProcess, RosTestNode, ensure_test_environment
 from birotor_planner.landing import LandingLimits, plan_emergency_landing
+from birotor_planner.planner_node import PlannerNode
 
 PERIOD_NS = 10_000_000
 LOOKAHEAD = 2
@@ -213,3 +218,34 @@ def test_planner_bad_parameter_exits_2_naming_it(parameters, named):
         code = process.wait_exit(20.0)
     process.assert_exit(2, code)
     assert f'[FATAL] invalid configuration: {named}' in process.stderr()
+
+
+def test_odometry_wakes_the_planner_only_while_a_plan_waits_for_it():
+    """The odometry subscription is passive (birotor_msgs_py.executor) except while the plan
+    of a switch waits for the odometry it was decided on."""
+    ensure_test_environment()
+    context = Context()
+    rclpy.init(context=context)
+    node = PlannerNode(context=context, parameter_overrides=[
+        Parameter('use_sim_time', value=True)])
+    try:
+        def passive() -> bool:
+            return getattr(node._odometry_sub, PASSIVE_ATTRIBUTE, False)
+
+        def heartbeat(k: int, mode: int) -> None:
+            message = FlightMode(mode=mode)
+            message.header.stamp = from_nanoseconds(k * PERIOD_NS)
+            node._on_mode(message)
+
+        assert passive()
+        heartbeat(5, FlightMode.MODE_NOMINAL)
+        heartbeat(6, FlightMode.MODE_EMERGENCY_LANDING)  # decided on odometry 6 - lookahead
+        assert not passive(), 'a plan waiting for its odometry must be woken by it'
+        zero = (0.0, 0.0, 0.0)
+        node._on_odometry(odometry_message((6 - LOOKAHEAD) * PERIOD_NS, (0.0, 0.0, 1.5), zero,
+                                           (1.0, 0.0, 0.0, 0.0), zero))
+        assert node._pending_plan_stamp_ns is None, 'planned once the odometry came'
+        assert passive()
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)

@@ -137,8 +137,9 @@ def vehicle_from_parameters(values: dict) -> VehicleParams:
 class SimulatorNode(Node):
     """The simulator node; all physics is in birotor_sim.simulator.Simulator."""
 
-    def __init__(self) -> None:
-        super().__init__('simulator')
+    def __init__(self, **node_options) -> None:
+        """node_options go to rclpy's Node (context, parameter_overrides, ...)."""
+        super().__init__('simulator', **node_options)
         values = declare_parameters(self, VEHICLE_PARAMETERS + SIM_PARAMETERS)
         self._vehicle = vehicle_from_parameters(values)
         self._period_s = values['control_period_s']

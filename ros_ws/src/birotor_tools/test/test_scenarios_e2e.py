@@ -39,11 +39,11 @@ def _env() -> dict[str, str]:
     return env
 
 
-def _launch(scenario: Path, bags: Path, *extra: str, timeout_s: float = 240.0
-            ) -> subprocess.CompletedProcess:
+def _launch(scenario: Path, bags: Path, *extra: str, timeout_s: float = 240.0,
+            env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, '-m', 'birotor_tools.launcher', str(scenario), '--bags', str(bags),
-         '--no-report', *extra], env=_env(), capture_output=True, text=True,
+         '--no-report', *extra], env={**_env(), **(env or {})}, capture_output=True, text=True,
         timeout=timeout_s, cwd=ROOT, preexec_fn=reset_signals_in_child)
 
 
@@ -111,6 +111,19 @@ def test_same_seed_same_summary(tmp_path):
         result = _launch(scenario, tmp_path / run)
         assert result.returncode == 0, result.stderr[-2000:]
         summaries.append({k: v for k, v in _summary(tmp_path / run).items()
+                          if k not in NON_DETERMINISTIC})
+    assert summaries[0] == summaries[1]
+
+
+def test_rclpy_executor_flies_the_same_numbers(tmp_path):
+    """BIROTOR_EXECUTOR=rclpy (rclpy's SingleThreadedExecutor in every process) against the
+    default StaticSingleThreadedExecutor: lock-step makes the flight independent of it."""
+    scenario = ROOT / 'ros_ws/scenarios/demo_inflight_failure.yaml'
+    summaries = []
+    for executor in ('static', 'rclpy'):
+        result = _launch(scenario, tmp_path / executor, env={'BIROTOR_EXECUTOR': executor})
+        assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+        summaries.append({k: v for k, v in _summary(tmp_path / executor).items()
                           if k not in NON_DETERMINISTIC})
     assert summaries[0] == summaries[1]
 
