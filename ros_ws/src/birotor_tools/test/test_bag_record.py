@@ -148,7 +148,8 @@ def _decode_checks(bag_dir, sent):
     return topics, decoded
 
 
-def test_record_real_publishers_at_1khz(ros, tmp_path):
+@pytest.mark.parametrize('batch_period', [0.0, 0.005], ids=['each-message', 'batched'])
+def test_record_real_publishers_at_1khz(ros, tmp_path, batch_period):
     from nav_msgs.msg import Odometry
     from rclpy.duration import Duration
     from std_msgs.msg import Float64MultiArray
@@ -180,7 +181,8 @@ def test_record_real_publishers_at_1khz(ros, tmp_path):
 
     bag = str(tmp_path / 'rec_run')
     rec = RecorderProcess(bag, list(pubs) + ['/not_published'], compression='zstd',
-                          extra_params={'custom_data': ['scenario=unit test', 'seed=7']},
+                          extra_params={'custom_data': ['scenario=unit test', 'seed=7'],
+                                        'batch_period': batch_period},
                           env=_env())
     try:
         assert rec.wait_started(20), rec.stop().stderr
@@ -351,6 +353,16 @@ def test_recorder_refuses_an_existing_output(tmp_path):
     result = rec.stop()
     assert result.returncode == 1
     assert 'record: error:' in result.stderr and str(out) in result.stderr
+    assert 'Traceback' not in result.stderr
+
+
+def test_recorder_refuses_a_bad_batch_period(tmp_path):
+    rec = RecorderProcess(str(tmp_path / 'bag'), ['/x'], env=_env(),
+                          extra_params={'batch_period': 5.0})
+    rec.proc.wait(timeout=30)  # it exits by itself
+    result = rec.stop()
+    assert result.returncode == 2
+    assert 'batch_period must be in [0, 1] s' in result.stderr
     assert 'Traceback' not in result.stderr
 
 
