@@ -26,8 +26,8 @@ float64 roll                           # rad, phi (paper), uncontrolled in the p
 float64 pitch                          # rad, theta (paper)
 float64 yaw_rate                       # rad/s, psi_dot (paper), uncontrolled for the birotor
 float64 thrust                         # N, total commanded thrust u
-float64 alpha                          # m/s^2, planar virtual input alpha, eq. (16)
-float64 lyapunov_derivative            # m^2/s, -k_v (e^T G)^2, paper Fig. 4(h)
+float64 alpha                          # m/s^2, planar virtual input alpha, eq. (16); 0 under LAW_BIROTOR_LQR
+float64 lyapunov_derivative            # paper's law: m^2/s, -k_v (e^T G)^2, Fig. 4(h); LQR: -x^T (Q + K^T R K) x / T (cost/s)
 float64[4] rotor_speed_command         # rad/s, motor 1..4
 bool[4] saturated                      # rotor command clamped at 0 or at the speed limit
 bool any_saturated

@@ -111,11 +111,30 @@ def panel_rotor_speeds(ax, run, label=True):
     _events(ax, run, label)
 
 
+# birotor_msgs/ControllerState.law of the momentum-aware LQR law
+LAW_BIROTOR_LQR = 3
+
+
+def flies_momentum_law(run) -> bool:
+    """True if the momentum-aware LQR law flew part of the run (panels (g), (h) differ)."""
+    return run.has('controller') and bool(np.any(run.controller['law'] == LAW_BIROTOR_LQR))
+
+
 def panel_alpha(ax, run, label=True):
+    if flies_momentum_law(run):
+        # The LQR law has no planar virtual input: the thrust it commands takes the panel.
+        _series(ax, run, 'thrust', '(g) total thrust u (the momentum law has no alpha)',
+                'u [N]', label=label)
+        return
     _series(ax, run, 'alpha', '(g) planar virtual input alpha', 'alpha [m/s^2]', label=label)
 
 
 def panel_lyapunov(ax, run, label=True):
+    if flies_momentum_law(run):
+        _series(ax, run, 'lyapunov_derivative',
+                '(h) LQR cost decrease -x^T (Q + K^T R K) x / T', 'dV/dt [1/s, cost units]',
+                label=label)
+        return
     _series(ax, run, 'lyapunov_derivative', '(h) Lyapunov derivative dV/dt', 'dV/dt [m^2/s]',
             label=label)
 

@@ -205,6 +205,30 @@ def test_report_cli_writes_figures_and_tables(synthetic_bag, tmp_path, capsys):
     assert summary['landed'] is True and summary['landing_error_m'] == pytest.approx(0.1)
 
 
+def test_panels_g_and_h_follow_the_law(synthetic_bag):
+    """Under the momentum-aware LQR law there is no alpha: (g) shows the thrust, (h) the
+    LQR cost decrease; under the paper's law they are the paper's alpha and dV/dt."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    run = metrics.load_run(synthetic_bag)
+    titles = {}
+    for case in ('paper', 'lqr'):
+        if case == 'lqr':
+            run.controller['law'] = np.where(run.controller['law'] == 2,
+                                             report.LAW_BIROTOR_LQR, run.controller['law'])
+        figure, (g, h) = plt.subplots(1, 2)
+        report.panel_alpha(g, run)
+        report.panel_lyapunov(h, run)
+        titles[case] = (g.get_title(), h.get_title(), g.get_lines()[0].get_ydata().copy())
+        plt.close(figure)
+    assert 'alpha' in titles['paper'][0] and 'dV/dt' in titles['paper'][1]
+    assert 'thrust' in titles['lqr'][0] and 'LQR' in titles['lqr'][1]
+    np.testing.assert_allclose(titles['paper'][2], run.controller['alpha'])
+    np.testing.assert_allclose(titles['lqr'][2], run.controller['thrust'])
+
+
 def test_summary_of_a_bag_without_controller_state(tmp_path):
     from nav_msgs.msg import Odometry
     from rclpy.serialization import serialize_message
