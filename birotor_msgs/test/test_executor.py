@@ -101,36 +101,35 @@ def test_subscription_timer_and_message_info(sides):
     spin_until(node, lambda: len(ticks) >= 10)
 
 
-def test_service_answers_within_the_slow_poll_period(sides):
-    node = sides('server', StaticSingleThreadedExecutor, slow_poll_period_s=0.05)
-    client_side = sides('client')
-    node.node.create_service(
+@pytest.mark.parametrize('static_side', ['server', 'client'])
+def test_service_round_trip(sides, static_side):
+    """A service on the static executor answers (services are polled every
+    slow_poll_period_s); a client on it gets its future completed."""
+    def executor_of(side: str) -> dict:
+        if side == static_side:
+            return {'executor_class': StaticSingleThreadedExecutor, 'slow_poll_period_s': 0.05}
+        return {}
+
+    server = sides('server', **executor_of('server'))
+    client_side = sides('client', **executor_of('client'))
+    server.node.create_service(
         Trigger, 'ping', lambda _req, res: setattr(res, 'accepted', True) or res)
     client = client_side.node.create_client(Trigger, 'ping')
-    spinner = threading.Thread(target=lambda: [node.executor.spin_once(0.05)
-                                               for _ in range(100)], daemon=True)
+    answered = threading.Event()
+
+    def spin_server() -> None:
+        deadline = time.monotonic() + 20.0
+        while not answered.is_set() and time.monotonic() < deadline:
+            server.executor.spin_once(0.05)
+
+    spinner = threading.Thread(target=spin_server, daemon=True)
     spinner.start()
     assert client.wait_for_service(timeout_sec=10.0)
     future = client.call_async(Trigger.Request())
     client_side.executor.spin_until_future_complete(future, timeout_sec=10.0)
+    answered.set()
     spinner.join()
     assert future.done() and future.result().accepted
-
-
-def test_client_future_completes_on_the_static_executor(sides):
-    server = sides('server')
-    node = sides('client', StaticSingleThreadedExecutor)
-    server.node.create_service(
-        Trigger, 'ping2', lambda _req, res: setattr(res, 'message', 'pong') or res)
-    client = node.node.create_client(Trigger, 'ping2')
-    spinner = threading.Thread(target=lambda: [server.executor.spin_once(0.05)
-                                               for _ in range(200)], daemon=True)
-    spinner.start()
-    assert client.wait_for_service(timeout_sec=10.0)
-    future = client.call_async(Trigger.Request())
-    node.executor.spin_until_future_complete(future, timeout_sec=10.0)
-    assert future.done() and future.result().message == 'pong'
-    spinner.join()
 
 
 def test_passive_subscription_does_not_wake_but_runs_first(sides):
