@@ -266,19 +266,26 @@ def set_passive(subscription, passive: bool = True) -> None:
         setattr(subscription, PASSIVE_ATTRIBUTE, passive)
 
 
-def take_queued(subscription) -> int:
-    """Take every message queued on ``subscription`` and call its callback; the count."""
+def take_queued(subscription, limit: int | None = None) -> int:
+    """Take the messages queued on ``subscription`` and call its callback; the count.
+
+    At most ``limit`` messages (default: the subscription's history depth), so that a
+    publisher faster than the callback cannot keep the executor in here.
+    """
+    if limit is None:
+        limit = max(1, int(subscription.qos_profile.depth or 1))
     count = 0
     message_only = subscription._callback_type is Subscription.CallbackType.MessageOnly
-    while True:
+    while count < limit:
         taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
         if taken is None:
-            return count
+            break
         count += 1
         if message_only:
             subscription.callback(taken[0])
         else:
             subscription.callback(*taken)
+    return count
 
 
 def make_executor(context=None) -> Executor:

@@ -182,6 +182,11 @@ def test_take_queued_takes_everything(sides):
         time.sleep(0.01)
     assert got == [[0.0], [1.0], [2.0], [3.0], [4.0]]
     assert take_queued(sub) == 0
+    for value in range(5, 8):
+        publisher.publish(Float64MultiArray(data=[float(value)]))
+    time.sleep(0.3)  # delivered by now (loopback)
+    assert take_queued(sub, limit=2) == 2, 'at most limit messages per call'
+    assert take_queued(sub) == 1 and got[-1] == [7.0]
 
 
 def test_entity_destroyed_in_a_callback_and_one_created(sides):
