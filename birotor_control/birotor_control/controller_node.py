@@ -60,6 +60,7 @@ from birotor_msgs_py.node_support import (
     ParameterSpec,
     dataclass_parameter_table,
     declare_parameters,
+    log_at_exit,
     section,
     spin_node,
     uses_sim_time,
@@ -320,16 +321,16 @@ class ControllerNode(Node):
         times = np.asarray(self.compute_times_s)
         waits = np.asarray(self.input_waits_s)
         if waits.size:
-            self.get_logger().info(
+            log_at_exit(self, (
                 f'waited for the setpoint/mode after odometry on {np.mean(waits > 1e-4):.0%} '
                 f'of {waits.size} steps: mean {waits.mean() * 1e6:.0f} us, p99 '
-                f'{np.percentile(waits, 99) * 1e6:.0f} us')
+                f'{np.percentile(waits, 99) * 1e6:.0f} us'))
         if times.size:
-            self.get_logger().info(
+            log_at_exit(self, (
                 f'{times.size} steps: compute time mean {times.mean() * 1e6:.0f} us, p99 '
                 f'{np.percentile(times, 99) * 1e6:.0f} us, max {times.max() * 1e6:.0f} us; '
                 f'sync fallbacks {self.sync_fallbacks}, rejected odometry '
-                f'{self.rejected_odometry}')
+                f'{self.rejected_odometry}'))
         super().destroy_node()
 
 

@@ -138,14 +138,26 @@ def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) 
     A ParameterError ends the process with exit code 2, a FatalNodeError with exit code 3,
     each with one clear line instead of a traceback.
     """
+    return spin_nodes([make_node], args)
+
+
+def spin_nodes(make_nodes: Sequence[Callable[[], Node]],
+               args: Sequence[str] | None = None) -> int:
+    """spin_node for several nodes in one process and one executor (manual composition).
+
+    The nodes are made in order and spun together; the exit code and the shutdown handling
+    are spin_node's. `--params-file` arguments apply to every node, each reading the section
+    of its own name.
+    """
     rclpy.init(args=args)
-    node = None
+    nodes: list[Node] = []
     code = 0
     try:
         executor = make_executor()
-        node = make_node()
-        executor.add_node(node)
-        with _profiled(node):
+        for make_node in make_nodes:
+            nodes.append(make_node())
+            executor.add_node(nodes[-1])
+        with _profiled(nodes):
             executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -162,14 +174,14 @@ def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) 
         # If the context goes down within half a second, it was the shutdown, not an error;
         # anything raised while the context stays up is re-raised.
         deadline = time.monotonic() + 0.5
-        while node is not None and node.context.ok() and time.monotonic() < deadline:
+        while rclpy.ok() and time.monotonic() < deadline:
             time.sleep(0.01)
-        if node is None or node.context.ok():
+        if rclpy.ok():
             raise
     finally:
         _exit_if_shutdown_hangs(code)
         try:
-            if node is not None:
+            for node in reversed(nodes):
                 node.destroy_node()
             rclpy.try_shutdown()
         except RCLError:
@@ -179,12 +191,26 @@ def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) 
     return code
 
 
+def log_at_exit(node: Node, text: str) -> None:
+    """Log a closing line (statistics in destroy_node) without the rosout error.
+
+    After Ctrl-C the context is already shut down when destroy_node runs; rclpy's logger then
+    still prints the line but also 'Failed to publish log message to rosout'. Once the
+    context is down the line goes to stderr in the same format, stamped with the wall clock.
+    """
+    if node.context.ok():
+        node.get_logger().info(text)
+    else:
+        print(f'[INFO] [{time.time():.9f}] [{node.get_name()}]: {text}', file=sys.stderr,
+              flush=True)
+
+
 PROFILE_ENV = 'BIROTOR_PROFILE_DIR'
 
 
 @contextlib.contextmanager
-def _profiled(node: Node):
-    """With BIROTOR_PROFILE_DIR set, cProfile the spin into DIR/<node name>.prof.
+def _profiled(nodes: Sequence[Node]):
+    """With BIROTOR_PROFILE_DIR set, cProfile the spin into DIR/<node names>.prof.
 
     For finding where a node's time goes (python -m pstats DIR/controller.prof); the
     profiler itself slows the node down, so never benchmark with it.
@@ -201,7 +227,8 @@ def _profiled(node: Node):
     finally:
         profiler.disable()
         os.makedirs(directory, exist_ok=True)
-        profiler.dump_stats(os.path.join(directory, f'{node.get_name()}.prof'))
+        name = '+'.join(node.get_name() for node in nodes)
+        profiler.dump_stats(os.path.join(directory, f'{name}.prof'))
 
 
 SHUTDOWN_GRACE_S = 5.0

@@ -47,6 +47,7 @@ from birotor_msgs_py.node_support import (
     ParameterError,
     ParameterSpec,
     declare_parameters,
+    log_at_exit,
     section,
     spin_node,
 )
@@ -378,7 +379,7 @@ class SimulatorNode(Node):
 
     def destroy_node(self) -> None:
         if self.step_times_s:
-            self.get_logger().info(_timing_summary(self.command_waits_s, self.step_times_s))
+            log_at_exit(self, _timing_summary(self.command_waits_s, self.step_times_s))
         super().destroy_node()
 
     def _vehicle_markers(self, truth: State, stamp) -> MarkerArray:

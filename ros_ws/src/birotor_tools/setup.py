@@ -27,7 +27,8 @@ setup(
             'record = birotor_tools.record_node:main',
             'play = birotor_tools.play_node:main',
             'report = birotor_tools.report:main',
-            'scenario = birotor_tools.launcher:main'
+            'scenario = birotor_tools.launcher:main',
+            'container = birotor_tools.container:main'
         ],
     },
 )

@@ -1,7 +1,7 @@
 """The scenario launcher: runs the whole graph for one scenario file and judges the landing.
 
     ros2 run birotor_tools scenario ros_ws/scenarios/demo_inflight_failure.yaml [--real-time]
-        [--bags DIR] [--no-report] [--timeout-s S]
+        [--bags DIR] [--no-report] [--timeout-s S] [--compose]
 
 launch / launch_ros are not on PyPI, so this is the project's own small launcher (on a real
 Jazzy it runs the same way). It
@@ -12,7 +12,9 @@ Jazzy it runs the same way). It
 2. starts every node as its own process, the same executables `ros2 run` starts, with
    --params-file (the vehicle file and the node's parameters, kept in <run>/params/) and the
    logs in <run>/logs/; the simulator starts the clock only once all odometry subscribers
-   (controller, planner, mode manager, recorder) are matched;
+   (controller, planner, mode manager, recorder) are matched; with ``--compose`` the three
+   flight-software nodes share one process instead (``birotor_tools container``, named
+   flight_software in the logs), which is faster (docs/performance.md);
 3. watches: a node that exits ends the run at once with its exit code and the tail of its
    log; prints progress (sim time, mode, distance to the landing point) every second;
 4. ends 1 s of sim time after DISARMED or at the scenario's duration, stops every process
@@ -54,7 +56,10 @@ _EXECUTABLES = {
     'planner': ('birotor_planner', 'planner'),
     'controller': ('birotor_control', 'controller'),
     'recorder': ('birotor_tools', 'record'),
+    'flight_software': ('birotor_tools', 'container'),
 }
+# The nodes --compose puts in one container process, in NODES order.
+FLIGHT_SOFTWARE = ('mode_manager', 'planner', 'controller')
 # Nodes that subscribe to odometry, plus the recorder: the simulator waits for all of them.
 _ODOMETRY_SUBSCRIBERS = 4
 # Every topic the graph publishes that a bag needs. /clock is left out: the player publishes
@@ -234,8 +239,12 @@ class Monitor:
         self._rclpy.try_shutdown(context=self.context)
 
 
-def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool) -> int:
-    """Run one scenario; returns the exit code (0 = landed within tolerance)."""
+def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
+        compose: bool = False) -> int:
+    """Run one scenario; returns the exit code (0 = landed within tolerance).
+
+    compose: the flight-software nodes in one container process instead of three.
+    """
     resolve_hover(scenario)
     stamp = dt.datetime.now().strftime('%Y%m%d-%H%M%S')
     run_dir = bags_dir / f'{scenario.name}-{stamp}'
@@ -264,6 +273,7 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool)
         (run_dir / 'logs').mkdir()
         (run_dir / 'params').mkdir()
         monitor = Monitor()
+        composed: list[str] = []  # --params-file arguments of the composed nodes
         for name in NODES:
             if name == 'simulator':
                 # The clock starts with the simulator: first let the recorder subscribe to
@@ -278,6 +288,11 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool)
             arguments = ['--ros-args', '--params-file', str(params_file)]
             if name in ('simulator', 'controller'):
                 arguments[1:1] = ['--params-file', str(scenario.vehicle_file)]
+            if compose and name in FLIGHT_SOFTWARE:
+                composed += arguments[1:]
+                if name != FLIGHT_SOFTWARE[-1]:
+                    continue
+                name, arguments = 'flight_software', [*FLIGHT_SOFTWARE, '--ros-args', *composed]
             processes.append(start_process(name, arguments, run_dir / 'logs' / f'{name}.log'))
         failure = _supervise(scenario, processes, monitor, timeout_s)
         if monitor.first_seen and monitor.last_seen and \
@@ -308,7 +323,8 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool)
                 print(f'--- {process.name} (exit {process.popen.returncode}), last lines of '
                       f'{process.log_path}:\n{process.tail()}', file=sys.stderr)
         return 2
-    return _finish(scenario, run_dir, wall_s, make_report, sorted(set(UNCLEAN_SHUTDOWN)))
+    return _finish(scenario, run_dir, wall_s, make_report, sorted(set(UNCLEAN_SHUTDOWN)),
+                   'composed' if compose else 'separate')
 
 
 def _wait_for(condition, timeout_s: float, what: str, processes: list[Process]) -> None:
@@ -392,7 +408,7 @@ def _supervise(scenario: Scenario, processes: list[Process], monitor: Monitor,
 
 
 def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
-            unclean: list[str]) -> int:
+            unclean: list[str], process_layout: str) -> int:
     from birotor_tools import metrics
     run_data = metrics.load_run(str(run_dir))
     summary = metrics.compute_summary(run_data)
@@ -416,6 +432,7 @@ def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
         'messages_dropped': dropped,
         'landing_tolerance_m': scenario.landing_tolerance_m,
         'unclean_shutdown': unclean,
+        'process_layout': process_layout,
     })
     landed = bool(summary.get('landed')) and summary.get('landing_error_m') is not None \
         and summary['landing_error_m'] <= scenario.landing_tolerance_m \
@@ -448,6 +465,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--no-report', action='store_true', help='skip the figures')
     parser.add_argument('--timeout-s', type=float, default=30.0,
                         help='wall time without sim progress before failing')
+    parser.add_argument('--compose', action='store_true',
+                        help='mode manager, planner and controller in one process')
     args = parser.parse_args(argv)
     root = repo_root()
     try:
@@ -461,7 +480,7 @@ def main(argv: list[str] | None = None) -> int:
         scenario.node_parameters['controller']['input_sync'] = 'latest'
     bags = Path(args.bags) if args.bags else root / 'bags'
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
-    return run(scenario, bags, args.timeout_s, not args.no_report)
+    return run(scenario, bags, args.timeout_s, not args.no_report, args.compose)
 
 
 if __name__ == '__main__':

@@ -115,17 +115,40 @@ def test_same_seed_same_summary(tmp_path):
     assert summaries[0] == summaries[1]
 
 
-def test_rclpy_executor_flies_the_same_numbers(tmp_path):
-    """BIROTOR_EXECUTOR=rclpy (rclpy's SingleThreadedExecutor in every process) against the
-    default StaticSingleThreadedExecutor: lock-step makes the flight independent of it."""
-    scenario = ROOT / 'ros_ws/scenarios/demo_inflight_failure.yaml'
-    summaries = []
-    for executor in ('static', 'rclpy'):
-        result = _launch(scenario, tmp_path / executor, env={'BIROTOR_EXECUTOR': executor})
-        assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
-        summaries.append({k: v for k, v in _summary(tmp_path / executor).items()
-                          if k not in NON_DETERMINISTIC})
-    assert summaries[0] == summaries[1]
+DEMO = ROOT / 'ros_ws/scenarios/demo_inflight_failure.yaml'
+
+
+def _flight_numbers(bags: Path) -> dict:
+    return {k: v for k, v in _summary(bags).items()
+            if k not in NON_DETERMINISTIC | {'process_layout'}}
+
+
+@pytest.fixture(scope='module')
+def default_demo_numbers(tmp_path_factory) -> dict:
+    """The main demo as `make demo` flies it: separate processes, the static executor."""
+    bags = tmp_path_factory.mktemp('default_demo')
+    result = _launch(DEMO, bags)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    assert _summary(bags)['process_layout'] == 'separate'
+    return _flight_numbers(bags)
+
+
+@pytest.mark.parametrize(('arguments', 'env', 'layout'), [
+    ((), {'BIROTOR_EXECUTOR': 'rclpy'}, 'separate'),
+    (('--compose',), {}, 'composed'),
+], ids=['rclpy-executor', 'composed-flight-software'])
+def test_executor_and_process_layout_fly_the_same_numbers(default_demo_numbers, tmp_path,
+                                                          arguments, env, layout):
+    """rclpy's SingleThreadedExecutor in every process, or the three flight-software nodes in
+    one container process: lock-step makes the flight independent of both."""
+    result = _launch(DEMO, tmp_path, *arguments, env=env)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    assert _summary(tmp_path)['process_layout'] == layout
+    assert _flight_numbers(tmp_path) == default_demo_numbers
+    logs = {p.name for p in next(p for p in tmp_path.iterdir() if p.is_dir()).glob('logs/*')}
+    expected = {'flight_software.log'} if layout == 'composed' else {
+        'mode_manager.log', 'planner.log', 'controller.log'}
+    assert expected <= logs
 
 
 def test_killed_node_fails_the_run_fast(tmp_path):
