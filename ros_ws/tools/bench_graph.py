@@ -1,13 +1,15 @@
 """Benchmark of the whole graph in lock-step: prints numbers, asserts nothing.
 
-    python ros_ws/tools/bench_graph.py [--repeat N] [scenario ...]
-        (default: the main demo and case A, once each)
+    python ros_ws/tools/bench_graph.py [--repeat N] [--layout separate|composed|both]
+        [scenario ...]   (default: the main demo and case A, once each, both layouts)
 
 For each scenario it runs the launcher (recorder on, report off) and prints the wall time,
 the real-time factor of the whole run (start-up of the processes included) and while the
 simulator steps, the controller's compute time per step (from the recorded
 ControllerState.compute_time), the messages per second through the recorder, and the
-tracking numbers. A second table says where the CPU goes: each process's CPU time per
+tracking numbers, for each process layout: every node its own process (the default, what
+`make demo` runs) and the flight software composed in one process (`--compose`). A second
+table says where the CPU goes: each process's CPU time per
 control step (its main thread and its other threads, the middleware's), sampled from /proc
 over the middle 60 % of the stepping (Linux only; omitted elsewhere).
 """
@@ -28,7 +30,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT = ('demo_inflight_failure', 'paper_case_a')
-PROCESSES = ('simulator', 'controller', 'mode_manager', 'planner', 'record', 'launcher')
+PROCESSES = ('simulator', 'controller', 'mode_manager', 'planner', 'flight_software', 'record',
+             'launcher')
 CLOCK_TICKS = os.sysconf('SC_CLK_TCK') if hasattr(os, 'sysconf') else 100
 
 
@@ -44,6 +47,8 @@ def process_label(cmdline: list[str]) -> str | None:
         return None
     program = cmdline[2] if cmdline[1] == '-m' and len(cmdline) > 2 else cmdline[1]
     program = program.rsplit('/', 1)[-1]
+    if program == 'container':
+        return 'flight_software'
     return next((name for name in PROCESSES if name in program), None)
 
 
@@ -73,12 +78,15 @@ def sample_cpu(root_pid: int) -> dict[str, tuple[float, float]]:
     return sample
 
 
-def run_one(name: str, bags: str, env: dict) -> tuple[dict | None, np.ndarray | None, dict]:
+def run_one(name: str, bags: str, env: dict, layout: str
+            ) -> tuple[dict | None, np.ndarray | None, dict]:
     scenario = ROOT / 'ros_ws' / 'scenarios' / f'{name}.yaml'
     before = set(Path(bags).glob(f'{name}-*'))
+    compose = ['--compose'] if layout == 'composed' else []
     launcher = subprocess.Popen(
         [sys.executable, '-m', 'birotor_tools.launcher', str(scenario), '--bags', bags,
-         '--no-report'], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+         '--no-report', *compose], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        text=True)
     samples: list[tuple[float, dict]] = []
     linux = Path('/proc/self/task').is_dir()
     while launcher.poll() is None:
@@ -124,14 +132,19 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('scenarios', nargs='*', default=list(DEFAULT))
     parser.add_argument('--repeat', type=int, default=1, help='runs per scenario')
+    parser.add_argument('--layout', choices=('separate', 'composed', 'both'), default='both',
+                        help='process layout (separate: every node its own process)')
     args = parser.parse_args(argv)
+    layouts = ('separate', 'composed') if args.layout == 'both' else (args.layout,)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', BIROTOR_ROOT=str(ROOT))
     rows = []
     with tempfile.TemporaryDirectory() as bags:
         for name in args.scenarios:
-            for attempt in range(args.repeat):
-                print(f'bench: running {name} ({attempt + 1}/{args.repeat}) ...', flush=True)
-                rows.append((name, *run_one(name, bags, env)))
+            for layout in layouts:
+                for attempt in range(args.repeat):
+                    print(f'bench: running {name}, {layout} ({attempt + 1}/{args.repeat}) ...',
+                          flush=True)
+                    rows.append((f'{name} ({layout})', *run_one(name, bags, env, layout)))
     print()
     print('| scenario | sim s | wall s | RTF (all) | RTF (stepping) | controller us mean / p99 | '
           'recorder msg/s | RMS / max tracking cm | landing error cm |')

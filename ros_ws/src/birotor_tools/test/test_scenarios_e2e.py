@@ -144,8 +144,15 @@ def test_executor_and_process_layout_fly_the_same_numbers(default_demo_numbers, 
     result = _launch(DEMO, tmp_path, *arguments, env=env)
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     assert _summary(tmp_path)['process_layout'] == layout
-    assert _flight_numbers(tmp_path) == default_demo_numbers
-    logs = {p.name for p in next(p for p in tmp_path.iterdir() if p.is_dir()).glob('logs/*')}
+    run_dir = next(p for p in tmp_path.iterdir() if p.is_dir())
+    numbers = _flight_numbers(tmp_path)
+    differing = sorted(k for k in set(numbers) | set(default_demo_numbers)
+                       if numbers.get(k) != default_demo_numbers.get(k))
+    warnings = [line for log in run_dir.glob('logs/*.log') for line in
+                log.read_text(errors='replace').splitlines() if '[WARN]' in line]
+    assert not differing, (f'differs from the default run: {differing}; '
+                           f'warnings of this run: {warnings[:10]}')
+    logs = {p.name for p in run_dir.glob('logs/*')}
     expected = {'flight_software.log'} if layout == 'composed' else {
         'mode_manager.log', 'planner.log', 'controller.log'}
     assert expected <= logs
