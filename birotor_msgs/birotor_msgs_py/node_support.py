@@ -188,6 +188,8 @@ def spin_nodes(make_nodes: Sequence[Callable[[], Node]],
             # A second signal's handler shut the context down between our check and our
             # shutdown ("rcl_shutdown already called"): already done, not an error.
             pass
+        except KeyboardInterrupt:
+            pass  # Ctrl-C during the teardown: the process ends anyway, quietly
     return code
 
 
