@@ -63,6 +63,7 @@ from birotor_msgs_py.node_support import (
     log_at_exit,
     section,
     spin_node,
+    timing_samples,
     uses_sim_time,
 )
 from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
@@ -180,8 +181,8 @@ class ControllerNode(Node):
         self._last_step_ns: int | None = None
         self.sync_fallbacks = 0
         self.rejected_odometry = 0
-        self.compute_times_s: list[float] = []
-        self.input_waits_s: list[float] = []
+        self.compute_times_s = timing_samples()
+        self.input_waits_s = timing_samples()
 
         self._command_pub = self.create_publisher(
             Float64MultiArray, topics.ROTOR_SPEEDS_COMMAND, topics.QOS_STREAM)
@@ -327,7 +328,7 @@ class ControllerNode(Node):
                 f'{np.percentile(waits, 99) * 1e6:.0f} us'))
         if times.size:
             log_at_exit(self, (
-                f'{times.size} steps: compute time mean {times.mean() * 1e6:.0f} us, p99 '
+                f'last {times.size} steps: compute time mean {times.mean() * 1e6:.0f} us, p99 '
                 f'{np.percentile(times, 99) * 1e6:.0f} us, max {times.max() * 1e6:.0f} us; '
                 f'sync fallbacks {self.sync_fallbacks}, rejected odometry '
                 f'{self.rejected_odometry}'))

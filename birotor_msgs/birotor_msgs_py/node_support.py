@@ -8,6 +8,7 @@ with its name and its range.
 
 from __future__ import annotations
 
+import collections
 from collections.abc import Callable, Iterable, Sequence
 import contextlib
 from dataclasses import dataclass
@@ -191,6 +192,16 @@ def spin_nodes(make_nodes: Sequence[Callable[[], Node]],
         except KeyboardInterrupt:
             pass  # Ctrl-C during the teardown: the process ends anyway, quietly
     return code
+
+
+#: Steps kept for the timing statistics a node logs at exit (17 min at 100 Hz), so that a
+#: node left running for hours does not grow without bound.
+TIMING_SAMPLES = 100_000
+
+
+def timing_samples() -> collections.deque:
+    """A bounded buffer of the last TIMING_SAMPLES timings [s]."""
+    return collections.deque(maxlen=TIMING_SAMPLES)
 
 
 def log_at_exit(node: Node, text: str) -> None:

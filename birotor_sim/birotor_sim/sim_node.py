@@ -50,6 +50,7 @@ from birotor_msgs_py.node_support import (
     log_at_exit,
     section,
     spin_node,
+    timing_samples,
 )
 from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
 from birotor_msgs_py.vehicle import vehicle_parameter_table
@@ -193,8 +194,8 @@ class SimulatorNode(Node):
         self.applied_commands = 0
         # Lock-step timing (logged at exit): wall time from publishing a step's state to the
         # command for it (the rest of the graph), and the simulator's own time per step.
-        self.command_waits_s: list[float] = []
-        self.step_times_s: list[float] = []
+        self.command_waits_s = timing_samples()
+        self.step_times_s = timing_samples()
         self._faulted_motors: set[int] = set()
 
         self._clock_pub = self.create_publisher(ClockMessage, topics.CLOCK, topics.QOS_CLOCK)
@@ -423,10 +424,10 @@ class SimulatorNode(Node):
         return markers
 
 
-def _timing_summary(command_waits_s: list[float], step_times_s: list[float]) -> str:
+def _timing_summary(command_waits_s, step_times_s) -> str:
     waits, steps = np.asarray(command_waits_s), np.asarray(step_times_s)
-    return (f'lock-step: {steps.size} steps; per step, simulator {steps.mean() * 1e6:.0f} us, '
-            f'waiting for the command {waits.mean() * 1e6:.0f} us '
+    return (f'lock-step, last {steps.size} steps: per step, simulator '
+            f'{steps.mean() * 1e6:.0f} us, waiting for the command {waits.mean() * 1e6:.0f} us '
             f'(p99 {np.percentile(waits, 99) * 1e6:.0f} us)')
 
 
