@@ -22,12 +22,11 @@ z = 0 without crossing it: the 3-D distance at the end), DIV = the law gave up o
 passed 5 m, '!' = touchdown tilt > 10 deg. A cell fails when DIV, '!' or >= 10 cm. Last
 column: the smallest tilt that fails at that rate.
 
-closed_loop.run builds the law through its name BirotorController; this script swaps in
-momentum_law's factory (closed_loop has no factory argument yet).
+closed_loop.run takes the law's factory (emergency_law); this script passes the paper's or
+momentum_law's.
 """
 
 import argparse
-from contextlib import contextmanager
 import math
 from pathlib import Path
 import sys
@@ -37,10 +36,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import closed_loop  # noqa: E402
 from closed_loop import paper_case, run, run_paper_case  # noqa: E402
 from stability_analysis import lqr_weights_for  # noqa: E402
 
+from birotor_control.birotor_law import BirotorController  # noqa: E402
 from birotor_control.momentum_law import EmergencyLaw, emergency_controller_factory  # noqa: E402
 from birotor_planner.trajectory import HoldTrajectory  # noqa: E402
 from birotor_sim.simulator import GyroscopicModel, InitialState, SimConfig  # noqa: E402
@@ -56,17 +55,11 @@ SWEEP_OK_ERROR_M = 0.10
 SWEEP_OK_TILT_RAD = math.radians(10.0)
 
 
-@contextmanager
 def emergency_law(law: str, design: str | None = None):
-    """Make closed_loop.run build `law` (the LQR designed for `design`)."""
-    original = closed_loop.BirotorController
+    """closed_loop.run's emergency_law for `law` (the LQR designed for `design`)."""
     if law == EmergencyLaw.MOMENTUM_LQR.value:
-        weights = lqr_weights_for(design, VehicleParams())
-        closed_loop.BirotorController = emergency_controller_factory(law, weights)
-    try:
-        yield
-    finally:
-        closed_loop.BirotorController = original
+        return emergency_controller_factory(law, lqr_weights_for(design, VehicleParams()))
+    return BirotorController
 
 
 def _max_tilt_deg(result) -> float:
@@ -93,8 +86,8 @@ def print_cases(seed: int) -> None:
     print('-' * len(header))
     for law, setting, design in rows:
         for case in CASES:
-            with emergency_law(law, design):
-                result = run_paper_case(paper_case(case, setting, seed=seed))
+            result = run_paper_case(paper_case(case, setting, seed=seed),
+                                    emergency_law=emergency_law(law, design))
             m = result.metrics()
             outcome = (f'DIVERGED at {m.divergence_time_s:.2f} s' if m.diverged else 'ok')
             print(f'{law:12s}  {setting:10s}  {design or "-":10s}  {case:4s} | '
@@ -104,8 +97,8 @@ def print_cases(seed: int) -> None:
     print()
 
 
-def sweep_cell(setting: str, rate: float, tilt_deg: float, direction: tuple[float, float]
-               ) -> tuple[float, str, bool]:
+def sweep_cell(setting: str, rate: float, tilt_deg: float, direction: tuple[float, float],
+               law=BirotorController) -> tuple[float, str, bool]:
     """One failure from hover: (badness: error [m] or inf, cell text, ok)."""
     vehicle = VehicleParams()
     w4 = vehicle.hover_rotor_speed_rad_s(4)
@@ -116,7 +109,7 @@ def sweep_cell(setting: str, rate: float, tilt_deg: float, direction: tuple[floa
                            rotor_speeds_rad_s=(w4,) * 4)
     config = SimConfig(gyroscopic_model=GyroscopicModel(setting), ground_enabled=True)
     result = run(config, initial, HoldTrajectory(SWEEP_START_M, 1.0), 2, 30.0,
-                 fault_onset_s=0.0)
+                 fault_onset_s=0.0, emergency_law=law)
     m = result.metrics()
     if m.diverged:
         return math.inf, '  DIV ', False
@@ -137,18 +130,18 @@ def print_sweep(directions: int) -> None:
               'directions)')
         print('  |w| [rad/s] \\ tilt [deg]: '
               + ' '.join(f'{t:6.0f}' for t in SWEEP_TILTS_DEG) + '   first failing tilt')
-        with emergency_law(law, setting):
-            for rate in SWEEP_RATES_RAD_S:
-                cells, first_fail = [], None
-                for tilt in SWEEP_TILTS_DEG:
-                    runs = [sweep_cell(setting, rate, tilt, direction)
-                            for direction in RATE_DIRECTIONS[:directions if rate > 0.0 else 1]]
-                    _, text, ok = max(runs, key=lambda run_: run_[0])
-                    cells.append(text)
-                    if not ok and first_fail is None:
-                        first_fail = tilt
-                fail = '-' if first_fail is None else f'{first_fail:.0f} deg'
-                print(f'  {rate:11.0f}              ' + ' '.join(cells) + f'   {fail}')
+        factory = emergency_law(law, setting)
+        for rate in SWEEP_RATES_RAD_S:
+            cells, first_fail = [], None
+            for tilt in SWEEP_TILTS_DEG:
+                runs = [sweep_cell(setting, rate, tilt, direction, factory)
+                        for direction in RATE_DIRECTIONS[:directions if rate > 0.0 else 1]]
+                _, text, ok = max(runs, key=lambda run_: run_[0])
+                cells.append(text)
+                if not ok and first_fail is None:
+                    first_fail = tilt
+            fail = '-' if first_fail is None else f'{first_fail:.0f} deg'
+            print(f'  {rate:11.0f}              ' + ' '.join(cells) + f'   {fail}')
         print()
 
 

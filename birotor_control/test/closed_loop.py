@@ -127,7 +127,8 @@ def run(sim_config: SimConfig, initial_state: InitialState, trajectory, failed_m
         vehicle: VehicleParams | None = None, gains: BirotorGains | None = None,
         nominal_gains: NominalGains | None = None, landing_limits: LandingLimits | None = None,
         landing_point=(0.0, 0.0, 0.0), stop_at_touchdown: bool = True,
-        landing_duration_s: float | None = None, yaw_ref_odom_rad: float = 0.0) -> RunResult:
+        landing_duration_s: float | None = None, yaw_ref_odom_rad: float = 0.0,
+        emergency_law=BirotorController) -> RunResult:
     """
     Fly one case; see the module docstring.
 
@@ -135,6 +136,8 @@ def run(sim_config: SimConfig, initial_state: InitialState, trajectory, failed_m
     (odom), flown by the nominal law with yaw_ref_odom_rad. failed_motor: 1..4, or None for a
     nominal-only flight. latency_steps: command
     delay in control periods (0: applied right after the measurement, as in the paper).
+    emergency_law: (model, gains, failed_motor) -> the birotor law; the paper's by default,
+    momentum_law.emergency_controller_factory(...) for the LQR.
     Stops at a touchdown (stop_at_touchdown), at duration_s, or on divergence (the law
     refusing the state, |error| > DIVERGENCE_ERROR_M, non-finite values).
     """
@@ -145,7 +148,7 @@ def run(sim_config: SimConfig, initial_state: InitialState, trajectory, failed_m
     nominal_gains = NominalGains() if nominal_gains is None else nominal_gains
     landing_limits = LandingLimits() if landing_limits is None else landing_limits
     sim = Simulator(vehicle, sim_config, initial_state)
-    birotor: BirotorController | None = None
+    birotor = None
     nominal = NominalController(model, nominal_gains)
     reference_traj = trajectory
     ref_t0 = 0.0
@@ -153,7 +156,7 @@ def run(sim_config: SimConfig, initial_state: InitialState, trajectory, failed_m
     landing_duration = math.nan
     if failed_motor is not None and fault_onset_s is None:
         sim.add_fault(MotorFault(motor=failed_motor, effectiveness=0.0, onset_time_s=0.0))
-        birotor = BirotorController(model, gains, failed_motor)
+        birotor = emergency_law(model, gains, failed_motor)
         switch_time = 0.0
     elif failed_motor is not None:
         sim.add_fault(MotorFault(motor=failed_motor, effectiveness=0.0,
@@ -169,7 +172,7 @@ def run(sim_config: SimConfig, initial_state: InitialState, trajectory, failed_m
         t = k * CONTROL_PERIOD_S
         if birotor is None and failed_motor is not None and t >= detect_time - 1e-9:
             meas = sim.measure()
-            birotor = BirotorController(model, gains, failed_motor)
+            birotor = emergency_law(model, gains, failed_motor)
             plan = plan_emergency_landing(meas.position_m, meas.velocity_mps,
                                           landing_point=landing_point, limits=landing_limits,
                                           duration_s=landing_duration_s)

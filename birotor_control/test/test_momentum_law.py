@@ -13,15 +13,13 @@ docs/birotor_stability.md):
 * on the 'paper' setting the LQR (designed for it) tracks case A at least as well as the
   paper's law.
 
-closed_loop.run builds the law through the name BirotorController; the tests swap in the
-factory of momentum_law with pytest's monkeypatch (closed_loop has no factory argument yet).
+closed_loop.run takes the law's factory (emergency_law); these tests pass momentum_law's.
 """
 
 import math
 from pathlib import Path
 import sys
 
-import closed_loop
 from closed_loop import paper_case, run_paper_case
 import numpy as np
 import pytest
@@ -45,11 +43,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'benchmark'))
 import stability_analysis as sa  # noqa: E402
 
 
-def _use_lqr(monkeypatch, setting: str = 'consistent') -> None:
-    """Make closed_loop.run fly the LQR designed for setting."""
+def _lqr(setting: str = 'consistent'):
+    """closed_loop.run's emergency_law: the LQR designed for setting."""
     weights = sa.lqr_weights_for(setting, VehicleParams())
-    monkeypatch.setattr(closed_loop, 'BirotorController',
-                        emergency_controller_factory(EmergencyLaw.MOMENTUM_LQR, weights))
+    return emergency_controller_factory(EmergencyLaw.MOMENTUM_LQR, weights)
 
 
 # ----------------------------------------------------------------------------- the design
@@ -142,9 +139,8 @@ def test_factory_and_output():
 
 # ------------------------------------------------------------------------- closed loops
 @pytest.mark.parametrize('case', ['A', 'C'])
-def test_lqr_lands_cases_a_and_c_on_the_consistent_model(monkeypatch, case):
-    _use_lqr(monkeypatch)
-    m = run_paper_case(paper_case(case, 'consistent')).metrics()
+def test_lqr_lands_cases_a_and_c_on_the_consistent_model(case):
+    m = run_paper_case(paper_case(case, 'consistent'), emergency_law=_lqr()).metrics()
     assert not m.diverged
     assert m.max_error_trajectory_m < 0.02
     assert m.max_error_hold_m < 0.02
@@ -152,18 +148,17 @@ def test_lqr_lands_cases_a_and_c_on_the_consistent_model(monkeypatch, case):
     assert m.saturation_fraction == 0.0
 
 
-def test_lqr_case_b_with_noise_on_the_consistent_model(monkeypatch):
-    _use_lqr(monkeypatch)
-    m = run_paper_case(paper_case('B', 'consistent', seed=1)).metrics()
+def test_lqr_case_b_with_noise_on_the_consistent_model():
+    m = run_paper_case(paper_case('B', 'consistent', seed=1), emergency_law=_lqr()).metrics()
     assert not m.diverged
     assert m.final_error_m < 0.10
     assert m.max_error_trajectory_m < 0.15
 
 
 @pytest.mark.parametrize('failed_motor', [1, 4])
-def test_lqr_any_failed_motor(monkeypatch, failed_motor):
-    _use_lqr(monkeypatch)
-    result = run_paper_case(paper_case('A', 'consistent', failed_motor=failed_motor))
+def test_lqr_any_failed_motor(failed_motor):
+    result = run_paper_case(paper_case('A', 'consistent', failed_motor=failed_motor),
+                            emergency_law=_lqr())
     m = result.metrics()
     assert not m.diverged and m.max_error_trajectory_m < 0.02
     sign = 1.0 if failed_motor in (1, 3) else -1.0  # 1, 3 off spins about +z_FLU
@@ -181,9 +176,8 @@ def test_paper_law_diverges_on_the_consistent_model():
     assert m.diverged and m.divergence_time_s < 2.5
 
 
-def test_lqr_at_least_as_good_as_the_paper_law_on_the_paper_model(monkeypatch):
+def test_lqr_at_least_as_good_as_the_paper_law_on_the_paper_model():
     paper_law = run_paper_case(paper_case('A', 'paper')).metrics()
-    _use_lqr(monkeypatch, 'paper')
-    lqr = run_paper_case(paper_case('A', 'paper')).metrics()
+    lqr = run_paper_case(paper_case('A', 'paper'), emergency_law=_lqr('paper')).metrics()
     assert not paper_law.diverged and not lqr.diverged
     assert lqr.max_error_trajectory_m <= paper_law.max_error_trajectory_m

@@ -13,7 +13,8 @@ This executor is rclcpp's StaticSingleThreadedExecutor idea for rclpy: the entit
 nodes are collected once and again only when the executor's guard condition fires, which
 rclpy does on add_node / remove_node and on every create_* / destroy_* of a node. Each
 spin_once then waits on the kept lists and calls ready callbacks directly, in the order
-timers, subscriptions, services, clients, guard conditions, waitables (rclpy's order).
+timers, passive subscriptions (see set_passive), subscriptions, services, clients, guard
+conditions, waitables (rclpy's order, with the passive ones added).
 
 What it supports: subscriptions (raw or not, with or without MessageInfo), timers (wall, steady
 and ROS time), services, clients (their futures), guard conditions, waitables (e.g. QoS event
@@ -49,10 +50,11 @@ class StaticSingleThreadedExecutor(Executor):
 
     ``slow_poll_period_s``: services (the parameter services, inject_fault, ...) and QoS event
     handlers are operator-rate, yet they were two thirds of a node's wait set (a controller
-    node: 4 subscriptions, 2 timers, 7 services, 14 QoS events) and rmw_wait costs a few
-    microseconds per entity. They are waited on at most every ``slow_poll_period_s`` (wall
-    time), so a service answers within that period; subscriptions, timers, clients, guard
-    conditions and other waitables are waited on every time. 0 waits on everything always.
+    node: 4 subscriptions, 2 timers, 7 services, 14 QoS events), and adding and checking the
+    events alone cost some 25 us per wait in Python. They are waited on at most every
+    ``slow_poll_period_s`` (wall time), so a service answers within that period;
+    subscriptions, timers, clients, guard conditions and other waitables are waited on every
+    time. 0 waits on everything always.
     """
 
     def __init__(self, *, context=None, slow_poll_period_s: float = 0.05) -> None:
