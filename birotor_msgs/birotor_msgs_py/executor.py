@@ -75,6 +75,7 @@ class StaticSingleThreadedExecutor(Executor):
         self._changes = 0
         self.rebuild_count = 0
         self.callbacks_run = 0
+        self._started_tasks: set[int] = set()
 
     def wake(self) -> None:
         """Something changed (entities created or destroyed, node added): rebuild the lists."""
@@ -224,6 +225,8 @@ class StaticSingleThreadedExecutor(Executor):
             for future in waitable._futures:
                 future._set_executor(self)
             self._call(waitable.execute, data)
+        if self._tasks:
+            self._run_tasks()  # what a client response or a callback of this round unblocked
 
     def _call(self, callback, *args) -> None:
         """Call a callback; a coroutine (async callback) becomes a task run to its first await."""
@@ -236,18 +239,29 @@ class StaticSingleThreadedExecutor(Executor):
             self._run_tasks()
 
     def _run_tasks(self) -> bool:
-        """Advance the pending tasks once; True if any ran (rclpy's executor does the same)."""
+        """Advance the pending tasks once (rclpy's executor does the same).
+
+        True if a task ran for the first time or finished: work was done, spin_once need not
+        wait. A task that is still awaiting something does not count, so that it cannot keep
+        the executor from sleeping.
+        """
         with self._tasks_lock:
             tasks = [task for task, _, _ in self._tasks if not task.done()]
             self._tasks = [(task, None, None) for task in tasks]
-        ran = False
+        progressed = False
         for task in tasks:
             if not task.executing() and not task.done():
+                first = id(task) not in self._started_tasks
+                self._started_tasks.add(id(task))
                 task()
-                ran = True
-                if task.exception() is not None:
-                    raise task.exception()
-        return ran
+                if task.done():
+                    self._started_tasks.discard(id(task))
+                    progressed = True
+                    if task.exception() is not None:
+                        raise task.exception()
+                elif first:
+                    progressed = True
+        return progressed
 
 
 PASSIVE_ATTRIBUTE = 'birotor_passive'

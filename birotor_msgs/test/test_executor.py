@@ -227,6 +227,28 @@ def test_coroutine_callback_runs_to_completion(sides):
     spin_until(node, lambda: done == ['ok'])
 
 
+def test_a_task_awaiting_a_future_does_not_keep_the_executor_awake(sides):
+    from rclpy.task import Future
+
+    node = sides('under_test', StaticSingleThreadedExecutor, slow_poll_period_s=30.0)
+    future = Future()
+    steps: list[str] = []
+
+    async def waits() -> None:
+        steps.append('started')
+        await future
+        steps.append('finished')
+
+    node.executor.create_task(waits)
+    settle(node)  # runs the task to its await, then idles
+    assert steps == ['started']
+    started = time.monotonic()
+    node.executor.spin_once(0.3)
+    assert time.monotonic() - started >= 0.25, 'a waiting task made spin_once busy'
+    node.node.create_timer(0.05, lambda: future.done() or future.set_result(True))
+    spin_until(node, lambda: steps == ['started', 'finished'], timeout_s=5.0)
+
+
 def test_callback_exception_propagates(sides):
     node = sides('under_test', StaticSingleThreadedExecutor)
 
