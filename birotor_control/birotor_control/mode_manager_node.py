@@ -140,6 +140,7 @@ class ModeManagerNode(Node):
         self._period_ns = round(self._config.control_period_s * 1e9)
         self._lookahead = values['lookahead_periods']
         self._last_stamp_ns: int | None = None
+        self.skipped_heartbeats = 0  # heartbeats stepped without their odometry
         self._touchdown_reported = False
         self._mode_pub = self.create_publisher(FlightMode, topics.FLIGHT_MODE,
                                                topics.QOS_LATCHED_STREAM)
@@ -171,9 +172,24 @@ class ModeManagerNode(Node):
             self.get_logger().warning(f'invalid odometry: {error}', throttle_duration_sec=1.0)
             nan = (math.nan,) * 3
             odometry = OdometrySample(stamp_ns * 1e-9, nan, nan)
-        first = self._last_stamp_ns is None
-        for ahead in range(0 if first else self._lookahead, self._lookahead + 1):
-            self._step_and_publish(stamp_ns + ahead * self._period_ns, odometry)
+        target_ns = stamp_ns + self._lookahead * self._period_ns
+        if self._last_stamp_ns is None:  # the first odometry: heartbeats from its stamp on
+            for ahead in range(self._lookahead + 1):
+                self._step_and_publish(stamp_ns + ahead * self._period_ns, odometry)
+            return
+        # Every period gets its heartbeat: stamps this odometry skipped over (the odometry
+        # they were owed on never came) are stepped without odometry, as a lost sample, and
+        # said. Without them the controller would wait for a heartbeat that never comes.
+        owed = range(self._last_stamp_ns + self._period_ns, target_ns, self._period_ns)
+        if len(owed):
+            self.skipped_heartbeats += len(owed)
+            self.get_logger().warning(
+                f'odometry for t = {(owed[0] - self._lookahead * self._period_ns) * 1e-9:.3f} '
+                f's never came before t = {stamp_ns * 1e-9:.3f} s: {len(owed)} heartbeat(s) '
+                f'stepped without it ({self.skipped_heartbeats} so far)')
+        for owed_ns in owed:
+            self._step_and_publish(owed_ns, None)
+        self._step_and_publish(target_ns, odometry)
 
     def _on_timer(self) -> None:
         """In real time, keep stepping when odometry stops (stale-odometry failsafe)."""

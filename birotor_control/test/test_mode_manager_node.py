@@ -7,13 +7,17 @@ test. Waits poll a condition with a timeout.
 
 from nav_msgs.msg import Odometry
 import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
 
+from birotor_control.mode_manager_node import ModeManagerNode
 from birotor_msgs.msg import FlightMode, MotorFault
 from birotor_msgs.srv import InjectFault
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import odometry_message
 from birotor_msgs_py.stamps import to_nanoseconds
-from birotor_msgs_py.testing import NodeProcess, RosTestNode
+from birotor_msgs_py.testing import NodeProcess, RosTestNode, ensure_test_environment
 
 PERIOD_NS = 10_000_000
 
@@ -148,3 +152,28 @@ def test_mode_manager_bad_parameter_exits_2_naming_it(parameters, named):
         code = process.wait_exit(20.0)
     process.assert_exit(2, code)
     assert f'[FATAL] invalid configuration: {named}' in process.stderr()
+
+
+def test_every_period_gets_its_heartbeat_when_an_odometry_never_comes():
+    """Heartbeats are stamped two periods ahead of the odometry they are decided on. If one
+    odometry never arrives, the next one fills the skipped stamp (stepped without odometry)
+    and says so, instead of leaving the controller waiting for it."""
+    ensure_test_environment()
+    context = Context()
+    rclpy.init(context=context)
+    node = ModeManagerNode(context=context, parameter_overrides=[
+        Parameter('use_sim_time', value=True)])
+    published: list[FlightMode] = []
+    node._mode_pub.publish = published.append
+    try:
+        zero = (0.0, 0.0, 0.0)
+        for k in (0, 1, 3, 4):  # the odometry of t = 20 ms never comes
+            node._on_odometry(odometry_message(k * PERIOD_NS, (0.0, 0.0, 1.5), zero,
+                                               (1.0, 0.0, 0.0, 0.0), zero))
+        stamps = [to_nanoseconds(m.header.stamp) // PERIOD_NS for m in published]
+        assert stamps == [0, 1, 2, 3, 4, 5, 6], 'one heartbeat per period, none skipped'
+        assert node.skipped_heartbeats == 1
+        assert {m.mode for m in published} == {FlightMode.MODE_NOMINAL}
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
