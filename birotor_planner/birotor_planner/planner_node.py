@@ -102,6 +102,11 @@ def _case_trajectory(name: str, landing_point: np.ndarray, hold_s: float,
                              bulge_direction=direction, steady_state_s=hold_s)
 
 
+#: Missing heartbeats (lost samples) the planner fills in with setpoints; a larger jump in
+#: the heartbeat's stamp is not filled in.
+MAX_BACKFILL_PERIODS = 10
+
+
 class PlannerNode(Node):
     """Thin wrapper of birotor_planner.schedule.ReferenceSchedule."""
 
@@ -139,6 +144,8 @@ class PlannerNode(Node):
         self._mode = None
         self._pending_plan_stamp_ns: int | None = None
         self._queued_stamps_ns: list[int] = []
+        self._last_heartbeat_ns: int | None = None
+        self.skipped_heartbeats = 0  # setpoints published for heartbeats that never came
         self._odometry: dict[int, OdometrySample] = {}
         self._latest_odometry: OdometrySample | None = None
         self._setpoint_pub = self.create_publisher(
@@ -174,8 +181,27 @@ class PlannerNode(Node):
 
     def _on_mode(self, message: FlightMode) -> None:
         stamp_ns = to_nanoseconds(message.header.stamp)
-        starts_landing = message.mode == _EMERGENCY_LANDING and self._mode != _EMERGENCY_LANDING
-        self._mode = message.mode
+        last_ns = self._last_heartbeat_ns
+        owed = range(last_ns + self._period_ns, stamp_ns, self._period_ns) \
+            if last_ns is not None else range(0)
+        if 0 < len(owed) <= MAX_BACKFILL_PERIODS:
+            # A heartbeat never came: its setpoints follow the schedule in the mode of the one
+            # before (the controller waits for every step's setpoint). A longer jump (a
+            # replay, a test sampling the plan) is not filled in.
+            self.skipped_heartbeats += len(owed)
+            self.get_logger().warning(
+                f'no heartbeat for t = {owed[0] * 1e-9:.3f} s before t = {stamp_ns * 1e-9:.3f} '
+                f's: {len(owed)} setpoint(s) from the schedule ({self.skipped_heartbeats} so '
+                'far)')
+            for owed_ns in owed:
+                self._on_heartbeat(owed_ns, self._mode)
+        if last_ns is None or stamp_ns > last_ns:
+            self._last_heartbeat_ns = stamp_ns
+        self._on_heartbeat(stamp_ns, message.mode)
+
+    def _on_heartbeat(self, stamp_ns: int, mode: int | None) -> None:
+        starts_landing = mode == _EMERGENCY_LANDING and self._mode != _EMERGENCY_LANDING
+        self._mode = mode
         if self._pending_plan_stamp_ns is not None:
             # Still waiting for the odometry of the switch: these setpoints follow the plan.
             self._queued_stamps_ns.append(stamp_ns)

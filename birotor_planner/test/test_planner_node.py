@@ -249,3 +249,26 @@ def test_odometry_wakes_the_planner_only_while_a_plan_waits_for_it():
     finally:
         node.destroy_node()
         rclpy.shutdown(context=context)
+
+
+def test_a_heartbeat_that_never_comes_still_gets_its_setpoint():
+    """The controller waits for the setpoint of every step: a skipped heartbeat stamp gets
+    its setpoint from the schedule, in the mode of the heartbeat before, and is said."""
+    ensure_test_environment()
+    context = Context()
+    rclpy.init(context=context)
+    node = PlannerNode(context=context, parameter_overrides=[
+        Parameter('use_sim_time', value=True)])
+    published: list[TrajectorySetpoint] = []
+    node._setpoint_pub.publish = published.append
+    try:
+        # the heartbeat of t = 30 ms never comes; then a jump of 1 s, which is not filled in
+        for k in (0, 1, 2, 4, 5, 105):
+            message = FlightMode(mode=FlightMode.MODE_NOMINAL)
+            message.header.stamp = from_nanoseconds(k * PERIOD_NS)
+            node._on_mode(message)
+        assert stamps_ns(published) == [k * PERIOD_NS for k in (*range(6), 105)]
+        assert node.skipped_heartbeats == 1
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
