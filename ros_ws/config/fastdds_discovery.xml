@@ -29,9 +29,7 @@
     ROS publishers are Fast DDS publishers, "Configuring Fast DDS in ROS 2" in its docs). A
     reliable sample lost on the way is repaired once the reader hears the next heartbeat;
     in lock-step everything waits for it, so one loss could stall the graph for up to 3 s.
-    That is our best explanation for the rare lock-step run in which a setpoint came more
-    than 1 s late (not proven: the loss itself was never caught). It costs about 5 small
-    messages a second per writer on loopback.
+    It costs about 5 small messages a second per writer on loopback.
   -->
   <publisher profile_name="birotor_writer" is_default_profile="true">
     <times>
