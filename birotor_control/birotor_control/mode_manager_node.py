@@ -192,13 +192,25 @@ class ModeManagerNode(Node):
         self._step_and_publish(target_ns, odometry)
 
     def _on_timer(self) -> None:
-        """In real time, keep stepping when odometry stops (stale-odometry failsafe)."""
+        """In real time, keep stepping when odometry stops (stale-odometry failsafe).
+
+        Only once the sim time is two periods past the last heartbeat. In lock-step this node
+        may lag: the simulator can publish the state one period past the last heartbeat
+        while this node has not taken the odometry that heartbeat's successor is owed on
+        (rclpy's /clock subscription keeps only the newest tick, so the time runs ahead of
+        the queued odometry). Stepping then, at one period, published a heartbeat ahead of
+        that odometry, whose own heartbeat was then dropped as out of date: the controller
+        waited 3 s for it and fell back (seen once on a loaded CI run). Every owed stamp is
+        stepped, without odometry.
+        """
         if self._last_stamp_ns is None:
             return
         now_ns = self.get_clock().now().nanoseconds
-        if now_ns - self._last_stamp_ns >= self._period_ns:
+        if now_ns - self._last_stamp_ns >= 2 * self._period_ns:
             due = (now_ns // self._period_ns + 1) * self._period_ns
-            self._step_and_publish(due, None)
+            for stamp_ns in range(self._last_stamp_ns + self._period_ns, due + 1,
+                                  self._period_ns):
+                self._step_and_publish(stamp_ns, None)
 
     def _step_and_publish(self, stamp_ns: int, odometry: OdometrySample | None) -> None:
         if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:

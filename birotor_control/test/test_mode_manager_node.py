@@ -177,3 +177,44 @@ def test_every_period_gets_its_heartbeat_when_an_odometry_never_comes():
     finally:
         node.destroy_node()
         rclpy.shutdown(context=context)
+
+
+def test_the_real_time_timer_does_not_overtake_queued_odometry():
+    """Lock-step: the sim time may be one period past the last heartbeat while the odometry
+    that the next heartbeat is owed on is still queued. The stale-odometry timer must not
+    publish ahead of it (that heartbeat would then be lost); two periods late, it steps every
+    owed stamp without odometry."""
+    from rclpy.time import Time
+
+    ensure_test_environment()
+    context = Context()
+    rclpy.init(context=context)
+    node = ModeManagerNode(context=context, parameter_overrides=[
+        Parameter('use_sim_time', value=True)])
+    published: list[FlightMode] = []
+    node._mode_pub.publish = published.append
+
+    def stamps() -> list[int]:
+        return [to_nanoseconds(m.header.stamp) // PERIOD_NS for m in published]
+
+    def odometry(k: int) -> None:
+        zero = (0.0, 0.0, 0.0)
+        node._on_odometry(odometry_message(k * PERIOD_NS, (0.0, 0.0, 1.5), zero,
+                                           (1.0, 0.0, 0.0, 0.0), zero))
+
+    def clock(k: int) -> None:
+        node.get_clock().set_ros_time_override(Time(nanoseconds=k * PERIOD_NS))
+        node._on_timer()
+
+    try:
+        odometry(0)  # heartbeats 0, 1, 2
+        odometry(1)  # 3
+        clock(4)     # the simulator is one period past the last heartbeat (as lock-step can)
+        assert stamps() == [0, 1, 2, 3], 'the timer published ahead of the queued odometry'
+        odometry(2)  # 4, from its own odometry
+        assert stamps() == [0, 1, 2, 3, 4] and node.skipped_heartbeats == 0
+        clock(6)     # two periods past: odometry has stopped (real time)
+        assert stamps() == [0, 1, 2, 3, 4, 5, 6, 7]
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
