@@ -407,6 +407,17 @@ def _supervise(scenario: Scenario, processes: list[Process], monitor: Monitor,
             return None
 
 
+def count_log_warnings(logs_dir: Path) -> dict[str, int]:
+    """Per log file (node), the number of [WARN], [ERROR] and [FATAL] lines; only nonzero."""
+    counts = {}
+    for log in sorted(logs_dir.glob('*.log')):
+        text = log.read_text(errors='replace')
+        count = sum(text.count(f'[{level}]') for level in ('WARN', 'ERROR', 'FATAL'))
+        if count:
+            counts[log.stem] = count
+    return counts
+
+
 def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
             unclean: list[str], process_layout: str) -> int:
     from birotor_tools import metrics
@@ -433,6 +444,7 @@ def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
         'landing_tolerance_m': scenario.landing_tolerance_m,
         'unclean_shutdown': unclean,
         'process_layout': process_layout,
+        'log_warnings': count_log_warnings(run_dir / 'logs'),
     })
     landed = bool(summary.get('landed')) and summary.get('landing_error_m') is not None \
         and summary['landing_error_m'] <= scenario.landing_tolerance_m \
@@ -452,6 +464,10 @@ def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
                 'messages_recorded',
                 'messages_dropped'):
         print(f'  {key:22} {summary.get(key)}')
+    if summary['log_warnings']:
+        print('launcher: warnings and errors in the logs: ' + ', '.join(
+            f'{name} {count}' for name, count in summary['log_warnings'].items())
+            + f' (see {run_dir / "logs"})')
     verdict = 'LANDED within tolerance' if landed else 'NOT landed within tolerance'
     print(f'launcher: {verdict} ({scenario.landing_tolerance_m:g} m)')
     return 0 if landed else 1

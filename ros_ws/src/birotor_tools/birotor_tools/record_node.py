@@ -38,6 +38,8 @@ from birotor_tools.bag_reader import BagError
 from birotor_tools.bag_writer import BagWriter, default_bag_name
 
 NODE_NAME = 'recorder'
+#: With use_sim_time, this many messages logged at time 0 (no /clock yet) make a warning.
+EARLY_MESSAGES_WARNING = 100
 
 
 def import_message_class(type_name: str):
@@ -116,7 +118,7 @@ def _make_recorder_class():
                 chunk_size=int(self.get_parameter('chunk_size').value),
                 flush_interval_s=float(self.get_parameter('flush_interval').value),
                 custom_data=custom_data)
-            self._early_warned = False
+            self._before_clock = 0  # messages received while the sim time was still 0
             self.bag_dir = self.writer.bag_dir
             self._subs = {}
             self._warned: set[str] = set()
@@ -192,10 +194,14 @@ def _make_recorder_class():
                 if self.closed:
                     return
                 now = clock.now().nanoseconds
-                if now == 0 and not self._early_warned:
-                    self._early_warned = True
-                    logger.warning(f'{topic}: message received before the first /clock '
-                                   '(use_sim_time): its log time is 0')
+                if now == 0:
+                    # A simulation's start-up (latched state, log lines, the messages of t = 0)
+                    # comes before its first /clock; only many messages mean there is none.
+                    self._before_clock += 1
+                    if self._before_clock == EARLY_MESSAGES_WARNING:
+                        logger.warning(f'{self._before_clock} messages received before the '
+                                       'first /clock (use_sim_time): their log time is 0; is '
+                                       'anything publishing /clock?')
                 seq = info.get('publication_sequence_number')
                 if rec.sequence_gaps is not None and seq is not None:
                     if last_seq[0] is not None and seq != last_seq[0] + 1:

@@ -394,3 +394,32 @@ def test_sequence_gaps_are_not_invented_by_a_second_publisher(ros, tmp_path):
     assert topic['written'] == 60
     assert topic['sequence_gaps'] == 0 and result.stats['sequence_gaps_total'] == 0
     assert topic['sequence_tracked'] is False
+
+
+@pytest.mark.parametrize('count', [20, 150])
+def test_many_messages_before_any_clock_are_warned_about(ros, tmp_path, count):
+    """use_sim_time and no /clock: a simulation's start-up (a few messages at time 0) is
+    expected; many messages at time 0 mean nothing publishes /clock, and that is said."""
+    from rclpy.duration import Duration
+    from std_msgs.msg import Float64MultiArray
+
+    from birotor_tools.record_node import EARLY_MESSAGES_WARNING
+
+    _context, node = ros
+    publisher = node.create_publisher(Float64MultiArray, 'no/clock', _qos())
+    rec = RecorderProcess(str(tmp_path / 'no_clock'), ['/no/clock'], env=_env(),
+                          extra_params={'use_sim_time': True})
+    try:
+        assert rec.wait_subscribed(['/no/clock'], 20), rec.stop().stderr
+        wait_for(lambda: publisher.get_subscription_count() > 0, 20, 'the recorder to match')
+        for i in range(count):
+            publisher.publish(_array(i))
+        assert publisher.wait_for_all_acked(Duration(seconds=5))
+        result = rec.stop()
+    finally:
+        if rec.proc.poll() is None:
+            rec.kill()
+    assert result.returncode == 0, result.stderr
+    assert result.stats['topics']['/no/clock']['written'] == count
+    warned = 'messages received before the first /clock' in result.stderr
+    assert warned == (count >= EARLY_MESSAGES_WARNING), result.stderr

@@ -27,7 +27,7 @@ SCENARIOS = sorted((ROOT / 'ros_ws' / 'scenarios').glob('*.yaml'))
 # recorded after the end of the flight until the launcher has stopped every process (it
 # detects the end in wall time). Every flight metric must repeat exactly.
 NON_DETERMINISTIC = {'wall_time_s', 'real_time_factor', 'stepping_real_time_factor',
-                     'unclean_shutdown', 'messages_recorded',
+                     'unclean_shutdown', 'messages_recorded', 'log_warnings',
                      'controller_samples', 'sim_time_s'}
 
 
@@ -79,6 +79,16 @@ def test_bad_scenarios_name_the_key(change, message):
     data.update(change)
     with pytest.raises(ScenarioError, match=message.replace('.', r'\.')):
         build_scenario(data, Path('x.yaml'), ROOT)
+
+
+def test_log_warnings_are_counted_per_node(tmp_path):
+    from birotor_tools.launcher import count_log_warnings
+    (tmp_path / 'planner.log').write_text('[INFO] [1.0] [planner]: ready\n'
+                                          '[WARN] [2.0] [planner]: no heartbeat\n'
+                                          '[ERROR] [3.0] [planner]: bad\n')
+    (tmp_path / 'controller.log').write_text('[INFO] [1.0] [controller]: ready\n')
+    (tmp_path / 'simulator.log').write_text('[FATAL] lock-step: no rotor command\n')
+    assert count_log_warnings(tmp_path) == {'planner': 2, 'simulator': 1}
 
 
 def test_launcher_refuses_a_typo(tmp_path):
