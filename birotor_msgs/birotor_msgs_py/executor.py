@@ -63,7 +63,6 @@ class StaticSingleThreadedExecutor(Executor):
             raise ValueError(f'slow_poll_period_s must be >= 0, got {slow_poll_period_s}')
         self._slow_poll_ns = int(slow_poll_period_s * 1e9)
         self._next_slow_poll_ns = 0
-        self._stale = True
         self._wait_set = None
         self._subscriptions: list = []
         self._timers: list = []
@@ -72,14 +71,14 @@ class StaticSingleThreadedExecutor(Executor):
         self._guards: list = []
         self._waitables: list = []
         self._events: list = []
-        self._changes = 0
+        self._changes = 0  # entity changes seen (wake() and the guard): the lists are stale
+        self._built_at_changes = -1  # ... unless they were built at this count
         self.rebuild_count = 0
         self.callbacks_run = 0
         self._started_tasks: set[int] = set()
 
     def wake(self) -> None:
         """Something changed (entities created or destroyed, node added): rebuild the lists."""
-        self._stale = True
         self._changes += 1
         super().wake()
 
@@ -100,7 +99,7 @@ class StaticSingleThreadedExecutor(Executor):
         self._wait_set = _rclpy.WaitSet(
             count.num_subscriptions, count.num_guard_conditions, count.num_timers,
             count.num_clients, count.num_services, count.num_events, self._context.handle)
-        self._stale = False
+        self._built_at_changes = self._changes
         self._next_slow_poll_ns = 0
         self.rebuild_count += 1
 
@@ -118,7 +117,7 @@ class StaticSingleThreadedExecutor(Executor):
             return
         if self._run_tasks():
             return
-        if self._stale:
+        if self._changes != self._built_at_changes:
             self._rebuild()
         timeout_ns = timeout_sec_to_nsec(timeout_sec)
         now_ns = time.monotonic_ns()
@@ -169,7 +168,7 @@ class StaticSingleThreadedExecutor(Executor):
         else:
             ready_services = ()
         if self._guard.handle.pointer in ready_guards:
-            self._stale = True  # add_node, remove_node, create_*, destroy_*, a new task
+            self._changes += 1  # add_node, remove_node, create_*, destroy_*, a new task
         # A callback below may destroy an entity of these lists (wake() counts it): the rest of
         # this round is then skipped; what was ready and not taken is ready again next time.
         changes = self._changes
@@ -183,17 +182,12 @@ class StaticSingleThreadedExecutor(Executor):
         # message that woke us sees them.
         for sub in self._subscriptions:
             if getattr(sub, PASSIVE_ATTRIBUTE, False):
-                self.callbacks_run += take_queued(sub)
+                take_queued(sub, call=self._call)
                 if self._changes != changes:
                     return
         for sub in self._subscriptions:
             if sub.handle.pointer in ready_subs:
-                taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                if taken is not None:
-                    if sub._callback_type is Subscription.CallbackType.MessageOnly:
-                        self._call(sub.callback, taken[0])
-                    else:
-                        self._call(sub.callback, *taken)
+                take_queued(sub, limit=1, call=self._call)
                 if self._changes != changes:
                     return
         if ready_services:
@@ -278,29 +272,31 @@ def set_passive(subscription, passive: bool = True) -> None:
     Its history depth must hold what arrives between two wake-ups. Other executors ignore
     the mark (the subscription then simply wakes them).
     """
-    if getattr(subscription, PASSIVE_ATTRIBUTE, False) != passive:
-        setattr(subscription, PASSIVE_ATTRIBUTE, passive)
+    setattr(subscription, PASSIVE_ATTRIBUTE, passive)
 
 
-def take_queued(subscription, limit: int | None = None) -> int:
+def take_queued(subscription, limit: int | None = None, call=None) -> int:
     """Take the messages queued on ``subscription`` and call its callback; the count.
 
     At most ``limit`` messages (default: the subscription's history depth), so that a
-    publisher faster than the callback cannot keep the executor in here.
+    publisher faster than the callback cannot keep the executor in here. ``call(callback,
+    *args)`` makes the call (the executor's, which also runs async callbacks); by default
+    the callback is called directly.
     """
     if limit is None:
         limit = max(1, int(subscription.qos_profile.depth or 1))
-    count = 0
     message_only = subscription._callback_type is Subscription.CallbackType.MessageOnly
+    count = 0
     while count < limit:
         taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
         if taken is None:
             break
         count += 1
-        if message_only:
-            subscription.callback(taken[0])
+        args = (taken[0],) if message_only else taken
+        if call is None:
+            subscription.callback(*args)
         else:
-            subscription.callback(*taken)
+            call(subscription.callback, *args)
     return count
 
 
