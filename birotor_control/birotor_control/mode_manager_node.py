@@ -180,15 +180,15 @@ class ModeManagerNode(Node):
         # Every period gets its heartbeat: stamps this odometry skipped over (the odometry
         # they were owed on never came) are stepped without odometry, as a lost sample, and
         # said. Without them the controller would wait for a heartbeat that never comes.
-        owed = range(self._last_stamp_ns + self._period_ns, target_ns, self._period_ns)
-        if len(owed):
-            self.skipped_heartbeats += len(owed)
+        missing_ns = self._last_stamp_ns + (1 - self._lookahead) * self._period_ns
+        missing_s = missing_ns * 1e-9
+        skipped = self._step_without_odometry(target_ns)
+        if skipped:
+            self.skipped_heartbeats += skipped
             self.get_logger().warning(
-                f'odometry for t = {(owed[0] - self._lookahead * self._period_ns) * 1e-9:.3f} '
-                f's never came before t = {stamp_ns * 1e-9:.3f} s: {len(owed)} heartbeat(s) '
-                f'stepped without it ({self.skipped_heartbeats} so far)')
-        for owed_ns in owed:
-            self._step_and_publish(owed_ns, None)
+                f'odometry for t = {missing_s:.3f} s never came before t = '
+                f'{stamp_ns * 1e-9:.3f} s: {skipped} heartbeat(s) stepped without it '
+                f'({self.skipped_heartbeats} so far)')
         self._step_and_publish(target_ns, odometry)
 
     def _on_timer(self) -> None:
@@ -207,10 +207,19 @@ class ModeManagerNode(Node):
             return
         now_ns = self.get_clock().now().nanoseconds
         if now_ns - self._last_stamp_ns >= 2 * self._period_ns:
-            due = (now_ns // self._period_ns + 1) * self._period_ns
-            for stamp_ns in range(self._last_stamp_ns + self._period_ns, due + 1,
-                                  self._period_ns):
-                self._step_and_publish(stamp_ns, None)
+            due_ns = (now_ns // self._period_ns + 1) * self._period_ns
+            self._step_without_odometry(due_ns + self._period_ns)
+
+    def _step_without_odometry(self, until_ns: int) -> int:
+        """Step every stamp after the last heartbeat and before until_ns without odometry.
+
+        The one way a heartbeat is published for a period whose odometry did not come (the
+        real-time timer and an odometry that skipped stamps); the number of stamps stepped.
+        """
+        owed = range(self._last_stamp_ns + self._period_ns, until_ns, self._period_ns)
+        for stamp_ns in owed:
+            self._step_and_publish(stamp_ns, None)
+        return len(owed)
 
     def _step_and_publish(self, stamp_ns: int, odometry: OdometrySample | None) -> None:
         if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
