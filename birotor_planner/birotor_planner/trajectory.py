@@ -176,7 +176,7 @@ class FixedEndsTrajectory(Trajectory):
         return self._end.copy()
 
 
-class HoldTrajectory(Trajectory):
+class HoldTrajectory(FixedEndsTrajectory):
     """
     Stay at ``position`` [m, odom] for ``duration_s`` >= 0 s (hover, dwell, steady state).
 
@@ -184,24 +184,12 @@ class HoldTrajectory(Trajectory):
     """
 
     def __init__(self, position: ArrayLike, duration_s: float = 0.0) -> None:
-        self._position = as_vector3(position, 'position')
-        self._duration_s = check_duration(duration_s, allow_zero=True)
-
-    @property
-    def duration_s(self) -> float:
-        return self._duration_s
-
-    @property
-    def start_position(self) -> np.ndarray:
-        return self._position.copy()
-
-    @property
-    def end_position(self) -> np.ndarray:
-        return self._position.copy()
+        position = as_vector3(position, 'position')
+        super().__init__(position, position, check_duration(duration_s, allow_zero=True))
 
     def _evaluate(self, times_s: np.ndarray) -> np.ndarray:
         out = np.zeros((N_ORDERS, times_s.shape[0], 3))
-        out[0] = self._position
+        out[0] = self._start
         return out
 
 
