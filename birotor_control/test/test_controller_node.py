@@ -11,9 +11,6 @@ import math
 
 from nav_msgs.msg import Odometry
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
 from birotor_control.controller_node import ControllerNode
@@ -23,7 +20,7 @@ from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import odometry_message, setpoint_message
 from birotor_msgs_py.executor import PASSIVE_ATTRIBUTE
 from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
-from birotor_msgs_py.testing import NodeProcess, RosTestNode, ensure_test_environment
+from birotor_msgs_py.testing import NodeProcess, RosTestNode, in_process_node
 
 PERIOD_NS = 10_000_000
 MODEL = ModelParams()
@@ -211,12 +208,7 @@ def test_controller_bad_parameter_exits_2_naming_it():
 def test_step_inputs_wake_the_node_only_while_a_step_waits():
     """Exact sync: the setpoint and mode subscriptions are passive (birotor_msgs_py.executor)
     except while an odometry step waits for them; then they wake the node."""
-    ensure_test_environment()
-    context = Context()
-    rclpy.init(context=context)
-    node = ControllerNode(context=context, parameter_overrides=[
-        Parameter('input_sync', value='exact'), Parameter('use_sim_time', value=True)])
-    try:
+    with in_process_node(ControllerNode, input_sync='exact', use_sim_time=True) as node:
         def passive() -> list[bool]:
             return [getattr(s, PASSIVE_ATTRIBUTE, False) for s in node._step_inputs]
 
@@ -234,6 +226,3 @@ def test_step_inputs_wake_the_node_only_while_a_step_waits():
         node._on_mode(mode)
         assert len(node.compute_times_s) == 1, 'the step ran once its inputs were there'
         assert passive() == [True, True]
-    finally:
-        node.destroy_node()
-        rclpy.shutdown(context=context)

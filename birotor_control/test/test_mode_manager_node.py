@@ -7,9 +7,7 @@ test. Waits poll a condition with a timeout.
 
 from nav_msgs.msg import Odometry
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.parameter import Parameter
+from rclpy.time import Time
 
 from birotor_control.mode_manager_node import ModeManagerNode
 from birotor_msgs.msg import FlightMode, MotorFault
@@ -17,7 +15,7 @@ from birotor_msgs.srv import InjectFault
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import odometry_message
 from birotor_msgs_py.stamps import to_nanoseconds
-from birotor_msgs_py.testing import NodeProcess, RosTestNode, ensure_test_environment
+from birotor_msgs_py.testing import NodeProcess, RosTestNode, in_process_node
 
 PERIOD_NS = 10_000_000
 
@@ -154,29 +152,28 @@ def test_mode_manager_bad_parameter_exits_2_naming_it(parameters, named):
     assert f'[FATAL] invalid configuration: {named}' in process.stderr()
 
 
+def _send_odometry(node: ModeManagerNode, k: int) -> None:
+    zero = (0.0, 0.0, 0.0)
+    node._on_odometry(odometry_message(k * PERIOD_NS, (0.0, 0.0, 1.5), zero,
+                                       (1.0, 0.0, 0.0, 0.0), zero))
+
+
+def _heartbeat_periods(published: list[FlightMode]) -> list[int]:
+    return [to_nanoseconds(m.header.stamp) // PERIOD_NS for m in published]
+
+
 def test_every_period_gets_its_heartbeat_when_an_odometry_never_comes():
     """Heartbeats are stamped two periods ahead of the odometry they are decided on. If one
     odometry never arrives, the next one fills the skipped stamp (stepped without odometry)
     and says so, instead of leaving the controller waiting for it."""
-    ensure_test_environment()
-    context = Context()
-    rclpy.init(context=context)
-    node = ModeManagerNode(context=context, parameter_overrides=[
-        Parameter('use_sim_time', value=True)])
-    published: list[FlightMode] = []
-    node._mode_pub.publish = published.append
-    try:
-        zero = (0.0, 0.0, 0.0)
+    with in_process_node(ModeManagerNode, use_sim_time=True) as node:
+        published: list[FlightMode] = []
+        node._mode_pub.publish = published.append
         for k in (0, 1, 3, 4):  # the odometry of t = 20 ms never comes
-            node._on_odometry(odometry_message(k * PERIOD_NS, (0.0, 0.0, 1.5), zero,
-                                               (1.0, 0.0, 0.0, 0.0), zero))
-        stamps = [to_nanoseconds(m.header.stamp) // PERIOD_NS for m in published]
-        assert stamps == [0, 1, 2, 3, 4, 5, 6], 'one heartbeat per period, none skipped'
+            _send_odometry(node, k)
+        assert _heartbeat_periods(published) == [0, 1, 2, 3, 4, 5, 6], 'one per period'
         assert node.skipped_heartbeats == 1
         assert {m.mode for m in published} == {FlightMode.MODE_NOMINAL}
-    finally:
-        node.destroy_node()
-        rclpy.shutdown(context=context)
 
 
 def test_the_real_time_timer_does_not_overtake_queued_odometry():
@@ -184,37 +181,20 @@ def test_the_real_time_timer_does_not_overtake_queued_odometry():
     that the next heartbeat is owed on is still queued. The stale-odometry timer must not
     publish ahead of it (that heartbeat would then be lost); two periods late, it steps every
     owed stamp without odometry."""
-    from rclpy.time import Time
+    with in_process_node(ModeManagerNode, use_sim_time=True) as node:
+        published: list[FlightMode] = []
+        node._mode_pub.publish = published.append
 
-    ensure_test_environment()
-    context = Context()
-    rclpy.init(context=context)
-    node = ModeManagerNode(context=context, parameter_overrides=[
-        Parameter('use_sim_time', value=True)])
-    published: list[FlightMode] = []
-    node._mode_pub.publish = published.append
+        def clock(k: int) -> None:
+            node.get_clock().set_ros_time_override(Time(nanoseconds=k * PERIOD_NS))
+            node._on_timer()
 
-    def stamps() -> list[int]:
-        return [to_nanoseconds(m.header.stamp) // PERIOD_NS for m in published]
-
-    def odometry(k: int) -> None:
-        zero = (0.0, 0.0, 0.0)
-        node._on_odometry(odometry_message(k * PERIOD_NS, (0.0, 0.0, 1.5), zero,
-                                           (1.0, 0.0, 0.0, 0.0), zero))
-
-    def clock(k: int) -> None:
-        node.get_clock().set_ros_time_override(Time(nanoseconds=k * PERIOD_NS))
-        node._on_timer()
-
-    try:
-        odometry(0)  # heartbeats 0, 1, 2
-        odometry(1)  # 3
-        clock(4)     # the simulator is one period past the last heartbeat (as lock-step can)
-        assert stamps() == [0, 1, 2, 3], 'the timer published ahead of the queued odometry'
-        odometry(2)  # 4, from its own odometry
-        assert stamps() == [0, 1, 2, 3, 4] and node.skipped_heartbeats == 0
-        clock(6)     # two periods past: odometry has stopped (real time)
-        assert stamps() == [0, 1, 2, 3, 4, 5, 6, 7]
-    finally:
-        node.destroy_node()
-        rclpy.shutdown(context=context)
+        _send_odometry(node, 0)  # heartbeats 0, 1, 2
+        _send_odometry(node, 1)  # 3
+        clock(4)  # the simulator is one period past the last heartbeat (as lock-step can)
+        assert _heartbeat_periods(published) == [0, 1, 2, 3], 'published ahead of odometry'
+        _send_odometry(node, 2)  # 4, from its own odometry
+        assert _heartbeat_periods(published) == [0, 1, 2, 3, 4]
+        assert node.skipped_heartbeats == 0
+        clock(6)  # two periods past: odometry has stopped (real time)
+        assert _heartbeat_periods(published) == [0, 1, 2, 3, 4, 5, 6, 7]

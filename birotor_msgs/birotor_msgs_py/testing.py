@@ -15,7 +15,8 @@ derived from the process id as the Makefile does, so a bare `pytest` run does no
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+import contextlib
 import os
 from pathlib import Path
 import shutil
@@ -29,6 +30,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 
 from birotor_msgs_py.node_support import reset_signals_in_child
@@ -180,6 +182,27 @@ class NodeProcess:
                                   f'{self.output_tail()}')
         output = self.stdout() + self.stderr()
         assert 'Traceback' not in output, f'{self.name} printed a traceback\n{output}'
+
+
+@contextlib.contextmanager
+def in_process_node(node_class: Callable[..., Node], **parameters: Any) -> Iterator[Node]:
+    """A node of ``node_class`` in this process, in a Context of its own, not spun.
+
+    For white-box tests that call a node's callbacks directly (a birotor node takes rclpy's
+    node options). Destroyed and its Context shut down on exit.
+    """
+    ensure_test_environment()
+    context = Context()
+    rclpy.init(context=context)
+    node = None
+    try:
+        node = node_class(context=context, parameter_overrides=[
+            Parameter(name, value=value) for name, value in parameters.items()])
+        yield node
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.shutdown(context=context)
 
 
 class Inbox(list):

@@ -11,9 +11,6 @@ from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.parameter import Parameter
 
 from birotor_msgs.msg import FlightMode, TrajectorySetpoint
 from birotor_msgs.srv import PlanLanding
@@ -21,7 +18,7 @@ from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import odometry_message
 from birotor_msgs_py.executor import PASSIVE_ATTRIBUTE
 from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
-from birotor_msgs_py.testing import NodeProcess, RosTestNode, ensure_test_environment
+from birotor_msgs_py.testing import NodeProcess, RosTestNode, in_process_node
 from birotor_planner.landing import LandingLimits, plan_emergency_landing
 from birotor_planner.planner_node import PlannerNode
 
@@ -52,6 +49,15 @@ def vector(v) -> list[float]:
     return [v.x, v.y, v.z]
 
 
+def heartbeat_message(stamp_ns: int, mode: int) -> FlightMode:
+    """The mode manager's heartbeat stamped stamp_ns (motor 2 failed in the emergency)."""
+    message = FlightMode(mode=mode)
+    if mode == FlightMode.MODE_EMERGENCY_LANDING:
+        message.failed_motor, message.motors_off = 2, [False, True, False, True]
+    message.header.stamp = from_nanoseconds(stamp_ns)
+    return message
+
+
 class Graph:
     """Heartbeat and odometry publishers, setpoint and path inboxes."""
 
@@ -67,11 +73,7 @@ class Graph:
         ros.wait_for_publishers(self.setpoints.subscription, processes=[process])
 
     def heartbeat(self, stamp_ns: int, mode: int) -> None:
-        message = FlightMode(mode=mode)
-        if mode == FlightMode.MODE_EMERGENCY_LANDING:
-            message.failed_motor, message.motors_off = 2, [False, True, False, True]
-        message.header.stamp = from_nanoseconds(stamp_ns)
-        self.modes.publish(message)
+        self.modes.publish(heartbeat_message(stamp_ns, mode))
 
     def send_odometry(self, stamp_ns: int, position, velocity) -> None:
         self.odometry.publish(odometry_message(stamp_ns, position, velocity,
@@ -223,52 +225,30 @@ def test_planner_bad_parameter_exits_2_naming_it(parameters, named):
 def test_odometry_wakes_the_planner_only_while_a_plan_waits_for_it():
     """The odometry subscription is passive (birotor_msgs_py.executor) except while the plan
     of a switch waits for the odometry it was decided on."""
-    ensure_test_environment()
-    context = Context()
-    rclpy.init(context=context)
-    node = PlannerNode(context=context, parameter_overrides=[
-        Parameter('use_sim_time', value=True)])
-    try:
+    with in_process_node(PlannerNode, use_sim_time=True) as node:
         def passive() -> bool:
             return getattr(node._odometry_sub, PASSIVE_ATTRIBUTE, False)
 
-        def heartbeat(k: int, mode: int) -> None:
-            message = FlightMode(mode=mode)
-            message.header.stamp = from_nanoseconds(k * PERIOD_NS)
-            node._on_mode(message)
-
         assert passive()
-        heartbeat(5, FlightMode.MODE_NOMINAL)
-        heartbeat(6, FlightMode.MODE_EMERGENCY_LANDING)  # decided on odometry 6 - lookahead
+        node._on_mode(heartbeat_message(5 * PERIOD_NS, FlightMode.MODE_NOMINAL))
+        # decided on the odometry of 6 - lookahead, which has not come yet
+        node._on_mode(heartbeat_message(6 * PERIOD_NS, FlightMode.MODE_EMERGENCY_LANDING))
         assert not passive(), 'a plan waiting for its odometry must be woken by it'
         zero = (0.0, 0.0, 0.0)
         node._on_odometry(odometry_message((6 - LOOKAHEAD) * PERIOD_NS, (0.0, 0.0, 1.5), zero,
                                            (1.0, 0.0, 0.0, 0.0), zero))
         assert node._pending_plan_stamp_ns is None, 'planned once the odometry came'
         assert passive()
-    finally:
-        node.destroy_node()
-        rclpy.shutdown(context=context)
 
 
 def test_a_heartbeat_that_never_comes_still_gets_its_setpoint():
     """The controller waits for the setpoint of every step: a skipped heartbeat stamp gets
     its setpoint from the schedule, in the mode of the heartbeat before, and is said."""
-    ensure_test_environment()
-    context = Context()
-    rclpy.init(context=context)
-    node = PlannerNode(context=context, parameter_overrides=[
-        Parameter('use_sim_time', value=True)])
-    published: list[TrajectorySetpoint] = []
-    node._setpoint_pub.publish = published.append
-    try:
+    with in_process_node(PlannerNode, use_sim_time=True) as node:
+        published: list[TrajectorySetpoint] = []
+        node._setpoint_pub.publish = published.append
         # the heartbeat of t = 30 ms never comes; then a jump of 1 s, which is not filled in
         for k in (0, 1, 2, 4, 5, 105):
-            message = FlightMode(mode=FlightMode.MODE_NOMINAL)
-            message.header.stamp = from_nanoseconds(k * PERIOD_NS)
-            node._on_mode(message)
+            node._on_mode(heartbeat_message(k * PERIOD_NS, FlightMode.MODE_NOMINAL))
         assert stamps_ns(published) == [k * PERIOD_NS for k in (*range(6), 105)]
         assert node.skipped_heartbeats == 1
-    finally:
-        node.destroy_node()
-        rclpy.shutdown(context=context)
