@@ -445,6 +445,14 @@ class RecorderProcess:
         """SIGKILL (crash simulation); the bag is left as the crash leaves it."""
         return self.stop(timeout=10.0, sig=signal.SIGKILL)
 
+    def __enter__(self) -> RecorderProcess:
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        """A recorder still running when the block ends (a failed test) is killed."""
+        if self.proc.poll() is None:
+            self.kill()
+
 
 def _param_text(value) -> str:
     if isinstance(value, bool):

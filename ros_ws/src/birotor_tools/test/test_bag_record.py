@@ -184,7 +184,7 @@ def test_record_real_publishers_at_1khz(ros, tmp_path, batch_period):
                           extra_params={'custom_data': ['scenario=unit test', 'seed=7'],
                                         'batch_period': batch_period},
                           env=_env())
-    try:
+    with rec:
         assert rec.wait_started(20), rec.stop().stderr
         wait_for(lambda: all(p.get_subscription_count() > 0 for p in pubs.values()), 20,
                  'the recorder to subscribe to every topic')
@@ -212,9 +212,6 @@ def test_record_real_publishers_at_1khz(ros, tmp_path, batch_period):
         for p in pubs.values():
             assert p.wait_for_all_acked(Duration(seconds=10))
         result = rec.stop()
-    finally:
-        if rec.proc.poll() is None:
-            rec.kill()
     total_sent = sum(len(v) for v in sent.values())
     assert elapsed < 4.5 and total_sent / elapsed > 800
     assert result.returncode == 0, result.stderr
@@ -268,7 +265,7 @@ def test_sigkilled_recording_is_readable(ros, tmp_path):
     bag = str(tmp_path / 'killed_run')
     rec = RecorderProcess(bag, ['/killed/array'], extra_params={'flush_interval': 0.2},
                           env=_env())
-    try:
+    with rec:
         assert rec.wait_started(20)
         wait_for(lambda: pub.get_subscription_count() > 0, 20, 'the recorder to subscribe')
         meta_path = os.path.join(bag, 'metadata.yaml')
@@ -290,9 +287,6 @@ def test_sigkilled_recording_is_readable(ros, tmp_path):
         on_disk = flushed()
         assert on_disk >= 200
         result = rec.kill()
-    finally:
-        if rec.proc.poll() is None:
-            rec.kill()
     assert result.returncode == -signal.SIGKILL and result.stats is None
     reader = BagReader(bag)
     with warnings.catch_warnings(record=True) as caught:
@@ -315,7 +309,7 @@ def test_use_sim_time_log_times_are_sim_time(ros, tmp_path):
     pub = node.create_publisher(Float64MultiArray, 'sim/array', _qos())
     bag = str(tmp_path / 'sim_run')
     rec = RecorderProcess(bag, ['/sim/array'], use_sim_time=True, env=_env())
-    try:
+    with rec:
         assert rec.wait_subscribed(['/sim/array'], 20), rec.stop().stderr
         wait_for(lambda: pub.get_subscription_count() > 0 and clock.get_subscription_count()
                  > 0, 20, 'the recorder to subscribe to /clock and the topic')
@@ -329,9 +323,6 @@ def test_use_sim_time_log_times_are_sim_time(ros, tmp_path):
             stamps.append((5000 + k) * 1_000_000_000)
         assert pub.wait_for_all_acked(Duration(seconds=5))
         result = rec.stop(sig=signal.SIGTERM)  # SIGTERM closes the bag as SIGINT does
-    finally:
-        if rec.proc.poll() is None:
-            rec.kill()
     assert result.returncode == 0, result.stderr
     assert result.stats['closed_cleanly'] and 'Traceback' not in result.stderr
     logs = [m.log_time for m in BagReader(bag).iter_raw()]
@@ -374,7 +365,7 @@ def test_sequence_gaps_are_not_invented_by_a_second_publisher(ros, tmp_path):
     first = node.create_publisher(Float64MultiArray, 'two/pubs', _qos())
     bag = str(tmp_path / 'two_pubs')
     rec = RecorderProcess(bag, ['/two/pubs'], env=_env())
-    try:
+    with rec:
         assert rec.wait_subscribed(['/two/pubs'], 20), rec.stop().stderr
         wait_for(lambda: first.get_subscription_count() > 0, 20, 'the recorder to match')
         for i in range(20):
@@ -386,9 +377,6 @@ def test_sequence_gaps_are_not_invented_by_a_second_publisher(ros, tmp_path):
         for pub in (first, second):
             assert pub.wait_for_all_acked(Duration(seconds=5))
         result = rec.stop()
-    finally:
-        if rec.proc.poll() is None:
-            rec.kill()
     assert result.returncode == 0, result.stderr
     topic = result.stats['topics']['/two/pubs']
     assert topic['written'] == 60
@@ -407,18 +395,15 @@ def test_many_messages_before_any_clock_are_warned_about(ros, tmp_path, count):
 
     _context, node = ros
     publisher = node.create_publisher(Float64MultiArray, 'no/clock', _qos())
-    rec = RecorderProcess(str(tmp_path / 'no_clock'), ['/no/clock'], env=_env(),
-                          extra_params={'use_sim_time': True})
-    try:
+    rec = RecorderProcess(str(tmp_path / 'no_clock'), ['/no/clock'], use_sim_time=True,
+                          env=_env())
+    with rec:
         assert rec.wait_subscribed(['/no/clock'], 20), rec.stop().stderr
         wait_for(lambda: publisher.get_subscription_count() > 0, 20, 'the recorder to match')
         for i in range(count):
             publisher.publish(_array(i))
         assert publisher.wait_for_all_acked(Duration(seconds=5))
         result = rec.stop()
-    finally:
-        if rec.proc.poll() is None:
-            rec.kill()
     assert result.returncode == 0, result.stderr
     assert result.stats['topics']['/no/clock']['written'] == count
     warned = 'messages received before the first /clock' in result.stderr
