@@ -52,17 +52,28 @@ def process_label(cmdline: list[str]) -> str | None:
     return next((name for name in PROCESSES if name in program), None)
 
 
-def sample_cpu(root_pid: int) -> dict[str, tuple[float, float]]:
-    """CPU seconds (main thread, other threads) of the launcher and its children, by label."""
+def sample_cpu(root_pid: int, labels: dict[int, str | None]
+               ) -> dict[str, tuple[float, float]]:
+    """CPU seconds (main thread, other threads) of the launcher and its children, by label.
+
+    ``labels`` caches each pid's label (None: not ours) across samples, so that a sample
+    reads the command line of a process once: the sampler runs beside the graph it measures.
+    """
     sample: dict[str, tuple[float, float]] = {}
     for proc in Path('/proc').glob('[0-9]*'):
+        pid = int(proc.name)
         try:
-            cmdline = (proc / 'cmdline').read_bytes().decode(errors='replace').split('\0')
-            label = process_label(cmdline)
+            if pid not in labels:
+                cmdline = (proc / 'cmdline').read_bytes().decode(errors='replace').split('\0')
+                label = process_label(cmdline)
+                if label is not None and pid != root_pid:
+                    ppid = int((proc / 'stat').read_text().rsplit(')', 1)[1].split()[1])
+                    label = label if ppid == root_pid else None
+                if label == 'launcher' and pid != root_pid:
+                    continue  # a child between fork and exec: look again next time
+                labels[pid] = label
+            label = labels[pid]
             if label is None:
-                continue
-            stat = (proc / 'stat').read_text().rsplit(')', 1)[1].split()
-            if int(proc.name) != root_pid and int(stat[1]) != root_pid:  # stat[1]: the ppid
                 continue
             main = other = 0.0
             for task in (proc / 'task').iterdir():
@@ -88,10 +99,11 @@ def run_one(name: str, bags: str, env: dict, layout: str
          '--no-report', *compose], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
         text=True)
     samples: list[tuple[float, dict]] = []
+    labels: dict[int, str | None] = {}
     linux = Path('/proc/self/task').is_dir()
     while launcher.poll() is None:
         if linux:
-            samples.append((time.time(), sample_cpu(launcher.pid)))
+            samples.append((time.time(), sample_cpu(launcher.pid, labels)))
         time.sleep(0.05)
     output = launcher.stdout.read()
     run_dirs = sorted(set(Path(bags).glob(f'{name}-*')) - before)
