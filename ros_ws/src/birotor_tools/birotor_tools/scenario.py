@@ -288,7 +288,9 @@ def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
     controller_section = dict(data.get('controller', {}))
     # In lock-step a late setpoint or mode is waited for (up to 3 s of wall time, under the
     # simulator's 5 s lock-step timeout) instead of replaced by the latest one, which would
-    # make the run differ from its replay; a CI run on a loaded machine needed more than 1 s.
+    # make the run differ from its replay. The late inputs once seen on loaded CI runs were
+    # not late but missing (the mode manager skipped a heartbeat, fixed in
+    # mode_manager_node._on_timer); the margin stays for a really slow machine.
     controller: dict[str, Any] = {'control_period_s': period,
                                   'input_sync': 'exact' if lockstep else 'latest',
                                   'input_sync_timeout_s': 3.0}
