@@ -75,6 +75,7 @@ class StaticSingleThreadedExecutor(Executor):
         self._built_at_changes = -1  # ... unless they were built at this count
         self.rebuild_count = 0
         self.callbacks_run = 0
+        self.wake_count = 0  # waits that returned (something ready, or the timeout)
         self._started_tasks: set[int] = set()
 
     def wake(self) -> None:
@@ -152,6 +153,7 @@ class StaticSingleThreadedExecutor(Executor):
                 event.add_to_wait_set(wait_set)
 
         wait_set.wait(timeout_ns)
+        self.wake_count += 1
         if self._is_shutdown:
             return
         if not self._context.ok():

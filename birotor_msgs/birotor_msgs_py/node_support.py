@@ -181,6 +181,9 @@ def spin_nodes(make_nodes: Sequence[Callable[[], Node]],
             raise
     finally:
         _exit_if_shutdown_hangs(code)
+        if nodes and hasattr(executor, 'wake_count'):
+            log_at_exit(nodes[0], f'executor: {executor.wake_count} wake-ups, '
+                        f'{executor.callbacks_run} callbacks')
         try:
             for node in reversed(nodes):
                 node.destroy_node()

@@ -148,8 +148,10 @@ def test_passive_subscription_does_not_wake_but_runs_first(sides):
     passive_pub.publish(String(data='1'))
     time.sleep(0.3)  # delivered by now (loopback)
     started = time.monotonic()
+    wakes = node.executor.wake_count
     node.executor.spin_once(0.5)
     assert time.monotonic() - started >= 0.45, 'a passive message woke the executor'
+    assert node.executor.wake_count == wakes + 1, 'one wait, ended by its timeout'
     assert order == ['p:1'], 'the passive message is taken when the executor wakes'
 
     passive_pub.publish(String(data='2'))
