@@ -47,11 +47,14 @@ from birotor_control.supervisor import (
 from birotor_msgs.msg import ControllerState, FlightMode, TrajectorySetpoint
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import (
+    FlightModeSample,
     InvalidMessageError,
     OdometrySample,
     SetpointSample,
+    flight_mode_sample,
     odometry_sample,
-    rotor_speed_message,
+    odometry_stamp_ns,
+    rotor_speed_cdr,
     setpoint_sample,
 )
 from birotor_msgs_py.executor import set_passive
@@ -66,8 +69,9 @@ from birotor_msgs_py.node_support import (
     timing_samples,
     uses_sim_time,
 )
-from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
+from birotor_msgs_py.stamps import NS_PER_S
 from birotor_msgs_py.vehicle import vehicle_parameter_table
+from birotor_msgs_py.wire import Codec
 
 _BIROTOR_DESCRIPTIONS = {
     'k_pz': ('altitude proportional gain (8)', '1/s^2'),
@@ -174,7 +178,7 @@ class ControllerNode(Node):
         self._stale_ns = values['odometry_timeout_periods'] * self._period_ns
         self._max_jump_m = values['max_position_jump_m']
         self._setpoints: dict[int, SetpointSample] = {}
-        self._modes: dict[int, FlightMode] = {}
+        self._modes: dict[int, FlightModeSample] = {}
         self._pending: OdometrySample | None = None
         self._pending_since = 0.0
         self._last_valid: OdometrySample | None = None
@@ -188,14 +192,17 @@ class ControllerNode(Node):
             Float64MultiArray, topics.ROTOR_SPEEDS_COMMAND, topics.QOS_STREAM)
         self._state_pub = self.create_publisher(
             ControllerState, topics.CONTROLLER_STATE, topics.QOS_STREAM)
-        self.create_subscription(Odometry, topics.ODOMETRY, self._on_odometry, topics.QOS_STREAM)
+        # The three inputs of a step are taken as raw CDR and read by birotor_msgs_py.conversions
+        # (a few us instead of rclpy's 20-40 us message conversion, every control period).
+        self.create_subscription(Odometry, topics.ODOMETRY, self._on_odometry, topics.QOS_STREAM,
+                                 raw=True)
         # The setpoint and the mode of a step come before its odometry (they are stamped ahead):
         # in exact sync they wake the node only while a step waits for them (set_passive).
         self._step_inputs = [
             self.create_subscription(TrajectorySetpoint, topics.TRAJECTORY_SETPOINT,
-                                     self._on_setpoint, topics.QOS_STREAM),
+                                     self._on_setpoint, topics.QOS_STREAM, raw=True),
             self.create_subscription(FlightMode, topics.FLIGHT_MODE, self._on_mode,
-                                     topics.QOS_LATCHED_STREAM)]
+                                     topics.QOS_LATCHED_STREAM, raw=True)]
         self._inputs_wake(not self._exact)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.01, self._on_sync_watchdog, clock=steady)
@@ -206,7 +213,7 @@ class ControllerNode(Node):
             f"'{values['input_sync']}'")
 
     # ---- inputs ---------------------------------------------------------------------------
-    def _on_setpoint(self, message: TrajectorySetpoint) -> None:
+    def _on_setpoint(self, message: TrajectorySetpoint | bytes) -> None:
         try:
             sample = setpoint_sample(message)
         except InvalidMessageError as error:
@@ -216,14 +223,24 @@ class ControllerNode(Node):
         _prune(self._setpoints, sample.stamp_ns - 100 * self._period_ns)
         self._try_pending()
 
-    def _on_mode(self, message: FlightMode) -> None:
-        stamp_ns = to_nanoseconds(message.header.stamp)
-        self._modes[stamp_ns] = message
-        _prune(self._modes, stamp_ns - 100 * self._period_ns)
+    def _on_mode(self, message: FlightMode | bytes) -> None:
+        try:
+            sample = flight_mode_sample(message)
+        except InvalidMessageError as error:
+            self.get_logger().error(f'flight mode rejected: {error}', throttle_duration_sec=1.0)
+            return
+        self._modes[sample.stamp_ns] = sample
+        _prune(self._modes, sample.stamp_ns - 100 * self._period_ns)
         self._try_pending()
 
-    def _on_odometry(self, message: Odometry) -> None:
-        stamp_ns = to_nanoseconds(message.header.stamp)
+    def _on_odometry(self, message: Odometry | bytes) -> None:
+        try:
+            stamp_ns = odometry_stamp_ns(message)
+        except InvalidMessageError as error:
+            self.rejected_odometry += 1
+            self.get_logger().error(f'odometry rejected ({self.rejected_odometry} so far): '
+                                    f'{error}', throttle_duration_sec=1.0)
+            return  # not even a stamp: no step for it (the stale watchdog holds if none come)
         try:
             sample = odometry_sample(message)
             if self._last_valid is not None:
@@ -315,8 +332,8 @@ class ControllerNode(Node):
         self.compute_times_s.append(compute_s)
         if sample is not None:
             self._last_step_ns = stamp_ns
-        self._command_pub.publish(rotor_speed_message(result.rotor_speeds_rad_s))
-        self._state_pub.publish(_state_message(stamp_ns, result, compute_s))
+        self._command_pub.publish(rotor_speed_cdr(result.rotor_speeds_rad_s))
+        self._state_pub.publish(_state_cdr(stamp_ns, result, compute_s))
 
     def destroy_node(self) -> None:
         times = np.asarray(self.compute_times_s)
@@ -340,38 +357,39 @@ def _prune(table: dict, older_than: int) -> None:
         del table[stamp]
 
 
-def _mode_input(message: FlightMode | None) -> ModeInput:
+def _mode_input(sample: FlightModeSample | None) -> ModeInput:
     """The supervisor's view of FlightMode; without one yet, nothing flies (DISARMED)."""
-    if message is None:
+    if sample is None:
         return ModeInput(FlightModeId.DISARMED)
-    return ModeInput(FlightModeId(message.mode), int(message.failed_motor),
-                     tuple(bool(v) for v in message.motors_off))
+    return ModeInput(FlightModeId(sample.mode), sample.failed_motor, sample.motors_off)
 
 
-def _state_message(stamp_ns: int, result: StepResult, compute_s: float) -> ControllerState:
-    message = ControllerState()
-    message.header.stamp = from_nanoseconds(stamp_ns)
-    message.header.frame_id = topics.WORLD_FRAME
-    message.law = int(result.law)
-    message.controlled_axis = int(result.controlled_axis)
-    error = result.position_error_m
-    message.position_error.x, message.position_error.y, message.position_error.z = (
-        float(v) for v in error)
-    message.position_error_norm = float(np.linalg.norm(error))
-    message.desired_angle = result.desired_angle_rad
-    message.angle_error = result.angle_error_rad
-    message.roll = result.roll_rad
-    message.pitch = result.pitch_rad
-    message.yaw_rate = result.yaw_rate_rad_s
-    message.thrust = result.thrust_n
-    message.alpha = result.alpha_mps2
-    message.lyapunov_derivative = result.lyapunov_derivative
-    message.rotor_speed_command = [float(v) for v in result.rotor_speeds_rad_s]
-    message.saturated = [bool(s) for s in result.saturated]
-    message.any_saturated = any(result.saturated)
-    message.input_status = int(result.input_status)
-    message.compute_time = float(compute_s) if math.isfinite(compute_s) else 0.0
-    return message
+_STATE = Codec(ControllerState)
+
+
+def _state_cdr(stamp_ns: int, result: StepResult, compute_s: float) -> bytes:
+    """birotor_msgs/ControllerState of a step, serialized (CDR), fields by name."""
+    sec, nanosec = divmod(stamp_ns, NS_PER_S)
+    error = [float(v) for v in result.position_error_m]
+    speeds = [float(v) for v in result.rotor_speeds_rad_s]
+    saturated = [bool(s) for s in result.saturated]
+    fields = {
+        'header.stamp.sec': sec, 'header.stamp.nanosec': nanosec,
+        'header.frame_id': topics.WORLD_FRAME, 'law': int(result.law),
+        'controlled_axis': int(result.controlled_axis),
+        'position_error.x': error[0], 'position_error.y': error[1],
+        'position_error.z': error[2],
+        'position_error_norm': float(np.linalg.norm(result.position_error_m)),
+        'desired_angle': float(result.desired_angle_rad),
+        'angle_error': float(result.angle_error_rad), 'roll': float(result.roll_rad),
+        'pitch': float(result.pitch_rad), 'yaw_rate': float(result.yaw_rate_rad_s),
+        'thrust': float(result.thrust_n), 'alpha': float(result.alpha_mps2),
+        'lyapunov_derivative': float(result.lyapunov_derivative),
+        **{f'rotor_speed_command[{i}]': v for i, v in enumerate(speeds)},
+        **{f'saturated[{i}]': v for i, v in enumerate(saturated)},
+        'any_saturated': any(saturated), 'input_status': int(result.input_status),
+        'compute_time': float(compute_s) if math.isfinite(compute_s) else 0.0}
+    return _STATE.encode([fields[name] for name in _STATE.fields])
 
 
 def main(args: list[str] | None = None) -> int:

@@ -28,14 +28,18 @@ from birotor_control.mode_manager import (
     FlightModeId,
     ModeManager,
     ModeManagerConfig,
-    ModeStatus,
     OdometrySample,
     scheduled_faults_from_lists,
 )
 from birotor_msgs.msg import FlightMode, MotorFault, Touchdown
 from birotor_msgs.srv import InjectFault
 from birotor_msgs_py import topics
-from birotor_msgs_py.conversions import InvalidMessageError, odometry_sample
+from birotor_msgs_py.conversions import (
+    InvalidMessageError,
+    flight_mode_cdr,
+    odometry_sample,
+    odometry_stamp_ns,
+)
 from birotor_msgs_py.node_support import (
     ParameterError,
     ParameterSpec,
@@ -43,7 +47,7 @@ from birotor_msgs_py.node_support import (
     spin_node,
     uses_sim_time,
 )
-from birotor_msgs_py.stamps import from_nanoseconds, from_seconds, to_nanoseconds
+from birotor_msgs_py.stamps import NS_PER_S, from_nanoseconds, from_seconds
 
 _DEFAULTS = ModeManagerConfig()
 
@@ -146,8 +150,9 @@ class ModeManagerNode(Node):
                                                topics.QOS_LATCHED_STREAM)
         self._fault_pub = self.create_publisher(MotorFault, topics.FAULT_INJECTED,
                                                 topics.QOS_LATCHED_LIST)
+        # Every control period: the odometry in, the heartbeat out, as CDR bytes (conversions).
         self.create_subscription(Odometry, topics.ODOMETRY, self._on_odometry,
-                                 topics.QOS_STREAM)
+                                 topics.QOS_STREAM, raw=True)
         self.create_subscription(Touchdown, topics.TOUCHDOWN, self._on_touchdown,
                                  topics.QOS_LATCHED)
         self.create_service(InjectFault, topics.INJECT_FAULT_SERVICE, self._on_inject)
@@ -162,8 +167,12 @@ class ModeManagerNode(Node):
     def _on_touchdown(self, _message: Touchdown) -> None:
         self._touchdown_reported = True
 
-    def _on_odometry(self, message: Odometry) -> None:
-        stamp_ns = to_nanoseconds(message.header.stamp)
+    def _on_odometry(self, message: Odometry | bytes) -> None:
+        try:
+            stamp_ns = odometry_stamp_ns(message)
+        except InvalidMessageError as error:
+            self.get_logger().warning(f'odometry ignored: {error}', throttle_duration_sec=1.0)
+            return  # no stamp to step on: the stale-odometry failsafe covers a stream of these
         try:
             sample = odometry_sample(message)
             odometry = OdometrySample(sample.time_s, tuple(sample.position_m),
@@ -239,20 +248,11 @@ class ModeManagerNode(Node):
                 f't = {transition.time_s:.3f} s: '
                 f"{transition.from_mode.name if transition.from_mode is not None else '-'} -> "
                 f'{transition.to_mode.name} ({transition.reason.name}): {transition.detail}')
-        self._mode_pub.publish(self._message(stamp_ns, status))
-
-    @staticmethod
-    def _message(stamp_ns: int, status: ModeStatus) -> FlightMode:
-        message = FlightMode()
-        message.header.stamp = from_nanoseconds(stamp_ns)
-        message.mode = int(status.mode)
-        message.failed_motor = int(status.failed_motor)
-        message.motors_off = [bool(off) for off in status.motors_off]
-        message.reason = int(status.reason)
-        message.detail = status.detail
-        if math.isfinite(status.transition_time_s):
-            message.transition_stamp = from_seconds(max(0.0, status.transition_time_s))
-        return message
+        transition_ns = round(max(0.0, status.transition_time_s) * NS_PER_S) \
+            if math.isfinite(status.transition_time_s) else None
+        self._mode_pub.publish(flight_mode_cdr(
+            stamp_ns, status.mode, status.failed_motor, status.motors_off, status.reason,
+            status.detail, transition_ns))
 
     def _on_inject(self, request: InjectFault.Request,
                    response: InjectFault.Response) -> InjectFault.Response:

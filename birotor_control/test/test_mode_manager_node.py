@@ -13,7 +13,7 @@ from birotor_control.mode_manager_node import ModeManagerNode
 from birotor_msgs.msg import FlightMode, MotorFault
 from birotor_msgs.srv import InjectFault
 from birotor_msgs_py import topics
-from birotor_msgs_py.conversions import odometry_message
+from birotor_msgs_py.conversions import FlightModeSample, flight_mode_sample, odometry_message
 from birotor_msgs_py.stamps import to_nanoseconds
 from birotor_msgs_py.testing import NodeProcess, RosTestNode, in_process_node
 
@@ -158,8 +158,15 @@ def _send_odometry(node: ModeManagerNode, k: int) -> None:
                                        (1.0, 0.0, 0.0, 0.0), zero))
 
 
-def _heartbeat_periods(published: list[FlightMode]) -> list[int]:
-    return [to_nanoseconds(m.header.stamp) // PERIOD_NS for m in published]
+def _capture_heartbeats(node: ModeManagerNode) -> list[FlightModeSample]:
+    """What the node publishes (CDR bytes), read back, instead of publishing it."""
+    published: list[FlightModeSample] = []
+    node._mode_pub.publish = lambda data: published.append(flight_mode_sample(data))
+    return published
+
+
+def _heartbeat_periods(published: list[FlightModeSample]) -> list[int]:
+    return [m.stamp_ns // PERIOD_NS for m in published]
 
 
 def test_every_period_gets_its_heartbeat_when_an_odometry_never_comes():
@@ -167,8 +174,7 @@ def test_every_period_gets_its_heartbeat_when_an_odometry_never_comes():
     odometry never arrives, the next one fills the skipped stamp (stepped without odometry)
     and says so, instead of leaving the controller waiting for it."""
     with in_process_node(ModeManagerNode, use_sim_time=True) as node:
-        published: list[FlightMode] = []
-        node._mode_pub.publish = published.append
+        published = _capture_heartbeats(node)
         for k in (0, 1, 3, 4):  # the odometry of t = 20 ms never comes
             _send_odometry(node, k)
         assert _heartbeat_periods(published) == [0, 1, 2, 3, 4, 5, 6], 'one per period'
@@ -182,8 +188,7 @@ def test_the_real_time_timer_does_not_overtake_queued_odometry():
     publish ahead of it (that heartbeat would then be lost); two periods late, it steps every
     owed stamp without odometry."""
     with in_process_node(ModeManagerNode, use_sim_time=True) as node:
-        published: list[FlightMode] = []
-        node._mode_pub.publish = published.append
+        published = _capture_heartbeats(node)
 
         def clock(k: int) -> None:
             node.get_clock().set_ros_time_override(Time(nanoseconds=k * PERIOD_NS))

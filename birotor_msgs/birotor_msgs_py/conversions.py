@@ -4,6 +4,13 @@ One place for every node: the simulator writes Odometry from its state, the flig
 and the planner read it back, the planner writes TrajectorySetpoint and the controller reads
 it. Readers check that every number is finite and raise InvalidMessageError otherwise, so a
 node never acts on garbage.
+
+Readers take the message or its CDR bytes (a raw subscription); each writer has a ``*_cdr``
+twin that returns the same message serialized, built from the same tuple of fields. Why:
+rclpy's conversion between message objects and CDR costs 20-40 us per message on this
+machine, and the lock-step graph moves some twenty per control step (docs/performance.md);
+birotor_msgs_py.wire does it with ``struct`` in a few microseconds. Tests check that both
+paths give the same bytes and the same samples.
 """
 
 from __future__ import annotations
@@ -11,15 +18,20 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 import math
+import struct
 
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Quaternion, Vector3
 from nav_msgs.msg import Odometry
 import numpy as np
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from birotor_msgs.msg import TrajectorySetpoint
-from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
+from birotor_msgs.msg import FlightMode, TrajectorySetpoint
+from birotor_msgs_py.stamps import NS_PER_S, to_nanoseconds
 from birotor_msgs_py.topics import BODY_FRAME, WORLD_FRAME
+from birotor_msgs_py.wire import CDR_LE_HEADER, Codec, WireError
+
+_STAMP = struct.Struct('<iI')  # builtin_interfaces/Time, the first field of a std_msgs/Header
 
 
 class InvalidMessageError(ValueError):
@@ -70,14 +82,53 @@ def rotation_matrix_wxyz(q: Sequence[float]) -> np.ndarray:
     ])
 
 
-def _vector(v: Vector3 | Point) -> np.ndarray:
-    return np.array([v.x, v.y, v.z], dtype=float)
+def _require_finite(name: str, values: Sequence[float]) -> None:
+    """math.isfinite per value: a tenth of np.all(np.isfinite()) on these short vectors."""
+    if not all(map(math.isfinite, values)):
+        raise InvalidMessageError(f'{name} has a non-finite value: {list(values)}')
 
 
-def _require_finite(name: str, *arrays: np.ndarray) -> None:
-    for array in arrays:
-        if not np.all(np.isfinite(array)):
-            raise InvalidMessageError(f'{name} has a non-finite value: {array.tolist()}')
+def _decode(codec: Codec, data: bytes, name: str) -> tuple:
+    try:
+        return codec.decode(data)
+    except WireError as error:
+        raise InvalidMessageError(f'{name}: {error}') from None
+
+
+def _stamp_fields(stamp_ns: int) -> tuple[int, int]:
+    sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
+    return sec, nanosec
+
+
+# ---- nav_msgs/Odometry ------------------------------------------------------------------
+_ODOMETRY = Codec(Odometry)
+_OD_STAMP = _ODOMETRY.index('header.stamp.sec')
+_OD_POSITION = _ODOMETRY.index('pose.pose.position.x')
+_OD_ORIENTATION = _ODOMETRY.index('pose.pose.orientation.x')  # x, y, z, w on the wire
+_OD_LINEAR = _ODOMETRY.index('twist.twist.linear.x')
+_OD_ANGULAR = _ODOMETRY.index('twist.twist.angular.x')
+
+
+def _covariance(variances: Sequence[float] | None) -> list[float]:
+    covariance = [0.0] * 36
+    if variances is not None:
+        for i, variance in enumerate(variances):
+            covariance[7 * i] = float(variance)
+    return covariance
+
+
+def _odometry_fields(stamp_ns: int, position_m: Sequence[float],
+                     velocity_mps: Sequence[float], orientation_wxyz: Sequence[float],
+                     angular_velocity_rad_s: Sequence[float],
+                     pose_variances: Sequence[float] | None,
+                     twist_variances: Sequence[float] | None) -> tuple:
+    """The flat leaves of nav_msgs/Odometry (wire order): one computation for both writers."""
+    w, x, y, z = (float(c) for c in orientation_wxyz)
+    body_velocity = rotation_matrix_wxyz((w, x, y, z)).T @ np.asarray(velocity_mps, dtype=float)
+    return (*_stamp_fields(stamp_ns), WORLD_FRAME, BODY_FRAME,
+            *(float(v) for v in position_m[:3]), x, y, z, w, *_covariance(pose_variances),
+            *(float(v) for v in body_velocity), *(float(v) for v in angular_velocity_rad_s[:3]),
+            *_covariance(twist_variances))
 
 
 def odometry_message(stamp_ns: int, position_m: Sequence[float], velocity_mps: Sequence[float],
@@ -88,106 +139,243 @@ def odometry_message(stamp_ns: int, position_m: Sequence[float], velocity_mps: S
 
     velocity_mps is in odom and is rotated into base_link here; the optional variances
     (x, y, z, roll, pitch, yaw) and (vx, vy, vz, wx, wy, wz) fill the covariance diagonals.
+    odometry_cdr is the same message serialized.
     """
+    f = _odometry_fields(stamp_ns, position_m, velocity_mps, orientation_wxyz,
+                         angular_velocity_rad_s, pose_variances, twist_variances)
     message = Odometry()
-    message.header.stamp = from_nanoseconds(stamp_ns)
+    message.header.stamp = Time(sec=f[_OD_STAMP], nanosec=f[_OD_STAMP + 1])
     message.header.frame_id = WORLD_FRAME
     message.child_frame_id = BODY_FRAME
     pose = message.pose.pose
-    pose.position = Point(x=float(position_m[0]), y=float(position_m[1]),
-                          z=float(position_m[2]))
-    w, x, y, z = (float(c) for c in orientation_wxyz)
-    pose.orientation = Quaternion(x=x, y=y, z=z, w=w)
-    body_velocity = rotation_matrix_wxyz((w, x, y, z)).T @ np.asarray(velocity_mps, dtype=float)
-    message.twist.twist.linear = Vector3(x=float(body_velocity[0]), y=float(body_velocity[1]),
-                                         z=float(body_velocity[2]))
-    message.twist.twist.angular = Vector3(x=float(angular_velocity_rad_s[0]),
-                                          y=float(angular_velocity_rad_s[1]),
-                                          z=float(angular_velocity_rad_s[2]))
-    if pose_variances is not None:
-        covariance = [0.0] * 36
-        for i, variance in enumerate(pose_variances):
-            covariance[7 * i] = float(variance)
-        message.pose.covariance = covariance
-    if twist_variances is not None:
-        covariance = [0.0] * 36
-        for i, variance in enumerate(twist_variances):
-            covariance[7 * i] = float(variance)
-        message.twist.covariance = covariance
+    pose.position = Point(x=f[_OD_POSITION], y=f[_OD_POSITION + 1], z=f[_OD_POSITION + 2])
+    o = _OD_ORIENTATION
+    pose.orientation = Quaternion(x=f[o], y=f[o + 1], z=f[o + 2], w=f[o + 3])
+    message.pose.covariance = f[o + 4:o + 40]
+    message.twist.twist.linear = Vector3(x=f[_OD_LINEAR], y=f[_OD_LINEAR + 1],
+                                         z=f[_OD_LINEAR + 2])
+    a = _OD_ANGULAR
+    message.twist.twist.angular = Vector3(x=f[a], y=f[a + 1], z=f[a + 2])
+    message.twist.covariance = f[a + 3:a + 39]
     return message
 
 
-def odometry_sample(message: Odometry) -> OdometrySample:
-    """Read nav_msgs/Odometry (pose in odom, twist in base_link) into an OdometrySample.
+def odometry_cdr(stamp_ns: int, position_m: Sequence[float], velocity_mps: Sequence[float],
+                 orientation_wxyz: Sequence[float], angular_velocity_rad_s: Sequence[float],
+                 pose_variances: Sequence[float] | None = None,
+                 twist_variances: Sequence[float] | None = None) -> bytes:
+    """odometry_message serialized (CDR), for publishing bytes: 7 us instead of 40."""
+    return _ODOMETRY.encode(_odometry_fields(
+        stamp_ns, position_m, velocity_mps, orientation_wxyz, angular_velocity_rad_s,
+        pose_variances, twist_variances))
 
-    Raises InvalidMessageError for a non-finite number or a quaternion far from unit norm.
+
+def odometry_stamp_ns(message: Odometry | bytes) -> int:
+    """The header stamp of an Odometry or of its CDR bytes, without reading the rest."""
+    if isinstance(message, Odometry):
+        return to_nanoseconds(message.header.stamp)
+    if len(message) < 12 or bytes(message[:4]) != CDR_LE_HEADER:
+        raise InvalidMessageError('odometry: not a little-endian CDR message')
+    sec, nanosec = _STAMP.unpack_from(message, 4)
+    return sec * NS_PER_S + nanosec
+
+
+def odometry_sample(message: Odometry | bytes) -> OdometrySample:
+    """Read nav_msgs/Odometry, or its CDR bytes (a raw subscription), into an OdometrySample.
+
+    Pose in odom, twist in base_link (REP 105); the velocity is rotated into odom. Raises
+    InvalidMessageError for bytes that are not an Odometry, a non-finite number or a
+    quaternion far from unit norm.
     """
-    pose = message.pose.pose
-    q = np.array([pose.orientation.w, pose.orientation.x, pose.orientation.y,
-                  pose.orientation.z])
-    position = _vector(pose.position)
-    body_velocity = _vector(message.twist.twist.linear)
-    angular = _vector(message.twist.twist.angular)
-    _require_finite('odometry', position, q, body_velocity, angular)
+    if isinstance(message, Odometry):
+        pose = message.pose.pose
+        o, twist = pose.orientation, message.twist.twist
+        stamp_ns = to_nanoseconds(message.header.stamp)
+        position = (pose.position.x, pose.position.y, pose.position.z)
+        q = (o.w, o.x, o.y, o.z)
+        body_velocity = (twist.linear.x, twist.linear.y, twist.linear.z)
+        angular = (twist.angular.x, twist.angular.y, twist.angular.z)
+    else:
+        f = _decode(_ODOMETRY, message, 'odometry')
+        stamp_ns = f[_OD_STAMP] * NS_PER_S + f[_OD_STAMP + 1]
+        position = f[_OD_POSITION:_OD_POSITION + 3]
+        x, y, z, w = f[_OD_ORIENTATION:_OD_ORIENTATION + 4]
+        q = (w, x, y, z)
+        body_velocity = f[_OD_LINEAR:_OD_LINEAR + 3]
+        angular = f[_OD_ANGULAR:_OD_ANGULAR + 3]
+    _require_finite('odometry', (*position, *q, *body_velocity, *angular))
+    q = np.array(q, dtype=float)
     norm = float(np.linalg.norm(q))
     if abs(norm - 1.0) > 1e-3:
         raise InvalidMessageError(f'odometry orientation is not a unit quaternion (|q| = {norm})')
     q = q / norm
     return OdometrySample(
-        stamp_ns=to_nanoseconds(message.header.stamp), position_m=position,
-        velocity_mps=rotation_matrix_wxyz(q) @ body_velocity, orientation_wxyz=q,
-        angular_velocity_rad_s=angular)
+        stamp_ns=stamp_ns, position_m=np.array(position, dtype=float),
+        velocity_mps=rotation_matrix_wxyz(q) @ np.array(body_velocity, dtype=float),
+        orientation_wxyz=q, angular_velocity_rad_s=np.array(angular, dtype=float))
+
+
+# ---- birotor_msgs/TrajectorySetpoint ------------------------------------------------------
+_SETPOINT = Codec(TrajectorySetpoint)
+_SP_STAMP = _SETPOINT.index('header.stamp.sec')
+_SP_FRAME = _SETPOINT.index('header.frame_id')
+_SP_VECTORS = tuple(_SETPOINT.index(f'{name}.x') for name in (
+    'position', 'velocity', 'acceleration', 'jerk', 'snap'))
+_SP_YAW = _SETPOINT.index('yaw')
+_SP_PHASE = _SETPOINT.index('phase')
+_SP_PLAN = _SETPOINT.index('plan_id')
+_SETPOINT_VECTORS = ('position', 'velocity', 'acceleration', 'jerk', 'snap')
+
+
+def _setpoint_fields(stamp_ns: int, vectors: Sequence[Sequence[float]], yaw_rad: float,
+                     phase: int, plan_id: int) -> tuple:
+    return (*_stamp_fields(stamp_ns), WORLD_FRAME,
+            *(float(v[i]) for v in vectors for i in range(3)),
+            float(yaw_rad), int(phase), int(plan_id))
 
 
 def setpoint_message(stamp_ns: int, position_m: Sequence[float], velocity_mps: Sequence[float],
                      acceleration_mps2: Sequence[float], jerk_mps3: Sequence[float],
                      snap_mps4: Sequence[float], yaw_rad: float, phase: int,
                      plan_id: int) -> TrajectorySetpoint:
-    """birotor_msgs/TrajectorySetpoint in odom."""
+    """birotor_msgs/TrajectorySetpoint in odom; setpoint_cdr is the same serialized."""
+    f = _setpoint_fields(stamp_ns, (position_m, velocity_mps, acceleration_mps2, jerk_mps3,
+                                    snap_mps4), yaw_rad, phase, plan_id)
     message = TrajectorySetpoint()
-    message.header.stamp = from_nanoseconds(stamp_ns)
+    message.header.stamp = Time(sec=f[_SP_STAMP], nanosec=f[_SP_STAMP + 1])
     message.header.frame_id = WORLD_FRAME
-    message.position = Point(x=float(position_m[0]), y=float(position_m[1]),
-                             z=float(position_m[2]))
-    for field, values in (('velocity', velocity_mps), ('acceleration', acceleration_mps2),
-                          ('jerk', jerk_mps3), ('snap', snap_mps4)):
-        setattr(message, field, Vector3(x=float(values[0]), y=float(values[1]),
-                                        z=float(values[2])))
-    message.yaw = float(yaw_rad)
-    message.phase = int(phase)
-    message.plan_id = int(plan_id)
+    message.position = Point(x=f[_SP_VECTORS[0]], y=f[_SP_VECTORS[0] + 1],
+                             z=f[_SP_VECTORS[0] + 2])
+    for field, i in zip(_SETPOINT_VECTORS[1:], _SP_VECTORS[1:], strict=True):
+        setattr(message, field, Vector3(x=f[i], y=f[i + 1], z=f[i + 2]))
+    message.yaw, message.phase, message.plan_id = f[_SP_YAW], f[_SP_PHASE], f[_SP_PLAN]
     return message
 
 
-def setpoint_sample(message: TrajectorySetpoint) -> SetpointSample:
-    """Read birotor_msgs/TrajectorySetpoint; raises InvalidMessageError on garbage."""
-    if message.header.frame_id not in ('', WORLD_FRAME):
-        raise InvalidMessageError(
-            f"setpoint frame '{message.header.frame_id}' is not '{WORLD_FRAME}'")
-    arrays = [_vector(message.position), _vector(message.velocity),
-              _vector(message.acceleration), _vector(message.jerk), _vector(message.snap)]
-    _require_finite('setpoint', *arrays)
-    if not math.isfinite(message.yaw):
+def setpoint_cdr(stamp_ns: int, position_m: Sequence[float], velocity_mps: Sequence[float],
+                 acceleration_mps2: Sequence[float], jerk_mps3: Sequence[float],
+                 snap_mps4: Sequence[float], yaw_rad: float, phase: int, plan_id: int) -> bytes:
+    """setpoint_message serialized (CDR), for publishing bytes."""
+    return _SETPOINT.encode(_setpoint_fields(
+        stamp_ns, (position_m, velocity_mps, acceleration_mps2, jerk_mps3, snap_mps4), yaw_rad,
+        phase, plan_id))
+
+
+def setpoint_sample(message: TrajectorySetpoint | bytes) -> SetpointSample:
+    """Read birotor_msgs/TrajectorySetpoint or its CDR bytes; InvalidMessageError on garbage."""
+    if isinstance(message, TrajectorySetpoint):
+        stamp_ns = to_nanoseconds(message.header.stamp)
+        frame_id = message.header.frame_id
+        vectors = [(v.x, v.y, v.z) for v in (message.position, message.velocity,
+                                             message.acceleration, message.jerk, message.snap)]
+        yaw, phase, plan_id = message.yaw, message.phase, message.plan_id
+    else:
+        f = _decode(_SETPOINT, message, 'setpoint')
+        stamp_ns = f[_SP_STAMP] * NS_PER_S + f[_SP_STAMP + 1]
+        frame_id = f[_SP_FRAME]
+        vectors = [f[i:i + 3] for i in _SP_VECTORS]
+        yaw, phase, plan_id = f[_SP_YAW], f[_SP_PHASE], f[_SP_PLAN]
+    if frame_id not in ('', WORLD_FRAME):
+        raise InvalidMessageError(f"setpoint frame '{frame_id}' is not '{WORLD_FRAME}'")
+    _require_finite('setpoint', [c for v in vectors for c in v])
+    if not math.isfinite(yaw):
         raise InvalidMessageError('setpoint yaw is not finite')
-    return SetpointSample(to_nanoseconds(message.header.stamp), *arrays,
-                          yaw_rad=float(message.yaw), phase=int(message.phase),
-                          plan_id=int(message.plan_id))
+    return SetpointSample(stamp_ns, *(np.array(v, dtype=float) for v in vectors),
+                          yaw_rad=float(yaw), phase=int(phase), plan_id=int(plan_id))
+
+
+# ---- birotor_msgs/FlightMode (the mode manager's heartbeat) -------------------------------
+@dataclass(frozen=True)
+class FlightModeSample:
+    """What the flight software reads from a FlightMode heartbeat (birotor_msgs/FlightMode)."""
+
+    stamp_ns: int
+    mode: int
+    failed_motor: int  # 1..4, or FlightMode.MOTOR_NONE
+    motors_off: tuple[bool, bool, bool, bool]  # index i = motor i + 1
+
+
+_MODE = Codec(FlightMode)
+_FM_STAMP = _MODE.index('header.stamp.sec')
+_FM_MODE = _MODE.index('mode')
+_FM_FAILED = _MODE.index('failed_motor')
+_FM_OFF = _MODE.index('motors_off[0]')
+
+
+def _flight_mode_fields(stamp_ns: int, mode: int, failed_motor: int,
+                        motors_off: Sequence[bool], reason: int, detail: str,
+                        transition_ns: int | None) -> tuple:
+    return (*_stamp_fields(stamp_ns), '', int(mode), int(failed_motor),
+            *(bool(off) for off in motors_off), int(reason), str(detail),
+            *(_stamp_fields(transition_ns) if transition_ns is not None else (0, 0)))
+
+
+def flight_mode_message(stamp_ns: int, mode: int, failed_motor: int, motors_off: Sequence[bool],
+                        reason: int, detail: str, transition_ns: int | None) -> FlightMode:
+    """birotor_msgs/FlightMode; transition_ns None leaves transition_stamp at 0."""
+    f = _flight_mode_fields(stamp_ns, mode, failed_motor, motors_off, reason, detail,
+                            transition_ns)
+    message = FlightMode(mode=f[_FM_MODE], failed_motor=f[_FM_FAILED],
+                         motors_off=list(f[_FM_OFF:_FM_OFF + 4]), reason=f[_FM_OFF + 4],
+                         detail=f[_FM_OFF + 5])
+    message.header.stamp = Time(sec=f[_FM_STAMP], nanosec=f[_FM_STAMP + 1])
+    message.transition_stamp = Time(sec=f[_FM_OFF + 6], nanosec=f[_FM_OFF + 7])
+    return message
+
+
+def flight_mode_cdr(stamp_ns: int, mode: int, failed_motor: int, motors_off: Sequence[bool],
+                    reason: int, detail: str, transition_ns: int | None) -> bytes:
+    """flight_mode_message serialized (CDR), for publishing bytes."""
+    return _MODE.encode(_flight_mode_fields(stamp_ns, mode, failed_motor, motors_off, reason,
+                                            detail, transition_ns))
+
+
+def flight_mode_sample(message: FlightMode | bytes) -> FlightModeSample:
+    """Read a FlightMode or its CDR bytes; InvalidMessageError for bytes that are not one."""
+    if isinstance(message, FlightMode):
+        return FlightModeSample(to_nanoseconds(message.header.stamp), int(message.mode),
+                                int(message.failed_motor),
+                                tuple(bool(v) for v in message.motors_off))
+    f = _decode(_MODE, message, 'flight mode')
+    return FlightModeSample(f[_FM_STAMP] * NS_PER_S + f[_FM_STAMP + 1], f[_FM_MODE],
+                            f[_FM_FAILED], tuple(f[_FM_OFF:_FM_OFF + 4]))
+
+
+# ---- std_msgs/Float64MultiArray rotor speeds ----------------------------------------------
+_MULTIARRAY = Codec(Float64MultiArray)
+_MA_DATA = _MULTIARRAY.index('data')
+ROTOR_SPEEDS_LABEL = 'motor_1_to_4'
+
+
+def _rotor_speed_fields(speeds_rad_s: Sequence[float]) -> tuple:
+    return ((( ROTOR_SPEEDS_LABEL, 4, 4),), 0, tuple(float(v) for v in speeds_rad_s))
 
 
 def rotor_speed_message(speeds_rad_s: Sequence[float]) -> Float64MultiArray:
     """std_msgs/Float64MultiArray of 4 rotor speeds (rad/s), index i = motor i + 1."""
     message = Float64MultiArray()
-    message.layout.dim = [MultiArrayDimension(label='motor_1_to_4', size=4, stride=4)]
-    message.data = [float(v) for v in speeds_rad_s]
+    message.layout.dim = [MultiArrayDimension(label=ROTOR_SPEEDS_LABEL, size=4, stride=4)]
+    message.data = list(_rotor_speed_fields(speeds_rad_s)[_MA_DATA])
     return message
 
 
-def rotor_speeds(values: Sequence[float], max_speed_rad_s: float | None = None) -> np.ndarray:
+def rotor_speed_cdr(speeds_rad_s: Sequence[float]) -> bytes:
+    """rotor_speed_message serialized (CDR), for publishing bytes."""
+    return _MULTIARRAY.encode(_rotor_speed_fields(speeds_rad_s))
+
+
+def rotor_speeds(values: Sequence[float] | Float64MultiArray | bytes,
+                 max_speed_rad_s: float | None = None) -> np.ndarray:
     """Validate a rotor-speed array (4 values, rad/s, motor 1..4) and return it.
 
+    values: the speeds, a Float64MultiArray, or its CDR bytes (a raw subscription).
     Raises InvalidMessageError for a wrong length, a non-finite value, a negative speed, or
     (when max_speed_rad_s is given) a speed more than 1e-6 above it.
     """
+    if isinstance(values, Float64MultiArray):
+        values = values.data
+    elif isinstance(values, (bytes, bytearray, memoryview)):
+        values = _decode(_MULTIARRAY, values, 'rotor speeds')[_MA_DATA]
     speeds = np.asarray(values, dtype=float)
     if speeds.shape != (4,):
         raise InvalidMessageError(f'rotor speeds need 4 values (motor 1..4), got {speeds.size}')

@@ -28,8 +28,10 @@ from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import (
     InvalidMessageError,
     OdometrySample,
+    flight_mode_sample,
     odometry_sample,
-    setpoint_message,
+    odometry_stamp_ns,
+    setpoint_cdr,
 )
 from birotor_msgs_py.executor import set_passive
 from birotor_msgs_py.node_support import (
@@ -38,7 +40,7 @@ from birotor_msgs_py.node_support import (
     declare_parameters,
     spin_node,
 )
-from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
+from birotor_msgs_py.stamps import from_nanoseconds
 from birotor_planner.cases import case_a_trajectory, case_c_trajectory
 from birotor_planner.landing import InfeasiblePlanError, LandingLimits
 from birotor_planner.mission import nominal_mission
@@ -146,17 +148,20 @@ class PlannerNode(Node):
         self._queued_stamps_ns: list[int] = []
         self._last_heartbeat_ns: int | None = None
         self.skipped_heartbeats = 0  # setpoints published for heartbeats that never came
-        self._odometry: dict[int, OdometrySample] = {}
-        self._latest_odometry: OdometrySample | None = None
+        # Odometry as received (raw CDR), by stamp: read only when a plan needs it.
+        self._odometry: dict[int, Odometry | bytes] = {}
+        self._latest_odometry: Odometry | bytes | None = None
         self._setpoint_pub = self.create_publisher(
             TrajectorySetpoint, topics.TRAJECTORY_SETPOINT, topics.QOS_STREAM)
         self._path_pub = self.create_publisher(Path, topics.TRAJECTORY_PATH, topics.QOS_LATCHED)
+        # Every period: the heartbeat in, the setpoint out, as CDR bytes (conversions).
         self.create_subscription(FlightMode, topics.FLIGHT_MODE, self._on_mode,
-                                 topics.QOS_LATCHED_STREAM)
+                                 topics.QOS_LATCHED_STREAM, raw=True)
         # The odometry is needed only at the switch (and for plan_landing): it does not wake
-        # the node, except while a plan waits for the odometry of its switch (set_passive).
+        # the node, except while a plan waits for the odometry of its switch (set_passive),
+        # and only its stamp is read until then.
         self._odometry_sub = self.create_subscription(
-            Odometry, topics.ODOMETRY, self._on_odometry, topics.QOS_STREAM)
+            Odometry, topics.ODOMETRY, self._on_odometry, topics.QOS_STREAM, raw=True)
         set_passive(self._odometry_sub)
         self.create_service(PlanLanding, topics.PLAN_LANDING_SERVICE, self._on_plan_landing)
         self._publish_path()
@@ -165,22 +170,38 @@ class PlannerNode(Node):
             f"'{self._landing_kind}' to {self._landing_point.tolist()}")
 
     # ---- inputs ---------------------------------------------------------------------------
-    def _on_odometry(self, message: Odometry) -> None:
+    def _on_odometry(self, message: Odometry | bytes) -> None:
         try:
-            sample = odometry_sample(message)
+            stamp_ns = odometry_stamp_ns(message)
         except InvalidMessageError as error:
             self.get_logger().warning(f'invalid odometry ignored: {error}',
                                       throttle_duration_sec=1.0)
             return
-        self._latest_odometry = sample
-        self._odometry[sample.stamp_ns] = sample
-        for stamp in [s for s in self._odometry if s < sample.stamp_ns - 50 * self._period_ns]:
+        self._latest_odometry = message
+        self._odometry[stamp_ns] = message
+        for stamp in [s for s in self._odometry if s < stamp_ns - 50 * self._period_ns]:
             del self._odometry[stamp]
         if self._pending_plan_stamp_ns is not None:
             self._plan_and_publish(self._pending_plan_stamp_ns)
 
-    def _on_mode(self, message: FlightMode) -> None:
-        stamp_ns = to_nanoseconds(message.header.stamp)
+    def _read_odometry(self, message: Odometry | bytes | None) -> OdometrySample | None:
+        """The sample of a kept odometry; None (and a warning) for none or an invalid one."""
+        if message is None:
+            return None
+        try:
+            return odometry_sample(message)
+        except InvalidMessageError as error:
+            self.get_logger().warning(f'invalid odometry ignored: {error}',
+                                      throttle_duration_sec=1.0)
+            return None
+
+    def _on_mode(self, message: FlightMode | bytes) -> None:
+        try:
+            heartbeat = flight_mode_sample(message)
+        except InvalidMessageError as error:
+            self.get_logger().error(f'flight mode rejected: {error}', throttle_duration_sec=1.0)
+            return
+        stamp_ns = heartbeat.stamp_ns
         last_ns = self._last_heartbeat_ns
         owed = range(last_ns + self._period_ns, stamp_ns, self._period_ns) \
             if last_ns is not None else range(0)
@@ -197,7 +218,7 @@ class PlannerNode(Node):
                 self._on_heartbeat(owed_ns, self._mode)
         if last_ns is None or stamp_ns > last_ns:
             self._last_heartbeat_ns = stamp_ns
-        self._on_heartbeat(stamp_ns, message.mode)
+        self._on_heartbeat(stamp_ns, heartbeat.mode)
 
     def _on_heartbeat(self, stamp_ns: int, mode: int | None) -> None:
         starts_landing = mode == _EMERGENCY_LANDING and self._mode != _EMERGENCY_LANDING
@@ -224,9 +245,9 @@ class PlannerNode(Node):
             self._publish_setpoint(stamp_ns)
             return
         # Plan from the state the mode manager decided the switch on.
-        state = self._odometry.get(stamp_ns - self._lookahead_ns)
+        state = self._read_odometry(self._odometry.get(stamp_ns - self._lookahead_ns))
         if state is None and stamp_ns == 0:
-            state = self._latest_odometry
+            state = self._read_odometry(self._latest_odometry)
         if state is None:
             self._pending_plan_stamp_ns = stamp_ns
             set_passive(self._odometry_sub, False)
@@ -252,10 +273,12 @@ class PlannerNode(Node):
 
     def _on_plan_landing(self, request: PlanLanding.Request,
                          response: PlanLanding.Response) -> PlanLanding.Response:
-        state = self._latest_odometry
+        state = self._read_odometry(self._latest_odometry)
         point = [request.landing_point.x, request.landing_point.y, request.landing_point.z]
         if state is None:
-            response.accepted, response.message = False, 'no odometry yet'
+            response.accepted = False
+            response.message = 'no odometry yet' if self._latest_odometry is None else \
+                'the latest odometry is invalid'
             return response
         try:
             report = self._schedule.replan(state.time_s, state.position_m, state.velocity_mps,
@@ -277,7 +300,7 @@ class PlannerNode(Node):
     def _publish_setpoint(self, stamp_ns: int) -> None:
         scheduled = self._schedule.sample(stamp_ns * 1e-9)
         p = scheduled.point
-        self._setpoint_pub.publish(setpoint_message(
+        self._setpoint_pub.publish(setpoint_cdr(
             stamp_ns, p.position, p.velocity, p.acceleration, p.jerk, p.snap, self._yaw,
             int(scheduled.phase), scheduled.plan_id))
 

@@ -38,8 +38,8 @@ from birotor_msgs.msg import Touchdown as TouchdownMessage
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import (
     InvalidMessageError,
-    odometry_message,
-    rotor_speed_message,
+    odometry_cdr,
+    rotor_speed_cdr,
     rotor_speeds,
 )
 from birotor_msgs_py.node_support import (
@@ -215,8 +215,9 @@ class SimulatorNode(Node):
         self._trail = Path()
         self._trail.header.frame_id = topics.WORLD_FRAME
 
+        # Hot path, once per control step: raw CDR, converted by birotor_msgs_py.conversions.
         self.create_subscription(Float64MultiArray, topics.ROTOR_SPEEDS_COMMAND,
-                                 self._on_command, topics.QOS_STREAM)
+                                 self._on_command, topics.QOS_STREAM, raw=True)
         self.create_subscription(MotorFaultMessage, topics.FAULT_INJECTED, self._on_fault,
                                  topics.QOS_LATCHED_LIST)
 
@@ -276,9 +277,9 @@ class SimulatorNode(Node):
                 f'{self._lockstep_timeout_s:g} s of wall time (is the controller running?)')
 
     # ---- inputs ---------------------------------------------------------------------------
-    def _on_command(self, message: Float64MultiArray) -> None:
+    def _on_command(self, message: Float64MultiArray | bytes) -> None:
         try:
-            speeds = rotor_speeds(message.data)
+            speeds = rotor_speeds(message)
             self._sim.set_rotor_command(speeds)
         except (InvalidMessageError, ValueError) as error:
             self.rejected_commands += 1
@@ -315,12 +316,16 @@ class SimulatorNode(Node):
 
     # ---- outputs --------------------------------------------------------------------------
     def _publish_state(self) -> None:
-        """Measured odometry first (it starts the controller's step), then the rest."""
+        """Measured odometry first (it starts the controller's step), then the rest.
+
+        The per-step messages are published as CDR bytes (conversions.*_cdr): the same
+        messages, without rclpy's conversion of message objects.
+        """
         stamp = from_nanoseconds(self._time_ns)
         truth = self._sim.truth()
         measured = self._sim.measure()
         noise = self._noise
-        self._odom_pub.publish(odometry_message(
+        self._odom_pub.publish(odometry_cdr(
             self._time_ns, measured.position_m, measured.velocity_mps,
             measured.orientation_wxyz, measured.angular_velocity_rad_s,
             pose_variances=[noise.position_variance_m2] * 3
@@ -330,11 +335,11 @@ class SimulatorNode(Node):
         self._clock_pub.publish(ClockMessage(clock=stamp))
         # Messages nobody listens to are not built (it is the hot path of a lock-step run).
         if self._truth_pub.get_subscription_count():
-            self._truth_pub.publish(odometry_message(
+            self._truth_pub.publish(odometry_cdr(
                 self._time_ns, truth.position_m, truth.velocity_mps, truth.orientation_wxyz,
                 truth.angular_velocity_rad_s))
         if self._applied_pub.get_subscription_count():
-            self._applied_pub.publish(rotor_speed_message(truth.rotor_speeds_rad_s))
+            self._applied_pub.publish(rotor_speed_cdr(truth.rotor_speeds_rad_s))
         if self._step % self._visualization_every == 0:
             self._publish_visualization(truth, stamp)
 

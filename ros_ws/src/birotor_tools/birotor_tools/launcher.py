@@ -204,18 +204,24 @@ class Monitor:
         # The mode heartbeat comes every control period: it is taken when the monitor wakes
         # (every spin timeout, or for the transform) instead of waking it (set_passive).
         set_passive(self.node.create_subscription(FlightMode, topics.FLIGHT_MODE,
-                                                  self._on_mode, topics.QOS_LATCHED_STREAM))
+                                                  self._on_mode, topics.QOS_LATCHED_STREAM,
+                                                  raw=True))
         # The 10 Hz transform is enough for progress and costs far less than odometry.
         self.node.create_subscription(TransformStamped, topics.VEHICLE_TRANSFORM,
                                       self._on_transform, topics.QOS_STREAM)
         self.node.create_subscription(Touchdown, topics.TOUCHDOWN, self._on_touchdown,
                                       topics.QOS_LATCHED)
 
-    def _on_mode(self, message) -> None:
-        stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+    def _on_mode(self, message: bytes) -> None:
+        from birotor_msgs_py.conversions import InvalidMessageError, flight_mode_sample
+        try:
+            heartbeat = flight_mode_sample(message)
+        except InvalidMessageError:
+            return  # the nodes themselves log what they reject; progress goes on without it
+        stamp = heartbeat.stamp_ns * 1e-9
         if stamp >= self.mode_stamp_s:
-            self.mode, self.mode_stamp_s = message.mode, stamp
-            if message.mode == 4 and self.disarmed_at_s is None:
+            self.mode, self.mode_stamp_s = heartbeat.mode, stamp
+            if heartbeat.mode == 4 and self.disarmed_at_s is None:
                 self.disarmed_at_s = stamp
 
     def _on_transform(self, message) -> None:

@@ -1,0 +1,168 @@
+"""birotor_msgs_py.conversions: the message path and the CDR-bytes path agree exactly.
+
+The bytes are compared through rclpy's own deserializer (rclpy leaves CDR padding bytes
+uninitialized, so two serializations of one message need not be equal byte for byte).
+"""
+
+import math
+
+from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from std_msgs.msg import Float64MultiArray
+
+from birotor_msgs.msg import FlightMode, TrajectorySetpoint
+from birotor_msgs_py.conversions import (
+    FlightModeSample,
+    InvalidMessageError,
+    flight_mode_cdr,
+    flight_mode_message,
+    flight_mode_sample,
+    odometry_cdr,
+    odometry_message,
+    odometry_sample,
+    odometry_stamp_ns,
+    rotor_speed_cdr,
+    rotor_speed_message,
+    rotor_speeds,
+    setpoint_cdr,
+    setpoint_message,
+    setpoint_sample,
+)
+
+RNG = np.random.default_rng(20261213)
+
+
+def random_odometry_args(with_variances: bool) -> tuple:
+    q = RNG.normal(size=4)
+    q /= np.linalg.norm(q)
+    args = (int(RNG.integers(0, 10**12)), RNG.normal(size=3) * 10, RNG.normal(size=3),
+            q, RNG.normal(size=3) * 7)
+    if with_variances:
+        args += (RNG.uniform(0, 1, 6), RNG.uniform(0, 1, 6))
+    return args
+
+
+@pytest.mark.parametrize('with_variances', [False, True])
+def test_odometry_cdr_is_the_serialized_message(with_variances):
+    for _ in range(50):
+        args = random_odometry_args(with_variances)
+        assert deserialize_message(odometry_cdr(*args), Odometry) == odometry_message(*args)
+
+
+def test_odometry_sample_same_from_message_and_bytes():
+    for _ in range(50):
+        args = random_odometry_args(True)
+        message = odometry_message(*args)
+        data = odometry_cdr(*args)
+        typed, raw = odometry_sample(message), odometry_sample(data)
+        for field in ('position_m', 'velocity_mps', 'orientation_wxyz',
+                      'angular_velocity_rad_s'):
+            assert np.array_equal(getattr(typed, field), getattr(raw, field)), field
+        assert typed.stamp_ns == raw.stamp_ns == args[0]
+        assert odometry_stamp_ns(message) == odometry_stamp_ns(data) == args[0]
+        np.testing.assert_array_equal(raw.position_m, args[1])
+        np.testing.assert_allclose(raw.velocity_mps, args[2], atol=1e-12)  # odom -> body -> odom
+        np.testing.assert_allclose(raw.orientation_wxyz, args[3], atol=1e-15)
+
+
+@pytest.mark.parametrize('path', ['message', 'bytes'])
+@pytest.mark.parametrize('bad, expected', [
+    ({'position': (0.0, math.nan, 1.0)}, 'non-finite'),
+    ({'angular': (math.inf, 0.0, 0.0)}, 'non-finite'),
+    ({'orientation': (0.9, 0.0, 0.0, 0.0)}, 'not a unit quaternion'),
+])
+def test_odometry_garbage_is_refused(path, bad, expected):
+    args = dict(stamp_ns=5, position=(0.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0),
+                orientation=(1.0, 0.0, 0.0, 0.0), angular=(0.0, 0.0, 0.0)) | bad
+    make = odometry_message if path == 'message' else odometry_cdr
+    with pytest.raises(InvalidMessageError, match=expected):
+        odometry_sample(make(*args.values()))
+
+
+def test_odometry_bytes_that_are_not_odometry_are_refused():
+    data = odometry_cdr(*random_odometry_args(False))
+    for cut in (0, 3, 11, 100, len(data) - 8):
+        with pytest.raises(InvalidMessageError, match='odometry'):
+            odometry_sample(data[:cut])
+    with pytest.raises(InvalidMessageError, match='not a little-endian CDR'):
+        odometry_stamp_ns(b'\x00\x00\x00\x00' + data[4:])
+    with pytest.raises(InvalidMessageError, match='not a little-endian CDR'):
+        odometry_stamp_ns(data[:8])
+
+
+def setpoint_args() -> tuple:
+    return (int(RNG.integers(0, 10**12)), *(RNG.normal(size=3) for _ in range(5)),
+            float(RNG.normal()), int(RNG.integers(0, 3)), int(RNG.integers(0, 2**32)))
+
+
+def test_setpoint_cdr_and_sample_agree():
+    for _ in range(50):
+        args = setpoint_args()
+        message = setpoint_message(*args)
+        data = setpoint_cdr(*args)
+        assert deserialize_message(data, TrajectorySetpoint) == message
+        typed, raw = setpoint_sample(message), setpoint_sample(data)
+        assert typed.stamp_ns == raw.stamp_ns == args[0]
+        for field, value in zip(('position_m', 'velocity_mps', 'acceleration_mps2',
+                                 'jerk_mps3', 'snap_mps4'), args[1:6], strict=True):
+            assert np.array_equal(getattr(typed, field), getattr(raw, field))
+            np.testing.assert_array_equal(getattr(raw, field), value)
+        assert (raw.yaw_rad, raw.phase, raw.plan_id) == (typed.yaw_rad, typed.phase,
+                                                         typed.plan_id) == args[6:]
+
+
+@pytest.mark.parametrize('path', ['message', 'bytes'])
+def test_setpoint_garbage_is_refused(path):
+    def convert(message):
+        return message if path == 'message' else serialize_message(message)
+
+    message = setpoint_message(*setpoint_args())
+    message.header.frame_id = 'map'
+    with pytest.raises(InvalidMessageError, match="frame 'map'"):
+        setpoint_sample(convert(message))
+    message = setpoint_message(*setpoint_args())
+    message.jerk.y = math.nan
+    with pytest.raises(InvalidMessageError, match='non-finite'):
+        setpoint_sample(convert(message))
+    message = setpoint_message(*setpoint_args())
+    message.yaw = math.inf
+    with pytest.raises(InvalidMessageError, match='yaw'):
+        setpoint_sample(convert(message))
+
+
+def test_rotor_speeds_from_values_message_and_bytes():
+    speeds = [400.0, 0.0, 512.5, 0.0]
+    assert deserialize_message(rotor_speed_cdr(speeds), Float64MultiArray) == \
+        rotor_speed_message(speeds)
+    for values in (speeds, rotor_speed_message(speeds), rotor_speed_cdr(speeds)):
+        np.testing.assert_array_equal(rotor_speeds(values), speeds)
+    three = serialize_message(Float64MultiArray(data=[1.0, 2.0, 3.0]))
+    with pytest.raises(InvalidMessageError, match='need 4 values'):
+        rotor_speeds(three)
+    with pytest.raises(InvalidMessageError, match='not finite'):
+        rotor_speeds(rotor_speed_cdr([400.0, math.nan, 400.0, 400.0]))
+    with pytest.raises(InvalidMessageError, match='rotor speeds'):
+        rotor_speeds(rotor_speed_cdr(speeds)[:-9])
+
+
+@pytest.mark.parametrize('transition_ns', [None, 0, 12_340_000_000])
+def test_flight_mode_cdr_and_sample_agree(transition_ns):
+    for detail in ('', 'x', 'motor 2 failed at t = 3.000 s'):
+        args = (int(RNG.integers(0, 10**12)), 2, 2, (False, True, False, True), 1, detail,
+                transition_ns)
+        message = flight_mode_message(*args)
+        data = flight_mode_cdr(*args)
+        assert deserialize_message(data, FlightMode) == message
+        assert flight_mode_sample(message) == flight_mode_sample(data) == FlightModeSample(
+            args[0], 2, 2, (False, True, False, True))
+        expected = transition_ns or 0
+        assert (message.transition_stamp.sec * 10**9 + message.transition_stamp.nanosec
+                == expected)
+
+
+def test_flight_mode_bytes_that_are_not_one_are_refused():
+    data = flight_mode_cdr(0, 0, 0, (False,) * 4, 0, 'startup', None)
+    with pytest.raises(InvalidMessageError, match='flight mode'):
+        flight_mode_sample(data[:20])
