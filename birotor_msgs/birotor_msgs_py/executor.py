@@ -26,6 +26,7 @@ variable away: ``BIROTOR_EXECUTOR=rclpy`` (see :func:`make_executor`).
 from __future__ import annotations
 
 import inspect
+import itertools
 import os
 import time
 
@@ -77,14 +78,30 @@ class StaticSingleThreadedExecutor(Executor):
         self.callbacks_run = 0
         self.wake_count = 0  # waits that returned (something ready, or the timeout)
         self._started_tasks: set[int] = set()
+        self._added: dict = {}  # node -> when it was added (a count)
+        self._add_count = itertools.count()
 
     def wake(self) -> None:
         """Something changed (entities created or destroyed, node added): rebuild the lists."""
         self._changes += 1
         super().wake()
 
+    def add_node(self, node) -> bool:
+        """Add a node; the callbacks of nodes added earlier run first when both are ready."""
+        added = super().add_node(node)
+        if added:
+            self._added[node] = next(self._add_count)
+        return added
+
+    def remove_node(self, node) -> None:
+        super().remove_node(node)
+        self._added.pop(node, None)
+
     def _rebuild(self) -> None:
-        nodes = self.get_nodes()
+        # rclpy keeps the nodes in a set; here they keep the order they were added in, so that
+        # a composed process runs its most urgent node's callbacks first (the container adds
+        # the controller first: it is on the simulator's critical path).
+        nodes = sorted(self.get_nodes(), key=lambda n: self._added.get(n, -1))
         self._subscriptions = [s for n in nodes for s in n.subscriptions]
         self._timers = [t for n in nodes for t in n.timers]
         self._services = [s for n in nodes for s in n.services]

@@ -294,3 +294,28 @@ def test_make_executor_choice(sides, monkeypatch):
         make_executor(context)
     with pytest.raises(ValueError, match='slow_poll_period_s'):
         StaticSingleThreadedExecutor(context=context, slow_poll_period_s=float('nan'))
+
+
+@pytest.mark.parametrize('first', ['a', 'b'])
+def test_callbacks_of_nodes_added_first_run_first(sides, first):
+    """rclpy keeps an executor's nodes in a set; this one runs the ready callbacks of the
+    node added first first (the container adds the time-critical controller first)."""
+    source = sides('source')
+    under_test = sides('holder', StaticSingleThreadedExecutor, slow_poll_period_s=30.0)
+    order: list[str] = []
+    nodes = {name: Node(f'node_{name}', context=under_test.context) for name in 'ab'}
+    try:
+        for name in (first, 'b' if first == 'a' else 'a'):
+            nodes[name].create_subscription(String, 'both', lambda _m, n=name: order.append(n),
+                                            QOS)
+            under_test.executor.add_node(nodes[name])
+        publisher = source.node.create_publisher(String, 'both', QOS)
+        spin_until(under_test, lambda: publisher.get_subscription_count() == 2)
+        settle(under_test)
+        publisher.publish(String(data='x'))
+        spin_until(under_test, lambda: len(order) == 2)
+        assert order == [first, 'b' if first == 'a' else 'a']
+    finally:
+        for node in nodes.values():
+            under_test.executor.remove_node(node)
+            node.destroy_node()

@@ -1,6 +1,6 @@
 """``container``: several birotor nodes in one process and one executor (manual composition).
 
-    ros2 run birotor_tools container mode_manager planner controller \\
+    ros2 run birotor_tools container controller mode_manager planner \\
         --ros-args --params-file A.yaml --params-file B.yaml ...
 
 rclpy has no component container (rclcpp_components' is C++), so this is the small part of
@@ -8,7 +8,8 @@ one the project needs: the nodes are made from their classes, added to one
 StaticSingleThreadedExecutor and spun together, with spin_node's exit codes (2 for a bad
 parameter, 3 for a fatal node error) and clean Ctrl-C. Each node reads its own section of the
 params files (they are keyed by node name), so the files of the separate processes serve
-unchanged.
+unchanged. When several nodes have a callback ready, those of the node named first run first
+(name the most time-critical node first: the controller).
 
 Why: every message between processes costs a delivery (a wake-up of the reader's
 middleware thread and executor); between nodes of one process Fast DDS hands it over

@@ -58,8 +58,12 @@ _EXECUTABLES = {
     'recorder': ('birotor_tools', 'record'),
     'flight_software': ('birotor_tools', 'container'),
 }
-# The nodes --compose puts in one container process, in NODES order.
+# The nodes --compose puts in one container process. They start in NODES order, but the
+# container gets the controller first: its executor then runs the controller's callbacks
+# before the others' when the odometry wakes them all (the controller is on the simulator's
+# critical path; the heartbeat and the setpoint are needed two periods later).
 FLIGHT_SOFTWARE = ('mode_manager', 'planner', 'controller')
+CONTAINER_ORDER = ('controller', 'mode_manager', 'planner')
 # Nodes that subscribe to odometry, plus the recorder: the simulator waits for all of them.
 _ODOMETRY_SUBSCRIBERS = 4
 # Every topic the graph publishes that a bag needs. /clock is left out: the player publishes
@@ -298,7 +302,7 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
                 composed += arguments[1:]
                 if name != FLIGHT_SOFTWARE[-1]:
                     continue
-                name, arguments = 'flight_software', [*FLIGHT_SOFTWARE, '--ros-args', *composed]
+                name, arguments = 'flight_software', [*CONTAINER_ORDER, '--ros-args', *composed]
             processes.append(start_process(name, arguments, run_dir / 'logs' / f'{name}.log'))
         failure = _supervise(scenario, processes, monitor, timeout_s)
         if monitor.first_seen and monitor.last_seen and \
