@@ -53,7 +53,12 @@ from birotor_control.allocation import (
     clamp_squared_speeds,
 )
 from birotor_control.filters import SecondOrderFilter
-from birotor_control.frames import PaperReference, PaperState, euler_rate_matrix_inverse
+from birotor_control.frames import (
+    PaperReference,
+    PaperState,
+    cross3,
+    euler_rate_matrix_inverse,
+)
 from birotor_control.params import BirotorGains, ModelParams
 
 # The law needs cos(phi), cos(theta) away from 0 (the paper's configuration space Q);
@@ -240,7 +245,7 @@ def angle_acceleration_affine(axis: ControlledAxis, inertia: tuple[float, float,
     inertia_v = np.asarray(inertia, dtype=float)
     Q_inv = euler_rate_matrix_inverse(eta)
     w = np.asarray(omega_body, dtype=float)
-    torque = np.array([0.0, 0.0, tau_psi]) - np.cross(w, inertia_v * w)
+    torque = np.array([0.0, 0.0, tau_psi]) - cross3(w, inertia_v * w)
     rhs = torque / inertia_v - euler_rate_matrix_derivative(eta, eta_dot) @ np.asarray(eta_dot,
                                                                                      float)
     return float(Q_inv[k, k] / inertia_v[k]), float(Q_inv[k] @ rhs)

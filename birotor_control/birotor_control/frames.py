@@ -20,11 +20,17 @@ _FLIP = np.array([1.0, -1.0, -1.0])  # diagonal of Rx(pi)
 RX_PI = np.diag(_FLIP)
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two 3-vectors: np.cross's arithmetic, without its 20 us of axis handling."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def _vector3(name: str, value) -> np.ndarray:
     array = np.asarray(value, dtype=float).reshape(-1)
     if array.shape != (3,):
         raise ValueError(f'{name} must have 3 components, got shape {array.shape}')
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise ValueError(f'{name} must be finite, got {array}')
     return array
 
@@ -48,7 +54,7 @@ def vector_paper_to_rep103(vector) -> np.ndarray:
 def rotation_from_quaternion_wxyz(quaternion_wxyz) -> np.ndarray:
     """Rotation matrix of a (normalised here) quaternion (w, x, y, z): body -> world."""
     q = np.asarray(quaternion_wxyz, dtype=float).reshape(-1)
-    if q.shape != (4,) or not np.all(np.isfinite(q)):
+    if q.shape != (4,) or not np.isfinite(q).all():
         raise ValueError(f'orientation_wxyz must be 4 finite numbers, got {q}')
     norm = float(np.linalg.norm(q))
     if norm < 1e-9:
@@ -160,7 +166,7 @@ class PaperState:
 
     def is_finite(self) -> bool:
         """True when every entry is finite."""
-        return bool(all(np.all(np.isfinite(getattr(self, name)))
+        return bool(all(np.isfinite(getattr(self, name)).all()
                         for name in ('p', 'p_dot', 'eta', 'eta_dot', 'omega_body', 'R')))
 
 
@@ -183,7 +189,7 @@ class PaperReference:
 
     def is_finite(self) -> bool:
         """True when every entry is finite."""
-        return bool(all(np.all(np.isfinite(getattr(self, name)))
+        return bool(all(np.isfinite(getattr(self, name)).all()
                         for name in ('p_d', 'v_d', 'a_d', 'j_d')))
 
 

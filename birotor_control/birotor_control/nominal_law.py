@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from birotor_control.allocation import clamp_squared_speeds, quadrotor_squared_speeds
-from birotor_control.frames import PaperReference, PaperState
+from birotor_control.frames import PaperReference, PaperState, cross3
 from birotor_control.params import ModelParams, NominalGains
 
 
@@ -91,13 +91,13 @@ class NominalController:
         R = state.R
         f = max(0.0, float(-F @ R[:, 2]))
         b1_c = np.array([math.cos(yaw_ref_paper_rad), math.sin(yaw_ref_paper_rad), 0.0])
-        b2_d = np.cross(b3_d, b1_c)
+        b2_d = cross3(b3_d, b1_c)
         b2_d /= np.linalg.norm(b2_d)
-        b1_d = np.cross(b2_d, b3_d)
+        b1_d = cross3(b2_d, b3_d)
         R_d = np.column_stack([b1_d, b2_d, b3_d])
         e_R = 0.5 * _vee(R_d.T @ R - R.T @ R_d)
         W = state.omega_body
-        M = -self._K_R * e_R - self._K_W * W + np.cross(W, self._J * W)
+        M = -self._K_R * e_R - self._K_W * W + cross3(W, self._J * W)
         squared = quadrotor_squared_speeds(self._model, f, M)
         speeds, saturated = clamp_squared_speeds(self._model, squared)
         speeds.flags.writeable = False

@@ -137,3 +137,14 @@ def test_bad_input_raises(bad):
     args.update(bad)
     with pytest.raises(ValueError):
         paper_state_from_rep103(**args)
+
+
+def test_cross3_is_np_cross_bit_for_bit():
+    """The laws use cross3 for speed; it must not change a single bit of their results."""
+    from birotor_control.frames import cross3
+
+    rng = np.random.default_rng(7)
+    for _ in range(2000):
+        a = rng.normal(size=3) * rng.uniform(0.0, 1e3)
+        b = rng.normal(size=3)
+        assert np.array_equal(cross3(a, b), np.cross(a, b))
