@@ -104,7 +104,13 @@ class Polynomial7:
             previous = derivative_coeffs[-1]
             powers = np.arange(1, previous.shape[0], dtype=float)[:, None]
             derivative_coeffs.append(previous[1:] * powers)
-        self._derivative_coeffs = derivative_coeffs
+        # Every order's coefficients in one zero-padded table (order, power, d), so that one
+        # Horner pass evaluates all five orders: the leading zeros of a derivative add exact
+        # zeros, the rest is the same arithmetic as a Horner pass per order.
+        self._table = np.zeros((N_ORDERS, 8, coeffs.shape[1]))
+        for order, table in enumerate(derivative_coeffs):
+            self._table[order, :table.shape[0]] = table
+        self._time_scale = np.array([self._duration_s**order for order in range(N_ORDERS)])
 
     @property
     def duration_s(self) -> float:
@@ -123,15 +129,13 @@ class Polynomial7:
 
     def evaluate(self, times_s: ArrayLike) -> np.ndarray:
         """Derivatives 0..4 with respect to t at ``times_s`` (flattened to (N,)): (5, N, d)."""
-        tau = np.array(times_s, dtype=float).reshape(-1) / self._duration_s
-        out = np.empty((N_ORDERS, tau.shape[0], self.dimension))
-        for order, coeffs in enumerate(self._derivative_coeffs):
-            value = np.broadcast_to(coeffs[-1], out.shape[1:]).copy()
-            for coefficient in coeffs[-2::-1]:
-                value *= tau[:, None]
-                value += coefficient
-            out[order] = value / self._duration_s**order
-        return out
+        tau = (np.array(times_s, dtype=float).reshape(-1) / self._duration_s)[None, :, None]
+        table = self._table[:, :, None, :]  # (order, power, 1, d)
+        value = np.broadcast_to(table[:, 7], (N_ORDERS, tau.shape[1], self.dimension)).copy()
+        for power in range(6, -1, -1):
+            value *= tau
+            value += table[:, power]
+        return value / self._time_scale[:, None, None]
 
 
 class PolynomialSegment(FixedEndsTrajectory):

@@ -13,8 +13,10 @@ derivatives (before it starts the reference is "stay where the trajectory starts
 """
 
 from abc import ABC, abstractmethod
+import bisect
 from collections.abc import Sequence
 from dataclasses import dataclass
+import math
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -138,8 +140,18 @@ class Trajectory(ABC):
         return out
 
     def sample(self, t_s: float) -> TrajectoryPoint:
-        """Reference at time ``t_s`` [s] (held outside [0, duration_s])."""
-        values = self.derivatives_at([t_s])[:, 0]
+        """Reference at time ``t_s`` [s] (held outside [0, duration_s]).
+
+        derivatives_at for one time, without its masks (the planner samples once per control
+        period): the same values.
+        """
+        t = float(t_s)
+        if not math.isfinite(t):
+            raise ValueError('trajectory sample times must be finite')
+        if 0.0 <= t <= self.duration_s:
+            return TrajectoryPoint(*self._evaluate(np.array([t]))[:, 0])
+        values = np.zeros((N_ORDERS, 3))
+        values[0] = self.start_position if t < 0.0 else self.end_position
         return TrajectoryPoint(*values)
 
     def sample_many(self, times_s: ArrayLike) -> TrajectorySamples:
@@ -212,6 +224,8 @@ class PiecewiseTrajectory(Trajectory):
         durations = np.array([piece.duration_s for piece in self._pieces], dtype=float)
         self._durations = durations
         self._starts = np.concatenate(([0.0], np.cumsum(durations)[:-1]))
+        self._start_list = self._starts.tolist()
+        self._duration_list = durations.tolist()
         self._duration_s = float(np.sum(durations))
         if continuity_tolerance is not None:
             self._check_continuity(float(continuity_tolerance))
@@ -255,6 +269,11 @@ class PiecewiseTrajectory(Trajectory):
         return self._pieces[-1].end_position
 
     def _evaluate(self, times_s: np.ndarray) -> np.ndarray:
+        if times_s.shape[0] == 1:  # one sample (the planner's per-period call): no masks
+            t = float(times_s[0])
+            i = min(max(bisect.bisect_right(self._start_list, t) - 1, 0), len(self._pieces) - 1)
+            local = min(max(t - self._start_list[i], 0.0), self._duration_list[i])
+            return self._pieces[i]._evaluate(np.array([local]))
         out = np.empty((N_ORDERS, times_s.shape[0], 3))
         index = np.searchsorted(self._starts, times_s, side='right') - 1
         index = np.clip(index, 0, len(self._pieces) - 1)

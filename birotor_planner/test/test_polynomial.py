@@ -142,3 +142,31 @@ def test_scalar_law():
     np.testing.assert_allclose(values[0], [0.0, 1.25, 2.5], atol=1e-12)
     assert values[1, 1] == pytest.approx(REST_TO_REST_PEAK_SPEED * 2.5 / 10.0, rel=1e-12)
     assert isinstance(law, Polynomial7) and law.dimension == 1
+
+
+def _horner_per_order(polynomial: Polynomial7, times_s: np.ndarray) -> np.ndarray:
+    """The evaluation before the one-pass table: a Horner pass per derivative order."""
+    coeffs = polynomial.coefficients
+    derivatives = [coeffs]
+    for _ in range(1, 5):
+        previous = derivatives[-1]
+        derivatives.append(previous[1:] * np.arange(1, previous.shape[0], dtype=float)[:, None])
+    tau = times_s / polynomial.duration_s
+    out = np.empty((5, tau.shape[0], coeffs.shape[1]))
+    for order, table in enumerate(derivatives):
+        value = np.broadcast_to(table[-1], out.shape[1:]).copy()
+        for coefficient in table[-2::-1]:
+            value *= tau[:, None]
+            value += coefficient
+        out[order] = value / polynomial.duration_s**order
+    return out
+
+
+@pytest.mark.parametrize('count', [1, 50])
+def test_one_pass_evaluation_is_horner_bit_for_bit(count):
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        polynomial = Polynomial7(rng.normal(size=(8, 3)) * 10, rng.uniform(0.1, 30.0))
+        times = rng.uniform(0.0, polynomial.duration_s, count)
+        np.testing.assert_array_equal(polynomial.evaluate(times),
+                                      _horner_per_order(polynomial, times))

@@ -85,3 +85,19 @@ def test_sample_uniform_covers_duration():
     assert samples.times_s[0] == 0.0 and samples.times_s[-1] == pytest.approx(10.5)
     assert samples.position.shape == (22, 3)
     assert samples.derivatives.shape == (5, 22, 3)
+
+
+def test_sample_is_derivatives_at_bit_for_bit():
+    """sample() takes a shortcut for one time (no masks); the values must not change."""
+    trajectory = chain()
+    rng = np.random.default_rng(11)
+    joins = np.cumsum([0.0, 2.0, 1.5, 3.0, 4.0])
+    times = [*rng.uniform(-1.0, trajectory.duration_s + 1.0, 500), *joins, -0.0]
+    for t in times:
+        expected = trajectory.derivatives_at([t])[:, 0]
+        point = trajectory.sample(t)
+        got = np.array([point.position, point.velocity, point.acceleration, point.jerk,
+                        point.snap])
+        np.testing.assert_array_equal(got, expected, err_msg=f't = {t}')
+    with pytest.raises(ValueError, match='finite'):
+        trajectory.sample(float('nan'))
