@@ -24,6 +24,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Quaternion, Vector3
 from nav_msgs.msg import Odometry
 import numpy as np
+from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from birotor_msgs.msg import FlightMode, TrajectorySetpoint
@@ -98,6 +99,15 @@ def _decode(codec: Codec, data: bytes, name: str) -> tuple:
 def _stamp_fields(stamp_ns: int) -> tuple[int, int]:
     sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
     return sec, nanosec
+
+
+# ---- rosgraph_msgs/Clock ------------------------------------------------------------------
+_CLOCK = Codec(Clock)
+
+
+def clock_cdr(stamp_ns: int) -> bytes:
+    """rosgraph_msgs/Clock of a time, serialized (CDR): the simulator's /clock every period."""
+    return _CLOCK.encode(_stamp_fields(stamp_ns))
 
 
 # ---- nav_msgs/Odometry ------------------------------------------------------------------

@@ -16,6 +16,7 @@ from birotor_msgs.msg import FlightMode, TrajectorySetpoint
 from birotor_msgs_py.conversions import (
     FlightModeSample,
     InvalidMessageError,
+    clock_cdr,
     flight_mode_cdr,
     flight_mode_message,
     flight_mode_sample,
@@ -166,3 +167,12 @@ def test_flight_mode_bytes_that_are_not_one_are_refused():
     data = flight_mode_cdr(0, 0, 0, (False,) * 4, 0, 'startup', None)
     with pytest.raises(InvalidMessageError, match='flight mode'):
         flight_mode_sample(data[:20])
+
+
+def test_clock_cdr_is_the_clock_message():
+    from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
+
+    for stamp_ns in (0, 10_000_000, 12_345_678_901):
+        assert deserialize_message(clock_cdr(stamp_ns), Clock) == Clock(
+            clock=Time(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9))

@@ -38,6 +38,7 @@ from birotor_msgs.msg import Touchdown as TouchdownMessage
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import (
     InvalidMessageError,
+    clock_cdr,
     odometry_cdr,
     rotor_speed_cdr,
     rotor_speeds,
@@ -214,6 +215,7 @@ class SimulatorNode(Node):
         self._trail_pub = self.create_publisher(Path, topics.VEHICLE_TRAIL, topics.QOS_LATCHED)
         self._trail = Path()
         self._trail.header.frame_id = topics.WORLD_FRAME
+        self._markers: MarkerArray | None = None  # built at the first publication
 
         # Hot path, once per control step: raw CDR, converted by birotor_msgs_py.conversions.
         self.create_subscription(Float64MultiArray, topics.ROTOR_SPEEDS_COMMAND,
@@ -332,7 +334,7 @@ class SimulatorNode(Node):
             + [noise.orientation_variance_rad2] * 3,
             twist_variances=[noise.velocity_variance_m2_s2] * 3
             + [noise.angular_velocity_variance_rad2_s2] * 3))
-        self._clock_pub.publish(ClockMessage(clock=stamp))
+        self._clock_pub.publish(clock_cdr(self._time_ns))
         # Messages nobody listens to are not built (it is the hot path of a lock-step run).
         if self._truth_pub.get_subscription_count():
             self._truth_pub.publish(odometry_cdr(
@@ -389,26 +391,17 @@ class SimulatorNode(Node):
         super().destroy_node()
 
     def _vehicle_markers(self, truth: State, stamp) -> MarkerArray:
-        """Arms and rotors in base_link; rotors green running, grey off, red failed."""
-        markers = MarkerArray()
-        positions = self._vehicle.motor_positions_flu_m()
+        """Arms and rotors in base_link; rotors green running, grey off, red failed.
+
+        The geometry is built once; each publication restamps it and sets the rotor colours
+        (building twelve Markers every time cost more than the physics).
+        """
+        if self._markers is None:
+            self._markers = self._vehicle_geometry()
         effectiveness = self._sim.effectiveness()
-        for index in range(4):
-            arm = Marker()
-            arm.header.stamp = stamp
-            arm.header.frame_id = topics.BODY_FRAME
-            arm.ns, arm.id, arm.type = 'arms', index, Marker.LINE_LIST
-            arm.scale.x = 0.015
-            arm.color = ColorRGBA(r=0.2, g=0.2, b=0.25, a=1.0)
-            arm.points = [_point(0.0, 0.0, 0.0), _point(*positions[index])]
-            rotor = Marker()
-            rotor.header.stamp = stamp
-            rotor.header.frame_id = topics.BODY_FRAME
-            rotor.ns, rotor.id, rotor.type = 'rotors', index, Marker.CYLINDER
-            rotor.pose.position = _point(*positions[index])
-            rotor.pose.orientation.w = 1.0
-            rotor.scale.x = rotor.scale.y = 0.2
-            rotor.scale.z = 0.01
+        for marker in self._markers.markers:
+            marker.header.stamp = stamp
+        for index, rotor in enumerate(self._markers.markers[1::3]):
             if effectiveness[index] < 1.0 and (index + 1) in self._faulted_motors:
                 state = 'failed'
             elif truth.rotor_speeds_rad_s[index] > 1.0:
@@ -416,8 +409,27 @@ class SimulatorNode(Node):
             else:
                 state = 'off'
             rotor.color = _MOTOR_COLOURS[state]
+        return self._markers
+
+    def _vehicle_geometry(self) -> MarkerArray:
+        """Arm, rotor and label of each motor (in that order), in base_link."""
+        markers = MarkerArray()
+        positions = self._vehicle.motor_positions_flu_m()
+        for index in range(4):
+            arm = Marker()
+            arm.header.frame_id = topics.BODY_FRAME
+            arm.ns, arm.id, arm.type = 'arms', index, Marker.LINE_LIST
+            arm.scale.x = 0.015
+            arm.color = ColorRGBA(r=0.2, g=0.2, b=0.25, a=1.0)
+            arm.points = [_point(0.0, 0.0, 0.0), _point(*positions[index])]
+            rotor = Marker()
+            rotor.header.frame_id = topics.BODY_FRAME
+            rotor.ns, rotor.id, rotor.type = 'rotors', index, Marker.CYLINDER
+            rotor.pose.position = _point(*positions[index])
+            rotor.pose.orientation.w = 1.0
+            rotor.scale.x = rotor.scale.y = 0.2
+            rotor.scale.z = 0.01
             label = Marker()
-            label.header.stamp = stamp
             label.header.frame_id = topics.BODY_FRAME
             label.ns, label.id, label.type = 'labels', index, Marker.TEXT_VIEW_FACING
             label.pose.position = _point(*(np.asarray(positions[index]) * 1.35))

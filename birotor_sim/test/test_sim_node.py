@@ -258,3 +258,33 @@ def test_sim_signal_ends_it_quietly(signal_number, lockstep):
         ros.wait_for(lambda: len(odometry) >= (1 if lockstep else 50), 10.0, 'odometry', [sim])
         sim.assert_exit(0, sim.stop(signal_number))
     assert '[FATAL]' not in sim.stderr()
+
+
+def test_markers_are_built_once_then_restamped_and_recoloured():
+    """The vehicle markers keep their geometry; each publication restamps them and colours
+    the rotors: running green, off grey, failed red (motor 2 failed, motor 3 stopped)."""
+    import dataclasses
+
+    import numpy as np
+
+    from birotor_msgs_py.testing import in_process_node
+    from birotor_sim.sim_node import _MOTOR_COLOURS, SimulatorNode
+
+    with in_process_node(SimulatorNode, lockstep=True) as node:
+        truth = node._sim.truth()
+        spinning = dataclasses.replace(truth, rotor_speeds_rad_s=np.full(4, 500.0))
+        first = node._vehicle_markers(spinning, from_seconds(1.0))
+        geometry = [(m.ns, m.id, m.type, m.pose.position, list(m.points), m.text)
+                    for m in first.markers]
+        assert [m.color for m in first.markers[1::3]] == [_MOTOR_COLOURS['running']] * 4
+        node._faulted_motors.add(2)
+        node._sim.effectiveness = lambda: np.array([1.0, 0.0, 1.0, 1.0])
+        stopped = dataclasses.replace(truth, rotor_speeds_rad_s=np.array([500.0, 0.0, 0.0,
+                                                                          500.0]))
+        second = node._vehicle_markers(stopped, from_seconds(2.5))
+        assert [(m.ns, m.id, m.type, m.pose.position, list(m.points), m.text)
+                for m in second.markers] == geometry
+        assert {to_nanoseconds(m.header.stamp) for m in second.markers} == {2_500_000_000}
+        assert [m.color for m in second.markers[1::3]] == [
+            _MOTOR_COLOURS[s] for s in ('running', 'failed', 'off', 'running')]
+        assert {m.header.frame_id for m in second.markers} == {topics.BODY_FRAME}
