@@ -207,7 +207,12 @@ class ControllerNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.01, self._on_sync_watchdog, clock=steady)
         if uses_sim_time(self):
-            self.create_timer(values['control_period_s'], self._on_stale_watchdog)
+            # Staleness is in sim time, polled on the wall clock: a sim-time timer of one
+            # period fires at every /clock tick, an extra wake-up per step of the lock-step
+            # graph where odometry never stops (measured: 12 % of the graph's CPU with the
+            # mode manager's twin). In real time both run at the same rate.
+            self.create_timer(values['control_period_s'], self._on_stale_watchdog,
+                              clock=steady)
         self.get_logger().info(
             f"controller ready: emergency law '{values['emergency_law']}', input sync "
             f"'{values['input_sync']}'")

@@ -14,7 +14,8 @@ local) and published every period as a heartbeat.
 Faults the core releases are published on `fault/injected` ahead of their onset, so the
 simulator holds them before the onset step. Run-time faults come through the `inject_fault`
 service (birotor_msgs/InjectFault). In real time, a wall of missing odometry is still stepped
-by a sim-time timer, so the stale-odometry failsafe fires.
+(a timer polls the sim time once per control period of wall time), so the stale-odometry
+failsafe fires.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from __future__ import annotations
 import math
 
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from birotor_control.mode_manager import (
@@ -157,7 +159,10 @@ class ModeManagerNode(Node):
                                  topics.QOS_LATCHED)
         self.create_service(InjectFault, topics.INJECT_FAULT_SERVICE, self._on_inject)
         if uses_sim_time(self):
-            self.create_timer(self._config.control_period_s, self._on_timer)
+            # Polled on the wall clock, decided in sim time (see _on_timer): a sim-time timer
+            # would wake the node at every /clock tick of a lock-step run for nothing.
+            self.create_timer(self._config.control_period_s, self._on_timer,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         faults = ', '.join(f'motor {f.motor} eff {f.effectiveness:g} at {f.onset_time_s:g} s'
                            for f in self._config.scheduled_faults) or 'none'
         self.get_logger().info(

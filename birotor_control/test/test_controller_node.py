@@ -226,3 +226,29 @@ def test_step_inputs_wake_the_node_only_while_a_step_waits():
         node._on_mode(mode)
         assert len(node.compute_times_s) == 1, 'the step ran once its inputs were there'
         assert passive() == [True, True]
+
+
+def test_stale_odometry_is_held_when_the_sim_time_runs_on():
+    """Real time: /clock runs on, odometry stops. The watchdog (polled on the wall clock,
+    decided in sim time) holds with INPUT_ODOMETRY_STALE once odometry_timeout_periods have
+    passed in sim time, and not before."""
+    from rosgraph_msgs.msg import Clock
+
+    process = controller(odometry_timeout_periods=5, **EXACT)
+    with process, ros_after(process) as ros:
+        graph = Graph(ros, process)
+        clock = ros.node.create_publisher(Clock, topics.CLOCK, topics.QOS_CLOCK)
+        ros.wait_for_subscribers(clock, processes=[process])
+        clock.publish(Clock(clock=from_nanoseconds(0)))
+        graph.step(0)
+        clock.publish(Clock(clock=from_nanoseconds(4 * PERIOD_NS)))  # 4 periods: not yet
+        ros.observe(NO_OUTPUT_WINDOW_S)
+        assert len(graph.states) == 1, 'held before the timeout'
+        clock.publish(Clock(clock=from_nanoseconds(5 * PERIOD_NS)))
+        ros.wait_for(lambda: len(graph.states) >= 2, 10.0, 'a held step', [process])
+        code = process.stop()
+    process.assert_exit(0, code)
+    held = graph.states[1]
+    assert held.input_status == ControllerState.INPUT_ODOMETRY_STALE
+    assert to_nanoseconds(held.header.stamp) == 5 * PERIOD_NS
+    assert 'odometry stale: none since t = 0.000 s' in process.stderr()

@@ -14,7 +14,7 @@ from birotor_msgs.msg import FlightMode, MotorFault
 from birotor_msgs.srv import InjectFault
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import FlightModeSample, flight_mode_sample, odometry_message
-from birotor_msgs_py.stamps import to_nanoseconds
+from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
 from birotor_msgs_py.testing import NodeProcess, RosTestNode, in_process_node
 
 PERIOD_NS = 10_000_000
@@ -203,3 +203,26 @@ def test_the_real_time_timer_does_not_overtake_queued_odometry():
         assert node.skipped_heartbeats == 0
         clock(6)  # two periods past: odometry has stopped (real time)
         assert _heartbeat_periods(published) == [0, 1, 2, 3, 4, 5, 6, 7]
+
+
+def test_heartbeats_go_on_when_odometry_stops_in_real_time():
+    """Real time: /clock runs on, odometry stops. The timer (polled on the wall clock, decided
+    in sim time) steps every owed stamp once the sim time is two periods past the last
+    heartbeat, and not before."""
+    from rosgraph_msgs.msg import Clock
+
+    with mode_manager(lookahead_periods=2) as process, ros_after(process) as ros:
+        modes = ros.collect(FlightMode, topics.FLIGHT_MODE, topics.QOS_LATCHED_STREAM)
+        ros.wait_for_publishers(modes.subscription, processes=[process])
+        clock = ros.node.create_publisher(Clock, topics.CLOCK, topics.QOS_CLOCK)
+        ros.wait_for_subscribers(clock, processes=[process])
+        clock.publish(Clock(clock=from_nanoseconds(0)))
+        feed_odometry(ros, process, modes, 1, 2)  # heartbeats 0, 1, 2
+        clock.publish(Clock(clock=from_nanoseconds(3 * PERIOD_NS)))  # one past: not yet
+        ros.observe(0.3)
+        assert stamps_ns(modes) == [k * PERIOD_NS for k in range(3)]
+        clock.publish(Clock(clock=from_nanoseconds(4 * PERIOD_NS)))  # two past
+        ros.wait_for(lambda: len(modes) >= 6, 10.0, 'the owed heartbeats', [process])
+        code = process.stop()
+    process.assert_exit(0, code)
+    assert stamps_ns(modes) == [k * PERIOD_NS for k in range(6)]
