@@ -72,6 +72,8 @@ def _make_recorder_class():
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+    from birotor_msgs_py.executor import set_passive
+
     class Recorder(Node):
         """Records to one bag; :meth:`close` finishes it and returns the stats."""
 
@@ -178,6 +180,8 @@ def _make_recorder_class():
                 rec.sequence_gaps = 0  # one publisher: its sequence numbers reveal losses
             self._subs[name] = self.create_subscription(
                 cls, name, self._make_callback(name), qos, raw=True)
+            if self.batch_period_s > 0.0:
+                set_passive(self._subs[name])  # taken in batches (spin_until_stopped)
             self.get_logger().info(
                 f'subscribed to {name} [{type_name}] '
                 f'({"reliable" if reliable else "best effort"}'
@@ -259,24 +263,27 @@ def spin_until_stopped(node, executor, stop: threading.Event, drain_idle_s: floa
                        drain_max_s: float = 3.0) -> None:
     """Spin until ``stop`` is set, then take what is still queued (until idle).
 
-    With a StaticSingleThreadedExecutor and ``node.batch_period_s`` > 0, each wake-up takes
-    everything queued (spin_once(0) until a round runs no callback) and then lets messages
-    queue for the batch period: on this machine a wake-up costs about as much CPU as a
-    message, and the recorder receives every message of the graph.
+    With a StaticSingleThreadedExecutor and ``node.batch_period_s`` > 0, the topic
+    subscriptions are passive (birotor_msgs_py.executor.set_passive): messages queue for the
+    batch period, and each round takes everything queued on every topic. On this machine a
+    wake-up costs about as much CPU as a message, and the recorder receives every message
+    of the graph.
     """
-    from birotor_msgs_py.executor import StaticSingleThreadedExecutor
+    from birotor_msgs_py.executor import StaticSingleThreadedExecutor, set_passive
     batch_s = getattr(node, 'batch_period_s', 0.0)
     if not isinstance(executor, StaticSingleThreadedExecutor):
-        batch_s = 0.0  # rclpy's executor runs one callback per spin_once: it would fall behind
+        batch_s = 0.0  # rclpy's executor ignores passive: one callback per spin_once
+    if batch_s > 0.0:
+        # Passive subscriptions are taken in creation order: the time source's /clock (made
+        # with the node) first, so that a batch is stamped with the newest sim time.
+        for subscription in node.subscriptions:
+            set_passive(subscription)
     while not stop.is_set():
-        executor.spin_once(timeout_sec=0.05)
         if batch_s > 0.0:
-            while True:
-                before = executor.callbacks_run
-                executor.spin_once(timeout_sec=0)
-                if executor.callbacks_run == before:
-                    break
+            executor.spin_once(timeout_sec=0.0)  # everything queued, then the next batch
             stop.wait(batch_s)
+        else:
+            executor.spin_once(timeout_sec=0.05)
     deadline = time.monotonic() + drain_max_s
     last = node.writer.message_count
     idle_since = time.monotonic()
