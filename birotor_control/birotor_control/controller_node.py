@@ -219,23 +219,20 @@ class ControllerNode(Node):
 
     # ---- inputs ---------------------------------------------------------------------------
     def _on_setpoint(self, message: TrajectorySetpoint | bytes) -> None:
-        try:
-            sample = setpoint_sample(message)
-        except InvalidMessageError as error:
-            self.get_logger().error(f'setpoint rejected: {error}', throttle_duration_sec=1.0)
-            return
-        self._setpoints[sample.stamp_ns] = sample
-        _prune(self._setpoints, sample.stamp_ns - 100 * self._period_ns)
-        self._try_pending()
+        self._store_step_input(self._setpoints, setpoint_sample, 'setpoint', message)
 
     def _on_mode(self, message: FlightMode | bytes) -> None:
+        self._store_step_input(self._modes, flight_mode_sample, 'flight mode', message)
+
+    def _store_step_input(self, table: dict, read, name: str, message) -> None:
+        """Keep a step's setpoint or mode by its stamp (the last 100 periods), try the step."""
         try:
-            sample = flight_mode_sample(message)
+            sample = read(message)
         except InvalidMessageError as error:
-            self.get_logger().error(f'flight mode rejected: {error}', throttle_duration_sec=1.0)
+            self.get_logger().error(f'{name} rejected: {error}', throttle_duration_sec=1.0)
             return
-        self._modes[sample.stamp_ns] = sample
-        _prune(self._modes, sample.stamp_ns - 100 * self._period_ns)
+        table[sample.stamp_ns] = sample
+        _prune(table, sample.stamp_ns - 100 * self._period_ns)
         self._try_pending()
 
     def _on_odometry(self, message: Odometry | bytes) -> None:
