@@ -149,6 +149,7 @@ def test_controller_rejects_bad_odometry_and_holds_the_last_command():
         graph.send_mode(3, FlightMode.MODE_NOMINAL)
         graph.send_odometry(3, position=(math.nan, 0.0, 1.0))
         graph.wait_for_states(4)
+        graph.odometry.publish(b'\x00\x01\x00\x00 not an odometry')  # bytes, no stamp
         graph.step(4)  # valid again
         graph.send_odometry(5, position=(3.0, 0.0, 1.0))  # a 3 m jump in one period
         graph.wait_for_states(6)
@@ -164,6 +165,7 @@ def test_controller_rejects_bad_odometry_and_holds_the_last_command():
     assert all(math.isfinite(v) for c in commands for v in c)
     log = process.stderr()
     assert 'odometry rejected (1 so far)' in log and 'non-finite' in log
+    assert 'rejected odometry 3' in log, 'NaN, undecodable bytes (no step) and the jump'
 
 
 @pytest.mark.parametrize('failed_motor, off_pair, axis', [

@@ -18,7 +18,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 import math
-import struct
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Quaternion, Vector3
@@ -30,9 +29,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from birotor_msgs.msg import FlightMode, TrajectorySetpoint
 from birotor_msgs_py.stamps import NS_PER_S, to_nanoseconds
 from birotor_msgs_py.topics import BODY_FRAME, WORLD_FRAME
-from birotor_msgs_py.wire import CDR_LE_HEADER, Codec, WireError
-
-_STAMP = struct.Struct('<iI')  # builtin_interfaces/Time, the first field of a std_msgs/Header
+from birotor_msgs_py.wire import Codec, WireError
 
 
 class InvalidMessageError(ValueError):
@@ -181,13 +178,15 @@ def odometry_cdr(stamp_ns: int, position_m: Sequence[float], velocity_mps: Seque
 
 
 def odometry_stamp_ns(message: Odometry | bytes) -> int:
-    """The header stamp of an Odometry or of its CDR bytes, without reading the rest."""
+    """The header stamp of an Odometry or of its CDR bytes.
+
+    Bytes are decoded whole (2 us), so that bytes which are not an Odometry give no stamp
+    (InvalidMessageError) rather than whatever their first eight bytes say.
+    """
     if isinstance(message, Odometry):
         return to_nanoseconds(message.header.stamp)
-    if len(message) < 12 or bytes(message[:4]) != CDR_LE_HEADER:
-        raise InvalidMessageError('odometry: not a little-endian CDR message')
-    sec, nanosec = _STAMP.unpack_from(message, 4)
-    return sec * NS_PER_S + nanosec
+    f = _decode(_ODOMETRY, message, 'odometry')
+    return f[_OD_STAMP] * NS_PER_S + f[_OD_STAMP + 1]
 
 
 def odometry_sample(message: Odometry | bytes) -> OdometrySample:

@@ -87,10 +87,10 @@ def test_odometry_bytes_that_are_not_odometry_are_refused():
     for cut in (0, 3, 11, 100, len(data) - 8):
         with pytest.raises(InvalidMessageError, match='odometry'):
             odometry_sample(data[:cut])
-    with pytest.raises(InvalidMessageError, match='not a little-endian CDR'):
-        odometry_stamp_ns(b'\x00\x00\x00\x00' + data[4:])
-    with pytest.raises(InvalidMessageError, match='not a little-endian CDR'):
-        odometry_stamp_ns(data[:8])
+    for garbage in (b'\x00\x00\x00\x00' + data[4:], data[:8], data[:40],
+                    b'\x00\x01\x00\x00 not an odometry'):
+        with pytest.raises(InvalidMessageError, match='odometry'):
+            odometry_stamp_ns(garbage)
 
 
 def setpoint_args() -> tuple:

@@ -94,6 +94,7 @@ BAD_COMMANDS = {
     'nan': ([400.0, math.nan, 400.0, 400.0], 'not finite'),
     'inf': ([400.0, 400.0, math.inf, 400.0], 'not finite'),
     'negative': ([400.0, 400.0, 400.0, -1.0], 'negative rotor speed'),
+    'not_cdr': (b'\x00\x01\x00\x00\xff\xff\xff\x7f', 'rotor speeds'),  # raw bytes
 }
 
 
@@ -106,10 +107,12 @@ def test_sim_lockstep_rejects_bad_commands_without_a_step():
                      [sim])
         publisher = command_publisher(ros)
         ros.wait_for_subscribers(publisher, processes=[sim])
-        valid = [[HOVER_RAD_S + k, HOVER_RAD_S, HOVER_RAD_S + k, HOVER_RAD_S] for k in range(5)]
+        valid = [[HOVER_RAD_S + k, HOVER_RAD_S, HOVER_RAD_S + k, HOVER_RAD_S]
+                 for k in range(len(BAD_COMMANDS) + 1)]
         step(ros, sim, publisher, odometry, valid[0], 2)
         for k, (values, _) in enumerate(BAD_COMMANDS.values(), start=1):
-            publisher.publish(Float64MultiArray(data=values))
+            publisher.publish(values if isinstance(values, bytes)
+                              else Float64MultiArray(data=values))
             # Same topic, same writer: the bad command is handled before this valid one, so a
             # step made on the bad command would show as a repeat of the previous speeds.
             publisher.publish(rotor_speed_message(valid[k]))
@@ -137,7 +140,8 @@ def test_sim_real_time_keeps_the_last_valid_command():
         ros.wait_for(lambda: any(list(a.data) == first for a in applied), 10.0,
                      'the first command applied', [sim])
         for values, _ in BAD_COMMANDS.values():
-            publisher.publish(Float64MultiArray(data=values))
+            publisher.publish(values if isinstance(values, bytes)
+                              else Float64MultiArray(data=values))
         ros.wait_for(lambda: 'rotor command rejected' in sim.stderr(), 10.0,
                      'the rejection in the log', [sim])
         count = len(applied)
