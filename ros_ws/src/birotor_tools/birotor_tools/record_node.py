@@ -123,6 +123,10 @@ def _make_recorder_class():
             self._before_clock = 0  # messages received while the sim time was still 0
             self.bag_dir = self.writer.bag_dir
             self._subs = {}
+            # Subscriptions made so far: the time source's /clock (with use_sim_time). Passive
+            # ones are taken in creation order, so a batch is stamped with the newest sim time.
+            for subscription in self.subscriptions:
+                self._take_in_batches(subscription)
             self._warned: set[str] = set()
             steady = Clock(clock_type=ClockType.STEADY_TIME)
             period = max(0.01, float(self.get_parameter('discovery_period').value))
@@ -180,12 +184,17 @@ def _make_recorder_class():
                 rec.sequence_gaps = 0  # one publisher: its sequence numbers reveal losses
             self._subs[name] = self.create_subscription(
                 cls, name, self._make_callback(name), qos, raw=True)
-            if self.batch_period_s > 0.0:
-                set_passive(self._subs[name])  # taken in batches (spin_until_stopped)
+            self._take_in_batches(self._subs[name])
             self.get_logger().info(
                 f'subscribed to {name} [{type_name}] '
                 f'({"reliable" if reliable else "best effort"}'
                 f'{", transient local" if latched else ""})')
+
+        def _take_in_batches(self, subscription) -> None:
+            """With batch_period > 0: a passive subscription (birotor_msgs_py.executor), taken
+            with everything else queued when spin_until_stopped spins."""
+            if self.batch_period_s > 0.0:
+                set_passive(subscription)
 
         def _make_callback(self, topic: str):
             writer = self.writer
@@ -263,21 +272,16 @@ def spin_until_stopped(node, executor, stop: threading.Event, drain_idle_s: floa
                        drain_max_s: float = 3.0) -> None:
     """Spin until ``stop`` is set, then take what is still queued (until idle).
 
-    With a StaticSingleThreadedExecutor and ``node.batch_period_s`` > 0, the topic
-    subscriptions are passive (birotor_msgs_py.executor.set_passive): messages queue for the
-    batch period, and each round takes everything queued on every topic. On this machine a
+    With a StaticSingleThreadedExecutor and ``node.batch_period_s`` > 0, the recorder's
+    subscriptions are passive (Recorder._take_in_batches): messages queue for the batch
+    period, and each round takes everything queued on every topic. On this machine a
     wake-up costs about as much CPU as a message, and the recorder receives every message
     of the graph.
     """
-    from birotor_msgs_py.executor import StaticSingleThreadedExecutor, set_passive
+    from birotor_msgs_py.executor import StaticSingleThreadedExecutor
     batch_s = getattr(node, 'batch_period_s', 0.0)
     if not isinstance(executor, StaticSingleThreadedExecutor):
         batch_s = 0.0  # rclpy's executor ignores passive: one callback per spin_once
-    if batch_s > 0.0:
-        # Passive subscriptions are taken in creation order: the time source's /clock (made
-        # with the node) first, so that a batch is stamped with the newest sim time.
-        for subscription in node.subscriptions:
-            set_passive(subscription)
     while not stop.is_set():
         if batch_s > 0.0:
             executor.spin_once(timeout_sec=0.0)  # everything queued, then the next batch
