@@ -69,7 +69,7 @@ from birotor_msgs_py.node_support import (
     timing_samples,
     uses_sim_time,
 )
-from birotor_msgs_py.stamps import NS_PER_S
+from birotor_msgs_py.stamps import split_nanoseconds
 from birotor_msgs_py.vehicle import vehicle_parameter_table
 from birotor_msgs_py.wire import Codec
 
@@ -371,7 +371,7 @@ _STATE = Codec(ControllerState)
 
 def _state_cdr(stamp_ns: int, result: StepResult, compute_s: float) -> bytes:
     """birotor_msgs/ControllerState of a step, serialized (CDR), fields by name."""
-    sec, nanosec = divmod(stamp_ns, NS_PER_S)
+    sec, nanosec = split_nanoseconds(stamp_ns)
     error = [float(v) for v in result.position_error_m]
     speeds = [float(v) for v in result.rotor_speeds_rad_s]
     saturated = [bool(s) for s in result.saturated]

@@ -5,12 +5,12 @@ and the planner read it back, the planner writes TrajectorySetpoint and the cont
 it. Readers check that every number is finite and raise InvalidMessageError otherwise, so a
 node never acts on garbage.
 
-Readers take the message or its CDR bytes (a raw subscription); each writer has a ``*_cdr``
-twin that returns the same message serialized, built from the same tuple of fields. Why:
-rclpy's conversion between message objects and CDR costs 20-40 us per message on this
-machine, and the lock-step graph moves some twenty per control step (docs/performance.md);
-birotor_msgs_py.wire does it with ``struct`` in a few microseconds. Tests check that both
-paths give the same bytes and the same samples.
+Readers take the message or its CDR bytes (a raw subscription). Writers build the CDR bytes
+(``*_cdr``, what the nodes publish); each ``*_message`` is those bytes read back by rclpy, so
+a message is built in one place only. Why bytes: rclpy's conversion between message objects
+and CDR costs 20-40 us per message on this machine, and the lock-step graph moves some twenty
+per control step (docs/performance.md); birotor_msgs_py.wire does it with ``struct`` in a few
+microseconds. Tests check that the message path and the bytes path give the same samples.
 """
 
 from __future__ import annotations
@@ -19,15 +19,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 import math
 
-from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Quaternion, Vector3
 from nav_msgs.msg import Odometry
 import numpy as np
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray
 
 from birotor_msgs.msg import FlightMode, TrajectorySetpoint
-from birotor_msgs_py.stamps import NS_PER_S, to_nanoseconds
+from birotor_msgs_py.stamps import join_nanoseconds, split_nanoseconds, to_nanoseconds
 from birotor_msgs_py.topics import BODY_FRAME, WORLD_FRAME
 from birotor_msgs_py.wire import Codec, WireError
 
@@ -93,18 +92,13 @@ def _decode(codec: Codec, data: bytes, name: str) -> tuple:
         raise InvalidMessageError(f'{name}: {error}') from None
 
 
-def _stamp_fields(stamp_ns: int) -> tuple[int, int]:
-    sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
-    return sec, nanosec
-
-
 # ---- rosgraph_msgs/Clock ------------------------------------------------------------------
 _CLOCK = Codec(Clock)
 
 
 def clock_cdr(stamp_ns: int) -> bytes:
     """rosgraph_msgs/Clock of a time, serialized (CDR): the simulator's /clock every period."""
-    return _CLOCK.encode(_stamp_fields(stamp_ns))
+    return _CLOCK.encode(split_nanoseconds(stamp_ns))
 
 
 # ---- nav_msgs/Odometry ------------------------------------------------------------------
@@ -129,52 +123,32 @@ def _odometry_fields(stamp_ns: int, position_m: Sequence[float],
                      angular_velocity_rad_s: Sequence[float],
                      pose_variances: Sequence[float] | None,
                      twist_variances: Sequence[float] | None) -> tuple:
-    """The flat leaves of nav_msgs/Odometry (wire order): one computation for both writers."""
+    """The flat leaves of nav_msgs/Odometry, in wire order."""
     w, x, y, z = (float(c) for c in orientation_wxyz)
     body_velocity = rotation_matrix_wxyz((w, x, y, z)).T @ np.asarray(velocity_mps, dtype=float)
-    return (*_stamp_fields(stamp_ns), WORLD_FRAME, BODY_FRAME,
+    return (*split_nanoseconds(stamp_ns), WORLD_FRAME, BODY_FRAME,
             *(float(v) for v in position_m[:3]), x, y, z, w, *_covariance(pose_variances),
             *(float(v) for v in body_velocity), *(float(v) for v in angular_velocity_rad_s[:3]),
             *_covariance(twist_variances))
-
-
-def odometry_message(stamp_ns: int, position_m: Sequence[float], velocity_mps: Sequence[float],
-                     orientation_wxyz: Sequence[float], angular_velocity_rad_s: Sequence[float],
-                     pose_variances: Sequence[float] | None = None,
-                     twist_variances: Sequence[float] | None = None) -> Odometry:
-    """nav_msgs/Odometry: pose in odom, twist in base_link (REP 105).
-
-    velocity_mps is in odom and is rotated into base_link here; the optional variances
-    (x, y, z, roll, pitch, yaw) and (vx, vy, vz, wx, wy, wz) fill the covariance diagonals.
-    odometry_cdr is the same message serialized.
-    """
-    f = _odometry_fields(stamp_ns, position_m, velocity_mps, orientation_wxyz,
-                         angular_velocity_rad_s, pose_variances, twist_variances)
-    message = Odometry()
-    message.header.stamp = Time(sec=f[_OD_STAMP], nanosec=f[_OD_STAMP + 1])
-    message.header.frame_id = WORLD_FRAME
-    message.child_frame_id = BODY_FRAME
-    pose = message.pose.pose
-    pose.position = Point(x=f[_OD_POSITION], y=f[_OD_POSITION + 1], z=f[_OD_POSITION + 2])
-    o = _OD_ORIENTATION
-    pose.orientation = Quaternion(x=f[o], y=f[o + 1], z=f[o + 2], w=f[o + 3])
-    message.pose.covariance = f[o + 4:o + 40]
-    message.twist.twist.linear = Vector3(x=f[_OD_LINEAR], y=f[_OD_LINEAR + 1],
-                                         z=f[_OD_LINEAR + 2])
-    a = _OD_ANGULAR
-    message.twist.twist.angular = Vector3(x=f[a], y=f[a + 1], z=f[a + 2])
-    message.twist.covariance = f[a + 3:a + 39]
-    return message
 
 
 def odometry_cdr(stamp_ns: int, position_m: Sequence[float], velocity_mps: Sequence[float],
                  orientation_wxyz: Sequence[float], angular_velocity_rad_s: Sequence[float],
                  pose_variances: Sequence[float] | None = None,
                  twist_variances: Sequence[float] | None = None) -> bytes:
-    """odometry_message serialized (CDR), for publishing bytes: 7 us instead of 40."""
+    """nav_msgs/Odometry, serialized (CDR): pose in odom, twist in base_link (REP 105).
+
+    velocity_mps is in odom and is rotated into base_link here; the optional variances
+    (x, y, z, roll, pitch, yaw) and (vx, vy, vz, wx, wy, wz) fill the covariance diagonals.
+    """
     return _ODOMETRY.encode(_odometry_fields(
         stamp_ns, position_m, velocity_mps, orientation_wxyz, angular_velocity_rad_s,
         pose_variances, twist_variances))
+
+
+def odometry_message(*args, **kwargs) -> Odometry:
+    """The same arguments as odometry_cdr; its message as an Odometry object."""
+    return deserialize_message(odometry_cdr(*args, **kwargs), Odometry)
 
 
 def odometry_stamp_ns(message: Odometry | bytes) -> int:
@@ -186,7 +160,7 @@ def odometry_stamp_ns(message: Odometry | bytes) -> int:
     if isinstance(message, Odometry):
         return to_nanoseconds(message.header.stamp)
     f = _decode(_ODOMETRY, message, 'odometry')
-    return f[_OD_STAMP] * NS_PER_S + f[_OD_STAMP + 1]
+    return join_nanoseconds(f[_OD_STAMP], f[_OD_STAMP + 1])
 
 
 def odometry_sample(message: Odometry | bytes) -> OdometrySample:
@@ -206,7 +180,7 @@ def odometry_sample(message: Odometry | bytes) -> OdometrySample:
         angular = (twist.angular.x, twist.angular.y, twist.angular.z)
     else:
         f = _decode(_ODOMETRY, message, 'odometry')
-        stamp_ns = f[_OD_STAMP] * NS_PER_S + f[_OD_STAMP + 1]
+        stamp_ns = join_nanoseconds(f[_OD_STAMP], f[_OD_STAMP + 1])
         position = f[_OD_POSITION:_OD_POSITION + 3]
         x, y, z, w = f[_OD_ORIENTATION:_OD_ORIENTATION + 4]
         q = (w, x, y, z)
@@ -233,41 +207,27 @@ _SP_VECTORS = tuple(_SETPOINT.index(f'{name}.x') for name in (
 _SP_YAW = _SETPOINT.index('yaw')
 _SP_PHASE = _SETPOINT.index('phase')
 _SP_PLAN = _SETPOINT.index('plan_id')
-_SETPOINT_VECTORS = ('position', 'velocity', 'acceleration', 'jerk', 'snap')
 
 
 def _setpoint_fields(stamp_ns: int, vectors: Sequence[Sequence[float]], yaw_rad: float,
                      phase: int, plan_id: int) -> tuple:
-    return (*_stamp_fields(stamp_ns), WORLD_FRAME,
+    return (*split_nanoseconds(stamp_ns), WORLD_FRAME,
             *(float(v[i]) for v in vectors for i in range(3)),
             float(yaw_rad), int(phase), int(plan_id))
-
-
-def setpoint_message(stamp_ns: int, position_m: Sequence[float], velocity_mps: Sequence[float],
-                     acceleration_mps2: Sequence[float], jerk_mps3: Sequence[float],
-                     snap_mps4: Sequence[float], yaw_rad: float, phase: int,
-                     plan_id: int) -> TrajectorySetpoint:
-    """birotor_msgs/TrajectorySetpoint in odom; setpoint_cdr is the same serialized."""
-    f = _setpoint_fields(stamp_ns, (position_m, velocity_mps, acceleration_mps2, jerk_mps3,
-                                    snap_mps4), yaw_rad, phase, plan_id)
-    message = TrajectorySetpoint()
-    message.header.stamp = Time(sec=f[_SP_STAMP], nanosec=f[_SP_STAMP + 1])
-    message.header.frame_id = WORLD_FRAME
-    message.position = Point(x=f[_SP_VECTORS[0]], y=f[_SP_VECTORS[0] + 1],
-                             z=f[_SP_VECTORS[0] + 2])
-    for field, i in zip(_SETPOINT_VECTORS[1:], _SP_VECTORS[1:], strict=True):
-        setattr(message, field, Vector3(x=f[i], y=f[i + 1], z=f[i + 2]))
-    message.yaw, message.phase, message.plan_id = f[_SP_YAW], f[_SP_PHASE], f[_SP_PLAN]
-    return message
 
 
 def setpoint_cdr(stamp_ns: int, position_m: Sequence[float], velocity_mps: Sequence[float],
                  acceleration_mps2: Sequence[float], jerk_mps3: Sequence[float],
                  snap_mps4: Sequence[float], yaw_rad: float, phase: int, plan_id: int) -> bytes:
-    """setpoint_message serialized (CDR), for publishing bytes."""
+    """birotor_msgs/TrajectorySetpoint in odom, serialized (CDR)."""
     return _SETPOINT.encode(_setpoint_fields(
         stamp_ns, (position_m, velocity_mps, acceleration_mps2, jerk_mps3, snap_mps4), yaw_rad,
         phase, plan_id))
+
+
+def setpoint_message(*args, **kwargs) -> TrajectorySetpoint:
+    """The same arguments as setpoint_cdr; its message as a TrajectorySetpoint object."""
+    return deserialize_message(setpoint_cdr(*args, **kwargs), TrajectorySetpoint)
 
 
 def setpoint_sample(message: TrajectorySetpoint | bytes) -> SetpointSample:
@@ -280,7 +240,7 @@ def setpoint_sample(message: TrajectorySetpoint | bytes) -> SetpointSample:
         yaw, phase, plan_id = message.yaw, message.phase, message.plan_id
     else:
         f = _decode(_SETPOINT, message, 'setpoint')
-        stamp_ns = f[_SP_STAMP] * NS_PER_S + f[_SP_STAMP + 1]
+        stamp_ns = join_nanoseconds(f[_SP_STAMP], f[_SP_STAMP + 1])
         frame_id = f[_SP_FRAME]
         vectors = [f[i:i + 3] for i in _SP_VECTORS]
         yaw, phase, plan_id = f[_SP_YAW], f[_SP_PHASE], f[_SP_PLAN]
@@ -314,29 +274,21 @@ _FM_OFF = _MODE.index('motors_off[0]')
 def _flight_mode_fields(stamp_ns: int, mode: int, failed_motor: int,
                         motors_off: Sequence[bool], reason: int, detail: str,
                         transition_ns: int | None) -> tuple:
-    return (*_stamp_fields(stamp_ns), '', int(mode), int(failed_motor),
+    return (*split_nanoseconds(stamp_ns), '', int(mode), int(failed_motor),
             *(bool(off) for off in motors_off), int(reason), str(detail),
-            *(_stamp_fields(transition_ns) if transition_ns is not None else (0, 0)))
-
-
-def flight_mode_message(stamp_ns: int, mode: int, failed_motor: int, motors_off: Sequence[bool],
-                        reason: int, detail: str, transition_ns: int | None) -> FlightMode:
-    """birotor_msgs/FlightMode; transition_ns None leaves transition_stamp at 0."""
-    f = _flight_mode_fields(stamp_ns, mode, failed_motor, motors_off, reason, detail,
-                            transition_ns)
-    message = FlightMode(mode=f[_FM_MODE], failed_motor=f[_FM_FAILED],
-                         motors_off=list(f[_FM_OFF:_FM_OFF + 4]), reason=f[_FM_OFF + 4],
-                         detail=f[_FM_OFF + 5])
-    message.header.stamp = Time(sec=f[_FM_STAMP], nanosec=f[_FM_STAMP + 1])
-    message.transition_stamp = Time(sec=f[_FM_OFF + 6], nanosec=f[_FM_OFF + 7])
-    return message
+            *(split_nanoseconds(transition_ns) if transition_ns is not None else (0, 0)))
 
 
 def flight_mode_cdr(stamp_ns: int, mode: int, failed_motor: int, motors_off: Sequence[bool],
                     reason: int, detail: str, transition_ns: int | None) -> bytes:
-    """flight_mode_message serialized (CDR), for publishing bytes."""
+    """birotor_msgs/FlightMode, serialized (CDR); transition_ns None leaves transition_stamp 0."""
     return _MODE.encode(_flight_mode_fields(stamp_ns, mode, failed_motor, motors_off, reason,
                                             detail, transition_ns))
+
+
+def flight_mode_message(*args, **kwargs) -> FlightMode:
+    """The same arguments as flight_mode_cdr; its message as a FlightMode object."""
+    return deserialize_message(flight_mode_cdr(*args, **kwargs), FlightMode)
 
 
 def flight_mode_sample(message: FlightMode | bytes) -> FlightModeSample:
@@ -346,7 +298,7 @@ def flight_mode_sample(message: FlightMode | bytes) -> FlightModeSample:
                                 int(message.failed_motor),
                                 tuple(bool(v) for v in message.motors_off))
     f = _decode(_MODE, message, 'flight mode')
-    return FlightModeSample(f[_FM_STAMP] * NS_PER_S + f[_FM_STAMP + 1], f[_FM_MODE],
+    return FlightModeSample(join_nanoseconds(f[_FM_STAMP], f[_FM_STAMP + 1]), f[_FM_MODE],
                             f[_FM_FAILED], tuple(f[_FM_OFF:_FM_OFF + 4]))
 
 
@@ -356,21 +308,15 @@ _MA_DATA = _MULTIARRAY.index('data')
 ROTOR_SPEEDS_LABEL = 'motor_1_to_4'
 
 
-def _rotor_speed_fields(speeds_rad_s: Sequence[float]) -> tuple:
-    return ((( ROTOR_SPEEDS_LABEL, 4, 4),), 0, tuple(float(v) for v in speeds_rad_s))
+def rotor_speed_cdr(speeds_rad_s: Sequence[float]) -> bytes:
+    """std_msgs/Float64MultiArray of 4 rotor speeds (rad/s, index i = motor i + 1), CDR."""
+    return _MULTIARRAY.encode((((ROTOR_SPEEDS_LABEL, 4, 4),), 0,
+                               tuple(float(v) for v in speeds_rad_s)))
 
 
 def rotor_speed_message(speeds_rad_s: Sequence[float]) -> Float64MultiArray:
-    """std_msgs/Float64MultiArray of 4 rotor speeds (rad/s), index i = motor i + 1."""
-    message = Float64MultiArray()
-    message.layout.dim = [MultiArrayDimension(label=ROTOR_SPEEDS_LABEL, size=4, stride=4)]
-    message.data = list(_rotor_speed_fields(speeds_rad_s)[_MA_DATA])
-    return message
-
-
-def rotor_speed_cdr(speeds_rad_s: Sequence[float]) -> bytes:
-    """rotor_speed_message serialized (CDR), for publishing bytes."""
-    return _MULTIARRAY.encode(_rotor_speed_fields(speeds_rad_s))
+    """rotor_speed_cdr's message as a Float64MultiArray object."""
+    return deserialize_message(rotor_speed_cdr(speeds_rad_s), Float64MultiArray)
 
 
 def rotor_speeds(values: Sequence[float] | Float64MultiArray | bytes,

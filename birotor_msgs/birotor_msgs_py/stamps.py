@@ -5,9 +5,20 @@ from builtin_interfaces.msg import Time
 NS_PER_S = 1_000_000_000
 
 
+def join_nanoseconds(sec: int, nanosec: int) -> int:
+    """Nanoseconds of the (sec, nanosec) of a builtin_interfaces/Time."""
+    return sec * NS_PER_S + nanosec
+
+
+def split_nanoseconds(nanoseconds: int) -> tuple[int, int]:
+    """(sec, nanosec) of a builtin_interfaces/Time for a nanosecond count (>= 0)."""
+    sec, nanosec = divmod(int(nanoseconds), NS_PER_S)
+    return sec, nanosec
+
+
 def to_nanoseconds(stamp: Time) -> int:
     """Nanoseconds of a builtin_interfaces/Time."""
-    return stamp.sec * NS_PER_S + stamp.nanosec
+    return join_nanoseconds(stamp.sec, stamp.nanosec)
 
 
 def to_seconds(stamp: Time) -> float:
@@ -17,7 +28,7 @@ def to_seconds(stamp: Time) -> float:
 
 def from_nanoseconds(nanoseconds: int) -> Time:
     """builtin_interfaces/Time of a nanosecond count (>= 0)."""
-    sec, nanosec = divmod(int(nanoseconds), NS_PER_S)
+    sec, nanosec = split_nanoseconds(nanoseconds)
     return Time(sec=sec, nanosec=nanosec)
 
 
