@@ -104,11 +104,6 @@ def _case_trajectory(name: str, landing_point: np.ndarray, hold_s: float,
                              bulge_direction=direction, steady_state_s=hold_s)
 
 
-#: Missing heartbeats (lost samples) the planner fills in with setpoints; a larger jump in
-#: the heartbeat's stamp is not filled in.
-MAX_BACKFILL_PERIODS = 10
-
-
 class PlannerNode(Node):
     """Thin wrapper of birotor_planner.schedule.ReferenceSchedule."""
 
@@ -146,8 +141,6 @@ class PlannerNode(Node):
         self._mode = None
         self._pending_plan_stamp_ns: int | None = None
         self._queued_stamps_ns: list[int] = []
-        self._last_heartbeat_ns: int | None = None
-        self.skipped_heartbeats = 0  # setpoints published for heartbeats that never came
         # Odometry as received (raw CDR), by stamp: read only when a plan needs it.
         self._odometry: dict[int, Odometry | bytes] = {}
         self._latest_odometry: Odometry | bytes | None = None
@@ -202,27 +195,9 @@ class PlannerNode(Node):
             self.get_logger().error(f'flight mode rejected: {error}', throttle_duration_sec=1.0)
             return
         stamp_ns = heartbeat.stamp_ns
-        last_ns = self._last_heartbeat_ns
-        owed = range(last_ns + self._period_ns, stamp_ns, self._period_ns) \
-            if last_ns is not None else range(0)
-        if 0 < len(owed) <= MAX_BACKFILL_PERIODS:
-            # A heartbeat never came: its setpoints follow the schedule in the mode of the one
-            # before (the controller waits for every step's setpoint). A longer jump (a
-            # replay, a test sampling the plan) is not filled in.
-            self.skipped_heartbeats += len(owed)
-            self.get_logger().warning(
-                f'no heartbeat for t = {owed[0] * 1e-9:.3f} s before t = {stamp_ns * 1e-9:.3f} '
-                f's: {len(owed)} setpoint(s) from the schedule ({self.skipped_heartbeats} so '
-                'far)')
-            for owed_ns in owed:
-                self._on_heartbeat(owed_ns, self._mode)
-        if last_ns is None or stamp_ns > last_ns:
-            self._last_heartbeat_ns = stamp_ns
-        self._on_heartbeat(stamp_ns, heartbeat.mode)
-
-    def _on_heartbeat(self, stamp_ns: int, mode: int | None) -> None:
-        starts_landing = mode == _EMERGENCY_LANDING and self._mode != _EMERGENCY_LANDING
-        self._mode = mode
+        starts_landing = (heartbeat.mode == _EMERGENCY_LANDING
+                          and self._mode != _EMERGENCY_LANDING)
+        self._mode = heartbeat.mode
         if self._pending_plan_stamp_ns is not None:
             # Still waiting for the odometry of the switch: these setpoints follow the plan.
             self._queued_stamps_ns.append(stamp_ns)

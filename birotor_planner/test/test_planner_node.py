@@ -15,7 +15,7 @@ import pytest
 from birotor_msgs.msg import FlightMode, TrajectorySetpoint
 from birotor_msgs.srv import PlanLanding
 from birotor_msgs_py import topics
-from birotor_msgs_py.conversions import SetpointSample, odometry_message, setpoint_sample
+from birotor_msgs_py.conversions import odometry_message
 from birotor_msgs_py.executor import PASSIVE_ATTRIBUTE
 from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
 from birotor_msgs_py.testing import NodeProcess, RosTestNode, in_process_node
@@ -239,16 +239,3 @@ def test_odometry_wakes_the_planner_only_while_a_plan_waits_for_it():
                                            (1.0, 0.0, 0.0, 0.0), zero))
         assert node._pending_plan_stamp_ns is None, 'planned once the odometry came'
         assert passive()
-
-
-def test_a_heartbeat_that_never_comes_still_gets_its_setpoint():
-    """The controller waits for the setpoint of every step: a skipped heartbeat stamp gets
-    its setpoint from the schedule, in the mode of the heartbeat before, and is said."""
-    with in_process_node(PlannerNode, use_sim_time=True) as node:
-        published: list[SetpointSample] = []  # what it publishes (CDR bytes), read back
-        node._setpoint_pub.publish = lambda data: published.append(setpoint_sample(data))
-        # the heartbeat of t = 30 ms never comes; then a jump of 1 s, which is not filled in
-        for k in (0, 1, 2, 4, 5, 105):
-            node._on_mode(heartbeat_message(k * PERIOD_NS, FlightMode.MODE_NOMINAL))
-        assert [m.stamp_ns for m in published] == [k * PERIOD_NS for k in (*range(6), 105)]
-        assert node.skipped_heartbeats == 1
