@@ -1,7 +1,8 @@
 """Benchmark of the whole graph in lock-step: prints numbers, asserts nothing.
 
     python ros_ws/tools/bench_graph.py [--repeat N] [--layout separate|composed|both]
-        [scenario ...]   (default: the main demo and case A, once each, both layouts)
+        [--cpu-placement auto|none|both] [scenario ...]
+        (default: the main demo and case A, once each, both layouts, both placements)
 
 For each scenario it runs the launcher (recorder on, report off) and prints the wall time,
 the real-time factor of the whole run (start-up of the processes included) and while the
@@ -89,15 +90,15 @@ def sample_cpu(root_pid: int, labels: dict[int, str | None]
     return sample
 
 
-def run_one(name: str, bags: str, env: dict, layout: str
+def run_one(name: str, bags: str, env: dict, layout: str, placement: str = 'auto'
             ) -> tuple[dict | None, np.ndarray | None, dict]:
     scenario = ROOT / 'ros_ws' / 'scenarios' / f'{name}.yaml'
     before = set(Path(bags).glob(f'{name}-*'))
     compose = ['--compose'] if layout == 'composed' else []
     launcher = subprocess.Popen(
         [sys.executable, '-m', 'birotor_tools.launcher', str(scenario), '--bags', bags,
-         '--no-report', *compose], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-        text=True)
+         '--no-report', '--cpu-placement', placement, *compose], env=env,
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     samples: list[tuple[float, dict]] = []
     labels: dict[int, str | None] = {}
     linux = Path('/proc/self/task').is_dir()
@@ -146,17 +147,22 @@ def main(argv: list[str]) -> int:
     parser.add_argument('--repeat', type=int, default=1, help='runs per scenario')
     parser.add_argument('--layout', choices=('separate', 'composed', 'both'), default='both',
                         help='process layout (separate: every node its own process)')
+    parser.add_argument('--cpu-placement', choices=('auto', 'none', 'both'), default='both',
+                        help="the launcher's --cpu-placement (auto pins on a 2-CPU machine)")
     args = parser.parse_args(argv)
     layouts = ('separate', 'composed') if args.layout == 'both' else (args.layout,)
+    placements = ('auto', 'none') if args.cpu_placement == 'both' else (args.cpu_placement,)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', BIROTOR_ROOT=str(ROOT))
     rows = []
     with tempfile.TemporaryDirectory() as bags:
         for name in args.scenarios:
             for layout in layouts:
                 for attempt in range(args.repeat):
-                    print(f'bench: running {name}, {layout} ({attempt + 1}/{args.repeat}) ...',
-                          flush=True)
-                    rows.append((f'{name} ({layout})', *run_one(name, bags, env, layout)))
+                    for placement in placements:
+                        label = f'{name} ({layout}, cpu {placement})'
+                        print(f'bench: running {label} ({attempt + 1}/{args.repeat}) ...',
+                              flush=True)
+                        rows.append((label, *run_one(name, bags, env, layout, placement)))
     print()
     print('| scenario | sim s | wall s | RTF (all) | RTF (stepping) | controller us mean / p99 | '
           'recorder msg/s | RMS / max tracking cm | landing error cm |')

@@ -1,7 +1,7 @@
 """The scenario launcher: runs the whole graph for one scenario file and judges the landing.
 
     ros2 run birotor_tools scenario ros_ws/scenarios/demo_inflight_failure.yaml [--real-time]
-        [--bags DIR] [--no-report] [--timeout-s S] [--compose]
+        [--bags DIR] [--no-report] [--timeout-s S] [--compose] [--cpu-placement auto|none]
 
 launch / launch_ros are not on PyPI, so this is the project's own small launcher (on a real
 Jazzy it runs the same way). It
@@ -14,7 +14,9 @@ Jazzy it runs the same way). It
    logs in <run>/logs/; the simulator starts the clock only once all odometry subscribers
    (controller, planner, mode manager, recorder) are matched; with ``--compose`` the three
    flight-software nodes share one process instead (``birotor_tools container``, named
-   flight_software in the logs), which is faster (docs/performance.md);
+   flight_software in the logs), which is faster (docs/performance.md); on a 2-CPU machine
+   each process is pinned to the CPU that cpu_placement.py plans (``--cpu-placement none``:
+   the kernel decides), recorded with what each process got in summary.json;
 3. watches: a node that exits ends the run at once with its exit code and the tail of its
    log; prints progress (sim time, mode, distance to the landing point) every second;
 4. ends 1 s of sim time after DISARMED or at the scenario's duration, stops every process
@@ -39,6 +41,14 @@ import subprocess
 import sys
 import time
 
+from birotor_tools.cpu_placement import (
+    POLICIES,
+    Placement,
+    affinity_preexec,
+    plan_placement,
+    read_affinity,
+    usable_cpus,
+)
 from birotor_tools.scenario import (
     NODES,
     Scenario,
@@ -120,13 +130,16 @@ def child_environment() -> dict[str, str]:
     return env
 
 
-def start_process(name: str, arguments: list[str], log_path: Path) -> Process:
+def start_process(name: str, arguments: list[str], log_path: Path,
+                  cpus: frozenset[int] | None = None) -> Process:
+    """Start a node's executable, pinned to ``cpus`` (None: the launcher's CPUs)."""
     package, exe = _EXECUTABLES[name]
     log = open(log_path, 'w')  # noqa: SIM115 - closed when the process ends
     from birotor_msgs_py.node_support import reset_signals_in_child
     popen = subprocess.Popen([executable(package, exe), *arguments], stdout=log,
                              stderr=subprocess.STDOUT, env=child_environment(),
-                             start_new_session=True, preexec_fn=reset_signals_in_child)
+                             start_new_session=True,
+                             preexec_fn=affinity_preexec(cpus, reset_signals_in_child))
     return Process(name, popen, log_path)
 
 
@@ -250,11 +263,14 @@ class Monitor:
 
 
 def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
-        compose: bool = False) -> int:
+        compose: bool = False, cpu_placement: str = 'auto') -> int:
     """Run one scenario; returns the exit code (0 = landed within tolerance).
 
     compose: the flight-software nodes in one container process instead of three.
+    cpu_placement: a cpu_placement.POLICIES entry ('auto': pinned on a 2-CPU machine).
     """
+    layout = 'composed' if compose else 'separate'
+    placement = plan_placement(cpu_placement, usable_cpus(), layout)
     resolve_hover(scenario)
     stamp = dt.datetime.now().strftime('%Y%m%d-%H%M%S')
     run_dir = bags_dir / f'{scenario.name}-{stamp}'
@@ -267,6 +283,13 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
     print(f"launcher: scenario '{scenario.name}' ({scenario.path}), "
           f"{'lock-step' if scenario.lockstep else 'real time'}, ROS_DOMAIN_ID="
           f"{os.environ.get('ROS_DOMAIN_ID', '0')}, run directory {run_dir}", flush=True)
+    print(f'launcher: CPU placement {placement.policy}: {placement.reason}', flush=True)
+    own_cpus = placement.cpus_of('launcher')
+    launcher_cpus = usable_cpus() if own_cpus else None
+    if own_cpus:
+        # this thread's affinity, inherited by the threads of the launcher's own node
+        os.sched_setaffinity(0, own_cpus)
+    applied: dict[str, list[int] | None] = {}
     processes: list[Process] = []
     monitor = None
     wall_start = time.monotonic()
@@ -277,7 +300,7 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
         processes.append(start_process('recorder', [
             '--ros-args', '-p', f'output:={run_dir}', '-p', f'topics:={json.dumps(topics)}',
             '-p', f'compression:={scenario.record_compression}', '-p', 'use_sim_time:=true'],
-            recorder_log))
+            recorder_log, placement.cpus_of('recorder')))
         _wait_for(lambda: run_dir.is_dir(), 30.0, 'the recorder to create the bag',
                   processes)
         (run_dir / 'logs').mkdir()
@@ -303,7 +326,8 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
                 if name != FLIGHT_SOFTWARE[-1]:
                     continue
                 name, arguments = 'flight_software', [*CONTAINER_ORDER, '--ros-args', *composed]
-            processes.append(start_process(name, arguments, run_dir / 'logs' / f'{name}.log'))
+            processes.append(start_process(name, arguments, run_dir / 'logs' / f'{name}.log',
+                                           placement.cpus_of(name)))
         failure = _supervise(scenario, processes, monitor, timeout_s)
         if monitor.first_seen and monitor.last_seen and \
                 monitor.last_seen[0] > monitor.first_seen[0]:
@@ -314,9 +338,14 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
     except KeyboardInterrupt:
         failure = 'interrupted (Ctrl-C)'
     finally:
+        applied = {p.name: read_affinity(p.popen.pid) for p in processes
+                   if p.popen.poll() is None}
+        applied['launcher'] = read_affinity(os.getpid())
         codes = stop_processes(processes)
         if monitor is not None:
             monitor.close()
+        if launcher_cpus:
+            os.sched_setaffinity(0, launcher_cpus)
         if recorder_log.exists():
             if (run_dir / 'logs').is_dir():
                 recorder_log.replace(run_dir / 'logs' / 'recorder.log')
@@ -334,7 +363,7 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
                       f'{process.log_path}:\n{process.tail()}', file=sys.stderr)
         return 2
     return _finish(scenario, run_dir, wall_s, make_report, sorted(set(UNCLEAN_SHUTDOWN)),
-                   'composed' if compose else 'separate')
+                   layout, cpu_placement_record(placement, applied))
 
 
 def _wait_for(condition, timeout_s: float, what: str, processes: list[Process]) -> None:
@@ -428,8 +457,20 @@ def count_log_warnings(logs_dir: Path) -> dict[str, int]:
     return counts
 
 
+def cpu_placement_record(placement: Placement, applied: dict[str, list[int] | None]) -> dict:
+    """summary.json's cpu_placement: the plan, what each process's threads got, and a
+    warning line for each process whose CPUs differ from the plan."""
+    record = placement.as_dict()
+    record['applied'] = dict(sorted(applied.items()))
+    for name, cpus in record['planned'].items():
+        if name in applied and applied[name] is not None and applied[name] != cpus:
+            print(f'launcher: warning: {name} ran on CPUs {applied[name]}, planned {cpus}',
+                  file=sys.stderr)
+    return record
+
+
 def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
-            unclean: list[str], process_layout: str) -> int:
+            unclean: list[str], process_layout: str, cpu_placement: dict) -> int:
     from birotor_tools import metrics
     run_data = metrics.load_run(str(run_dir))
     summary = metrics.compute_summary(run_data)
@@ -454,6 +495,7 @@ def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
         'landing_tolerance_m': scenario.landing_tolerance_m,
         'unclean_shutdown': unclean,
         'process_layout': process_layout,
+        'cpu_placement': cpu_placement,
         'log_warnings': count_log_warnings(run_dir / 'logs'),
     })
     landed = bool(summary.get('landed')) and summary.get('landing_error_m') is not None \
@@ -493,6 +535,10 @@ def main(argv: list[str] | None = None) -> int:
                         help='wall time without sim progress before failing')
     parser.add_argument('--compose', action='store_true',
                         help='mode manager, planner and controller in one process')
+    parser.add_argument('--cpu-placement', choices=POLICIES, default='auto',
+                        help='auto: on a 2-CPU machine, pin the lock-step chain and the other '
+                             'processes to one CPU each (docs/performance.md); none: the kernel '
+                             'places them')
     args = parser.parse_args(argv)
     root = repo_root()
     try:
@@ -506,7 +552,8 @@ def main(argv: list[str] | None = None) -> int:
         scenario.node_parameters['controller']['input_sync'] = 'latest'
     bags = Path(args.bags) if args.bags else root / 'bags'
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
-    return run(scenario, bags, args.timeout_s, not args.no_report, args.compose)
+    return run(scenario, bags, args.timeout_s, not args.no_report, args.compose,
+               args.cpu_placement)
 
 
 if __name__ == '__main__':

@@ -19,6 +19,7 @@ import pytest
 import yaml
 
 from birotor_msgs_py.node_support import reset_signals_in_child
+from birotor_tools.cpu_placement import plan_placement, usable_cpus
 from birotor_tools.scenario import ScenarioError, build_scenario, load_scenario
 
 ROOT = Path(__file__).resolve().parents[4]
@@ -130,7 +131,7 @@ DEMO = ROOT / 'ros_ws/scenarios/demo_inflight_failure.yaml'
 
 def _flight_numbers(bags: Path) -> dict:
     return {k: v for k, v in _summary(bags).items()
-            if k not in NON_DETERMINISTIC | {'process_layout'}}
+            if k not in NON_DETERMINISTIC | {'process_layout', 'cpu_placement'}}
 
 
 @pytest.fixture(scope='module')
@@ -139,18 +140,30 @@ def default_demo_numbers(tmp_path_factory) -> dict:
     bags = tmp_path_factory.mktemp('default_demo')
     result = _launch(DEMO, bags)
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
-    assert _summary(bags)['process_layout'] == 'separate'
+    summary = _summary(bags)
+    assert summary['process_layout'] == 'separate'
+    # --cpu-placement auto: pinned as planned on a 2-CPU machine, else left to the kernel;
+    # either way every thread of every process ran where the plan says
+    placement = summary['cpu_placement']
+    plan = plan_placement('auto', usable_cpus(), 'separate').as_dict()['planned']
+    assert placement['planned'] == plan
+    assert set(placement['applied']) == {'simulator', 'controller', 'mode_manager', 'planner',
+                                         'recorder', 'launcher'}
+    for name, cpus in placement['applied'].items():
+        assert cpus == plan.get(name, sorted(usable_cpus())), name
     return _flight_numbers(bags)
 
 
 @pytest.mark.parametrize(('arguments', 'env', 'layout'), [
     ((), {'BIROTOR_EXECUTOR': 'rclpy'}, 'separate'),
     (('--compose',), {}, 'composed'),
-], ids=['rclpy-executor', 'composed-flight-software'])
+    (('--cpu-placement', 'none'), {}, 'separate'),
+], ids=['rclpy-executor', 'composed-flight-software', 'no-cpu-placement'])
 def test_executor_and_process_layout_fly_the_same_numbers(default_demo_numbers, tmp_path,
                                                           arguments, env, layout):
-    """rclpy's SingleThreadedExecutor in every process, or the three flight-software nodes in
-    one container process: lock-step makes the flight independent of both."""
+    """rclpy's SingleThreadedExecutor in every process, the three flight-software nodes in
+    one container process, or no CPU pinning: lock-step makes the flight independent of
+    each."""
     result = _launch(DEMO, tmp_path, *arguments, env=env)
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     assert _summary(tmp_path)['process_layout'] == layout

@@ -1,0 +1,121 @@
+"""Which CPUs each process of a run may use (Linux CPU affinity), and why.
+
+Plain Python (no ROS). The launcher asks `plan_placement` for a placement, starts each process
+with its CPUs (`affinity_preexec`: set between fork and exec, so every thread the process
+creates, DDS threads included, inherits it) and reads back what each thread got
+(`read_affinity`) into summary.json.
+
+Why: in lock-step the simulator and the controller form a chain (odometry -> rotor command ->
+next step) and the other processes (mode manager, planner, recorder, launcher) work beside it.
+Left to the kernel on the project's 2-CPU machine, all of them migrate across both CPUs.
+Putting the chain on one CPU and the others on the other made the stepping faster, with the
+same flights to the digit (docs/performance.md):
+- main demo: 6.0-6.2x -> 7.3-7.6x real time;
+- case A: 6.4-6.7x -> 7.4-8.5x.
+With the flight software composed in one process, the best split measured was the other way
+round: the container alone on one CPU, and the simulator, recorder and launcher on the other
+(case A 7.8x -> 9.2-9.7x; the main demo unchanged at about 8.2x).
+
+The 'auto' policy applies only what was measured: exactly two usable CPUs. With one CPU
+there is nothing to place; with three or more, placements were never measured here (the chain
+on one CPU could then cost more than it saves), so the kernel decides. 'none' never pins.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+import os
+
+POLICIES = ('auto', 'none')
+LAYOUTS = ('separate', 'composed')
+
+#: The lock-step chain and the processes beside it, per process layout (launcher names).
+GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    'separate': (('simulator', 'controller'),
+                 ('mode_manager', 'planner', 'recorder', 'launcher')),
+    'composed': (('flight_software',), ('simulator', 'recorder', 'launcher')),
+}
+
+
+@dataclass(frozen=True)
+class Placement:
+    """CPUs per process name (empty: nothing pinned) and the reason, for the logs."""
+
+    policy: str
+    cpus: Mapping[str, frozenset[int]] = field(default_factory=dict)
+    reason: str = ''
+
+    def cpus_of(self, name: str) -> frozenset[int] | None:
+        """The CPUs of a process, None if it is left to the kernel."""
+        return self.cpus.get(name)
+
+    def as_dict(self) -> dict:
+        return {'policy': self.policy, 'reason': self.reason,
+                'planned': {name: sorted(cpus) for name, cpus in sorted(self.cpus.items())}}
+
+
+def usable_cpus() -> frozenset[int] | None:
+    """The CPUs this process may run on, None where the OS has no CPU affinity (not Linux)."""
+    if not hasattr(os, 'sched_getaffinity'):
+        return None
+    return frozenset(os.sched_getaffinity(0))
+
+
+def plan_placement(policy: str, available: Iterable[int] | None, layout: str) -> Placement:
+    """The placement for a run: ``policy`` in POLICIES, ``available`` CPUs, ``layout``."""
+    if policy not in POLICIES:
+        raise ValueError(f'cpu placement {policy!r}: expected one of {POLICIES}')
+    if layout not in LAYOUTS:
+        raise ValueError(f'process layout {layout!r}: expected one of {LAYOUTS}')
+    if policy == 'none':
+        return Placement(policy, reason='--cpu-placement none: left to the kernel')
+    if available is None:
+        return Placement(policy, reason='no CPU affinity on this OS: left to the kernel')
+    cpus = sorted(set(available))
+    if len(cpus) != 2:
+        return Placement(policy, reason=(
+            f'{len(cpus)} usable CPU(s): placement measured on 2 only, left to the kernel'))
+    chain, beside = GROUPS[layout]
+    first, second = frozenset(cpus[:1]), frozenset(cpus[1:])
+    if layout == 'separate':
+        chain_cpus, beside_cpus = first, second
+    else:
+        chain_cpus, beside_cpus = second, first
+    placed = {name: chain_cpus for name in chain}
+    placed.update({name: beside_cpus for name in beside})
+    return Placement(policy, placed, reason=(
+        f'2 usable CPUs: {"+".join(chain)} on CPU {min(chain_cpus)}, '
+        f'{"+".join(beside)} on CPU {min(beside_cpus)}'))
+
+
+def affinity_preexec(cpus: frozenset[int] | None,
+                     then: Callable[[], None] | None = None) -> Callable[[], None]:
+    """A subprocess preexec_fn that pins the child to ``cpus`` (if any), then calls ``then``."""
+    def preexec() -> None:
+        if cpus:
+            os.sched_setaffinity(0, cpus)
+        if then is not None:
+            then()
+    return preexec
+
+
+def read_affinity(pid: int) -> list[int] | None:
+    """The CPUs the threads of ``pid`` may use (their union, sorted); None if unreadable.
+
+    Every thread is read (/proc/<pid>/task) because a thread's affinity is its own: a
+    process pinned after its DDS threads started would show it here.
+    """
+    if not hasattr(os, 'sched_getaffinity'):
+        return None
+    try:
+        tids = [int(t) for t in os.listdir(f'/proc/{pid}/task')]
+    except OSError:
+        tids = [pid]
+    seen: set[int] = set()
+    for tid in tids:
+        try:
+            seen |= os.sched_getaffinity(tid)
+        except OSError:
+            continue  # the thread ended while we read
+    return sorted(seen) if seen else None

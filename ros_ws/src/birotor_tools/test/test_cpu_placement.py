@@ -1,0 +1,89 @@
+"""CPU placement of a run's processes (cpu_placement.py): the plan, and that it is applied."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from birotor_tools import launcher
+from birotor_tools.cpu_placement import (
+    GROUPS,
+    affinity_preexec,
+    plan_placement,
+    read_affinity,
+    usable_cpus,
+)
+
+LINUX = hasattr(os, 'sched_setaffinity')
+
+
+def test_two_cpus_separate_puts_the_chain_on_the_first():
+    placement = plan_placement('auto', {0, 1}, 'separate')
+    assert placement.cpus == {
+        'simulator': {0}, 'controller': {0},
+        'mode_manager': {1}, 'planner': {1}, 'recorder': {1}, 'launcher': {1}}
+    assert 'simulator+controller on CPU 0' in placement.reason
+
+
+def test_two_cpus_composed_puts_the_container_alone():
+    placement = plan_placement('auto', [5, 2], 'composed')  # any two CPU numbers, any order
+    assert placement.cpus == {'flight_software': {5}, 'simulator': {2}, 'recorder': {2},
+                              'launcher': {2}}
+
+
+@pytest.mark.parametrize('available', [{0}, {0, 1, 2}, set(range(8)), None],
+                         ids=['1-cpu', '3-cpus', '8-cpus', 'no-affinity'])
+def test_auto_pins_nothing_it_was_not_measured_on(available):
+    placement = plan_placement('auto', available, 'separate')
+    assert placement.cpus == {}
+    assert 'left to the kernel' in placement.reason
+    assert placement.cpus_of('simulator') is None
+
+
+def test_none_never_pins():
+    placement = plan_placement('none', {0, 1}, 'separate')
+    assert placement.cpus == {}
+    assert placement.as_dict() == {'policy': 'none', 'planned': {},
+                                   'reason': '--cpu-placement none: left to the kernel'}
+
+
+@pytest.mark.parametrize(('policy', 'layout', 'message'), [
+    ('fast', 'separate', "cpu placement 'fast'"),
+    ('auto', 'stacked', "process layout 'stacked'"),
+])
+def test_bad_policy_or_layout_is_refused(policy, layout, message):
+    with pytest.raises(ValueError, match=message):
+        plan_placement(policy, {0, 1}, layout)
+
+
+@pytest.mark.parametrize('layout', ['separate', 'composed'])
+def test_every_process_the_launcher_starts_has_a_place(layout):
+    """The groups name exactly the processes of the layout (a new process must be placed)."""
+    nodes = set(launcher.FLIGHT_SOFTWARE) if layout == 'separate' else {'flight_software'}
+    started = nodes | {'simulator', 'recorder', 'launcher'}
+    chain, beside = GROUPS[layout]
+    assert set(chain) | set(beside) == started
+    assert not set(chain) & set(beside)
+    assert started - {'launcher'} <= set(launcher._EXECUTABLES)
+
+
+@pytest.mark.skipif(not LINUX, reason='CPU affinity is Linux only')
+def test_preexec_pins_every_thread_of_the_child():
+    cpu = min(usable_cpus())
+    code = ('import os, threading; t = threading.Thread(target=lambda: None); t.start(); '
+            't.join(); print(sorted(os.sched_getaffinity(0)))')
+    called = []
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         check=True, preexec_fn=affinity_preexec(frozenset({cpu}),
+                                                                 lambda: called.append(1)))
+    assert out.stdout.strip() == str([cpu])
+    assert not called  # `then` ran in the child, not here
+
+
+@pytest.mark.skipif(not LINUX, reason='CPU affinity is Linux only')
+def test_read_affinity_reads_every_thread():
+    assert set(read_affinity(os.getpid())) <= usable_cpus()
+    assert read_affinity(2 ** 22 + 12345) is None  # no such process
