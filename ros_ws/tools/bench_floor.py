@@ -1,7 +1,7 @@
 """The floor of the lock-step graph: its topology with no work in it. Prints numbers.
 
     python ros_ws/tools/bench_floor.py [--steps N] [--messages typed|raw|both]
-        [--layout separate|composed|both]
+        [--layout separate|composed|both] [--cpu-placement auto|none|both]
 
 Why: issue #7 asks for the whole graph at 10x real time in lock-step on a 2-core machine.
 This runs the graph's exact message pattern (the topics, types, QoS, readers and the
@@ -19,7 +19,8 @@ takes every topic raw in 5 ms batches; a "launcher" holds a passive heartbeat su
 Every node but the simulator uses sim time (a /clock subscription of its own), as the real
 nodes do. ``--messages raw`` publishes pre-serialized bytes and takes raw bytes everywhere
 (what rclpy's message conversion costs); ``--layout composed`` puts controller, mode manager
-and planner in one process, as ``scenario --compose`` does.
+and planner in one process, as ``scenario --compose`` does. ``--cpu-placement`` pins the
+processes as the launcher does (birotor_tools.cpu_placement; auto pins on a 2-CPU machine).
 
 Topics live under /bench_floor (and /clock), on the environment's ROS_DOMAIN_ID (loopback only).
 """
@@ -222,22 +223,30 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS
 
 
-def measure(steps: int, raw: bool, composed: bool) -> tuple[float, dict[str, float]]:
+def measure(steps: int, raw: bool, composed: bool, cpu_placement: str = 'none'
+            ) -> tuple[float, dict[str, float]]:
     """(real-time factor, CPU per step in us by process) of one floor run."""
+    from birotor_tools.cpu_placement import affinity_preexec, plan_placement, usable_cpus
     groups = [['controller', 'mode_manager', 'planner'], ['recorder'], ['launcher']] \
         if composed else [[role] for role in ROLES]
+    placement = plan_placement(cpu_placement, usable_cpus(),
+                               'composed' if composed else 'separate')
+
+    def cpus(group: list[str]):
+        return placement.cpus_of('flight_software' if len(group) > 1 else group[0])
     messages = ['--raw'] if raw else []
     children = []
     try:
         for group in groups:
             children.append(subprocess.Popen(
                 [sys.executable, __file__, '--role', ','.join(group)] + messages,
-                stdout=subprocess.PIPE, text=True))
+                stdout=subprocess.PIPE, text=True, preexec_fn=affinity_preexec(cpus(group))))
         for child in children:
             child.stdout.readline()  # 'ready'
         simulator = subprocess.Popen(
             [sys.executable, __file__, '--role', 'simulator', '--steps', str(steps)] + messages,
-            stdout=subprocess.PIPE, text=True)
+            stdout=subprocess.PIPE, text=True,
+            preexec_fn=affinity_preexec(placement.cpus_of('simulator')))
         everyone = {'simulator': simulator} | {
             '+'.join(group): child for group, child in zip(groups, children, strict=True)}
         line = simulator.stdout.readline()
@@ -267,6 +276,8 @@ def main() -> int:
     parser.add_argument('--steps', type=int, default=3000, help='control steps measured')
     parser.add_argument('--messages', choices=('typed', 'raw', 'both'), default='both')
     parser.add_argument('--layout', choices=('separate', 'composed', 'both'), default='both')
+    parser.add_argument('--cpu-placement', choices=('auto', 'none', 'both'), default='both',
+                        help="as the launcher's --cpu-placement")
     parser.add_argument('--role', help=argparse.SUPPRESS)
     parser.add_argument('--raw', action='store_true', help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -280,14 +291,18 @@ def main() -> int:
         return run_roles(args.role.split(','), args.raw)
     if args.steps < 100:
         parser.error('--steps must be at least 100')
-    print('| messages | layout | RTF | CPU per step, all processes (us) | by process (us) |')
-    print('| --- | --- | ---: | ---: | --- |')
+    print('| messages | layout | cpu placement | RTF | CPU per step, all processes (us) | '
+          'by process (us) |')
+    print('| --- | --- | --- | ---: | ---: | --- |')
+    placements = ('auto', 'none') if args.cpu_placement == 'both' else (args.cpu_placement,)
     for messages in (('typed', 'raw') if args.messages == 'both' else (args.messages,)):
         for layout in (('separate', 'composed') if args.layout == 'both' else (args.layout,)):
-            rtf, cpu = measure(args.steps, messages == 'raw', layout == 'composed')
-            detail = ', '.join(f'{name} {us:.0f}' for name, us in cpu.items())
-            print(f'| {messages} | {layout} | {rtf:.2f} | {sum(cpu.values()):.0f} | {detail} |',
-                  flush=True)
+            for placement in placements:
+                rtf, cpu = measure(args.steps, messages == 'raw', layout == 'composed',
+                                   placement)
+                detail = ', '.join(f'{name} {us:.0f}' for name, us in cpu.items())
+                print(f'| {messages} | {layout} | {placement} | {rtf:.2f} | '
+                      f'{sum(cpu.values()):.0f} | {detail} |', flush=True)
     return 0
 
 

@@ -13,13 +13,15 @@ SCRIPT = Path(__file__).resolve().parents[3] / 'tools' / 'bench_floor.py'
 def test_floor_runs_lock_step_and_prints_a_row():
     result = subprocess.run(
         [sys.executable, str(SCRIPT), '--steps', '100', '--messages', 'raw', '--layout',
-         'composed'], env=child_environment(), capture_output=True, text=True, timeout=120)
+         'composed', '--cpu-placement', 'auto'], env=child_environment(), capture_output=True,
+        text=True, timeout=120)
     assert result.returncode == 0, result.stderr[-2000:]
     rows = [line for line in result.stdout.splitlines() if line.startswith('| raw |')]
     assert len(rows) == 1, result.stdout
     cells = [cell.strip() for cell in rows[0].strip('|').split('|')]
-    assert cells[1] == 'composed' and float(cells[2]) > 0.0 and float(cells[3]) > 0.0, rows
-    assert re.search(r'controller\+mode_manager\+planner \d+', cells[4]), cells[4]
+    assert cells[1:3] == ['composed', 'auto'], rows
+    assert float(cells[3]) > 0.0 and float(cells[4]) > 0.0, rows
+    assert re.search(r'controller\+mode_manager\+planner \d+', cells[5]), cells[5]
     # every role process stopped on SIGINT and said how often it woke
     assert result.stderr.count('wake-ups') == 3, result.stderr[-2000:]
 
