@@ -16,6 +16,9 @@ With the flight software composed in one process, the best split measured was th
 round: the container alone on one CPU, and the simulator, recorder and launcher on the other
 (case A 7.8x -> 9.2-9.7x; the main demo unchanged at about 8.2x).
 
+The recorder's batch period goes with the placement (`recorder_batch_period_s`): on a CPU
+apart from the chain it takes every message on arrival, elsewhere in 5 ms batches.
+
 The 'auto' policy applies only what was measured: exactly two usable CPUs. With one CPU
 there is nothing to place; with three or more, placements were never measured here (the chain
 on one CPU could then cost more than it saves), so the kernel decides. 'none' never pins.
@@ -28,13 +31,20 @@ from dataclasses import dataclass, field
 import os
 
 POLICIES = ('auto', 'none')
+#: The recorder's batch period [s] where it shares a CPU with the chain or the kernel places it.
+RECORDER_BATCH_PERIOD_S = 0.005
 LAYOUTS = ('separate', 'composed')
 
-#: The lock-step chain and the processes beside it, per process layout (launcher names).
+#: The processes of the lock-step chain (odometry -> rotor command -> next step) per layout.
+CHAIN: dict[str, tuple[str, ...]] = {
+    'separate': ('simulator', 'controller'),
+    'composed': ('simulator', 'flight_software'),
+}
+#: The processes on the first and on the second of two CPUs, per layout (launcher names).
 GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     'separate': (('simulator', 'controller'),
                  ('mode_manager', 'planner', 'recorder', 'launcher')),
-    'composed': (('flight_software',), ('simulator', 'recorder', 'launcher')),
+    'composed': (('simulator', 'recorder', 'launcher'), ('flight_software',)),
 }
 
 
@@ -76,17 +86,30 @@ def plan_placement(policy: str, available: Iterable[int] | None, layout: str) ->
     if len(cpus) != 2:
         return Placement(policy, reason=(
             f'{len(cpus)} usable CPU(s): placement measured on 2 only, left to the kernel'))
-    chain, beside = GROUPS[layout]
-    first, second = frozenset(cpus[:1]), frozenset(cpus[1:])
-    if layout == 'separate':
-        chain_cpus, beside_cpus = first, second
-    else:
-        chain_cpus, beside_cpus = second, first
-    placed = {name: chain_cpus for name in chain}
-    placed.update({name: beside_cpus for name in beside})
-    return Placement(policy, placed, reason=(
-        f'2 usable CPUs: {"+".join(chain)} on CPU {min(chain_cpus)}, '
-        f'{"+".join(beside)} on CPU {min(beside_cpus)}'))
+    placed = {name: frozenset({cpu}) for group, cpu in zip(GROUPS[layout], cpus, strict=True)
+              for name in group}
+    return Placement(policy, placed, reason='2 usable CPUs: ' + ', '.join(
+        f'{"+".join(group)} on CPU {cpu}' for group, cpu in zip(GROUPS[layout], cpus,
+                                                                  strict=True)))
+
+
+def recorder_batch_period_s(placement: Placement, layout: str) -> float:
+    """How long the recorder lets messages queue between takes (its batch_period) [s].
+
+    0 (each message taken on arrival, logged at the sim time of its receipt) where the
+    recorder has CPUs apart from the whole lock-step chain; RECORDER_BATCH_PERIOD_S (5 ms
+    batches: fewer wake-ups on the CPUs it shares with the chain, log times those of the
+    batch) elsewhere. Measured on case A: pinned apart from the chain, 0 ran at 7.7-8.2x
+    against 7.0-7.8x for 5 ms batches; where it shared CPUs with the chain, 5 ms batches were
+    the faster (composed: 7.8-9.7x against 7.5-8.4x; unpinned: 5.8-6.0x against 5.4-5.7x).
+    Logged against its stamp, an odometry message then lay within -20..+70 ms (0) or
+    -130..+140 ms (batches).
+    """
+    recorder = placement.cpus_of('recorder')
+    chain = [placement.cpus_of(name) for name in CHAIN[layout]]
+    if recorder and all(cpus and recorder.isdisjoint(cpus) for cpus in chain):
+        return 0.0
+    return RECORDER_BATCH_PERIOD_S
 
 
 def affinity_preexec(cpus: frozenset[int] | None,

@@ -16,7 +16,8 @@ Jazzy it runs the same way). It
    flight-software nodes share one process instead (``birotor_tools container``, named
    flight_software in the logs), which is faster (docs/performance.md); on a 2-CPU machine
    each process is pinned to the CPU that cpu_placement.py plans (``--cpu-placement none``:
-   the kernel decides), recorded with what each process got in summary.json;
+   the kernel decides), recorded with what each process got in summary.json; the recorder's
+   batch period goes with the placement (cpu_placement.recorder_batch_period_s);
 3. watches: a node that exits ends the run at once with its exit code and the tail of its
    log; prints progress (sim time, mode, distance to the landing point) every second;
 4. ends 1 s of sim time after DISARMED or at the scenario's duration, stops every process
@@ -47,6 +48,7 @@ from birotor_tools.cpu_placement import (
     affinity_preexec,
     plan_placement,
     read_affinity,
+    recorder_batch_period_s,
     usable_cpus,
 )
 from birotor_tools.scenario import (
@@ -271,6 +273,7 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
     """
     layout = 'composed' if compose else 'separate'
     placement = plan_placement(cpu_placement, usable_cpus(), layout)
+    batch_period_s = recorder_batch_period_s(placement, layout)
     resolve_hover(scenario)
     stamp = dt.datetime.now().strftime('%Y%m%d-%H%M%S')
     run_dir = bags_dir / f'{scenario.name}-{stamp}'
@@ -299,7 +302,8 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
         topics = list(scenario.record_topics) or list(GRAPH_TOPICS)
         processes.append(start_process('recorder', [
             '--ros-args', '-p', f'output:={run_dir}', '-p', f'topics:={json.dumps(topics)}',
-            '-p', f'compression:={scenario.record_compression}', '-p', 'use_sim_time:=true'],
+            '-p', f'compression:={scenario.record_compression}', '-p', 'use_sim_time:=true',
+            '-p', f'batch_period:={float(batch_period_s)!r}'],
             recorder_log, placement.cpus_of('recorder')))
         _wait_for(lambda: run_dir.is_dir(), 30.0, 'the recorder to create the bag',
                   processes)
@@ -363,7 +367,7 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
                       f'{process.log_path}:\n{process.tail()}', file=sys.stderr)
         return 2
     return _finish(scenario, run_dir, wall_s, make_report, sorted(set(UNCLEAN_SHUTDOWN)),
-                   layout, cpu_placement_record(placement, applied))
+                   layout, cpu_placement_record(placement, applied, batch_period_s))
 
 
 def _wait_for(condition, timeout_s: float, what: str, processes: list[Process]) -> None:
@@ -457,11 +461,14 @@ def count_log_warnings(logs_dir: Path) -> dict[str, int]:
     return counts
 
 
-def cpu_placement_record(placement: Placement, applied: dict[str, list[int] | None]) -> dict:
-    """summary.json's cpu_placement: the plan, what each process's threads got, and a
-    warning line for each process whose CPUs differ from the plan."""
+def cpu_placement_record(placement: Placement, applied: dict[str, list[int] | None],
+                         recorder_batch_period: float) -> dict:
+    """summary.json's cpu_placement: the plan, what each process's threads got, the
+    recorder's batch period that goes with the plan, and a warning line for each process
+    whose CPUs differ from the plan."""
     record = placement.as_dict()
     record['applied'] = dict(sorted(applied.items()))
+    record['recorder_batch_period_s'] = recorder_batch_period
     for name, cpus in record['planned'].items():
         if name in applied and applied[name] is not None and applied[name] != cpus:
             print(f'launcher: warning: {name} ran on CPUs {applied[name]}, planned {cpus}',

@@ -10,10 +10,12 @@ import pytest
 
 from birotor_tools import launcher
 from birotor_tools.cpu_placement import (
+    CHAIN,
     GROUPS,
     affinity_preexec,
     plan_placement,
     read_affinity,
+    recorder_batch_period_s,
     usable_cpus,
 )
 
@@ -32,6 +34,8 @@ def test_two_cpus_composed_puts_the_container_alone():
     placement = plan_placement('auto', [5, 2], 'composed')  # any two CPU numbers, any order
     assert placement.cpus == {'flight_software': {5}, 'simulator': {2}, 'recorder': {2},
                               'launcher': {2}}
+    assert placement.reason == ('2 usable CPUs: simulator+recorder+launcher on CPU 2, '
+                                'flight_software on CPU 5')
 
 
 @pytest.mark.parametrize('available', [{0}, {0, 1, 2}, set(range(8)), None],
@@ -64,9 +68,10 @@ def test_every_process_the_launcher_starts_has_a_place(layout):
     """The groups name exactly the processes of the layout (a new process must be placed)."""
     nodes = set(launcher.FLIGHT_SOFTWARE) if layout == 'separate' else {'flight_software'}
     started = nodes | {'simulator', 'recorder', 'launcher'}
-    chain, beside = GROUPS[layout]
-    assert set(chain) | set(beside) == started
-    assert not set(chain) & set(beside)
+    first, second = GROUPS[layout]
+    assert set(first) | set(second) == started
+    assert not set(first) & set(second)
+    assert set(CHAIN[layout]) <= started
     assert started - {'launcher'} <= set(launcher._EXECUTABLES)
 
 
@@ -87,3 +92,13 @@ def test_preexec_pins_every_thread_of_the_child():
 def test_read_affinity_reads_every_thread():
     assert set(read_affinity(os.getpid())) <= usable_cpus()
     assert read_affinity(2 ** 22 + 12345) is None  # no such process
+
+
+@pytest.mark.parametrize(('policy', 'available', 'layout', 'period'), [
+    ('auto', {0, 1}, 'separate', 0.0),      # the recorder has a CPU apart from the chain
+    ('auto', {0, 1}, 'composed', 0.005),    # it shares the simulator's CPU
+    ('none', {0, 1}, 'separate', 0.005),    # the kernel places it
+    ('auto', {0, 1, 2, 3}, 'separate', 0.005),
+])
+def test_the_recorder_batches_only_beside_the_chain(policy, available, layout, period):
+    assert recorder_batch_period_s(plan_placement(policy, available, layout), layout) == period

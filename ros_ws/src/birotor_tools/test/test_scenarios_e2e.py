@@ -19,7 +19,7 @@ import pytest
 import yaml
 
 from birotor_msgs_py.node_support import reset_signals_in_child
-from birotor_tools.cpu_placement import plan_placement, usable_cpus
+from birotor_tools.cpu_placement import plan_placement, recorder_batch_period_s, usable_cpus
 from birotor_tools.scenario import ScenarioError, build_scenario, load_scenario
 
 ROOT = Path(__file__).resolve().parents[4]
@@ -145,8 +145,10 @@ def default_demo_numbers(tmp_path_factory) -> dict:
     # --cpu-placement auto: pinned as planned on a 2-CPU machine, else left to the kernel;
     # either way every thread of every process ran where the plan says
     placement = summary['cpu_placement']
-    plan = plan_placement('auto', usable_cpus(), 'separate').as_dict()['planned']
+    planned = plan_placement('auto', usable_cpus(), 'separate')
+    plan = planned.as_dict()['planned']
     assert placement['planned'] == plan
+    assert placement['recorder_batch_period_s'] == recorder_batch_period_s(planned, 'separate')
     assert set(placement['applied']) == {'simulator', 'controller', 'mode_manager', 'planner',
                                          'recorder', 'launcher'}
     for name, cpus in placement['applied'].items():
