@@ -101,6 +101,11 @@ def clock_cdr(stamp_ns: int) -> bytes:
     return _CLOCK.encode(split_nanoseconds(stamp_ns))
 
 
+def clock_stamp_ns(data: bytes) -> int:
+    """The time of a rosgraph_msgs/Clock's CDR bytes [ns]; InvalidMessageError on garbage."""
+    return join_nanoseconds(*_decode(_CLOCK, data, 'clock'))
+
+
 # ---- nav_msgs/Odometry ------------------------------------------------------------------
 _ODOMETRY = Codec(Odometry)
 _OD_STAMP = _ODOMETRY.index('header.stamp.sec')

@@ -15,6 +15,7 @@ from birotor_msgs_py.conversions import (
     FlightModeSample,
     InvalidMessageError,
     clock_cdr,
+    clock_stamp_ns,
     flight_mode_cdr,
     flight_mode_message,
     flight_mode_sample,
@@ -196,3 +197,10 @@ def test_clock_cdr_is_the_clock_message():
     for stamp_ns in (0, 10_000_000, 12_345_678_901):
         assert deserialize_message(clock_cdr(stamp_ns), Clock) == Clock(
             clock=Time(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9))
+
+
+def test_clock_stamp_ns_reads_clock_bytes_and_refuses_garbage():
+    for stamp_ns in (0, 1, 1_999_999_999, 12_345_678_901_234):
+        assert clock_stamp_ns(clock_cdr(stamp_ns)) == stamp_ns
+    with pytest.raises(InvalidMessageError, match='clock'):
+        clock_stamp_ns(b'\x00\x01\x00\x00\x01')

@@ -10,7 +10,8 @@ default 1000), ``discovery_period`` (s, default 0.1), ``flush_interval`` (s, def
 ``batch_period`` (s, default 0.005: messages queue that long between takes, so the recorder
 wakes up some 200 times a second instead of once per message; 0 takes each on arrival),
 ``chunk_size`` (bytes), ``custom_data`` (string[] of ``key=value``, as rosbag2's
-``--custom-data``), ``use_sim_time`` (log times are then the ROS (sim) time of receipt).
+``--custom-data``), ``use_sim_time`` (log times are then the sim time of receipt: the
+/clock tick received last before the message, see ReceiptClock).
 
 Topics and types are discovered at run time; each topic is subscribed once a publisher exists,
 with ``raw=True`` (the CDR bytes are stored as received) and the QoS rosbag2 would request:
@@ -22,6 +23,7 @@ to ``DIR/recording_stats.json``; exit code 0 (1 on an error, e.g. the output exi
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 import importlib
 import json
@@ -40,6 +42,48 @@ from birotor_tools.bag_writer import BagWriter, default_bag_name
 NODE_NAME = 'recorder'
 #: With use_sim_time, this many messages logged at time 0 (no /clock yet) make a warning.
 EARLY_MESSAGES_WARNING = 100
+
+
+class ReceiptClock:
+    """The sim time in force when a message was received, from the /clock ticks' receipts.
+
+    Why: messages are taken some time after they arrive, in batch mode several sim steps
+    after, so the node's ROS clock at the take is not the time of their receipt. With it,
+    5 ms batches logged the graph's odometry 130 ms before to 140 ms after its stamp, and
+    taking each on arrival -20 to +70 ms. Every tick is kept with its DDS reception
+    timestamp (wall, ns); a message's log time is the tick received last at or before the
+    message. Plain Python; the newest ``keep`` ticks (41 s at 100 Hz) are kept.
+    """
+
+    def __init__(self, keep: int = 4096) -> None:
+        if keep < 1:
+            raise ValueError(f'keep must be >= 1, got {keep}')
+        self._keep = keep
+        self._received: list[int] = []
+        self._sim: list[int] = []
+
+    @property
+    def last_received_ns(self) -> int | None:
+        """Reception time of the newest tick kept (None before the first)."""
+        return self._received[-1] if self._received else None
+
+    def add(self, received_ns: int, sim_ns: int) -> None:
+        """A tick of sim time ``sim_ns`` received at ``received_ns`` (any order)."""
+        if not self._received or received_ns >= self._received[-1]:
+            self._received.append(received_ns)
+            self._sim.append(sim_ns)
+        else:
+            at = bisect.bisect_right(self._received, received_ns)
+            self._received.insert(at, received_ns)
+            self._sim.insert(at, sim_ns)
+        if len(self._received) > 2 * self._keep:
+            del self._received[:-self._keep]
+            del self._sim[:-self._keep]
+
+    def sim_time_at(self, received_ns: int) -> int | None:
+        """The sim time of the tick received last at or before ``received_ns``, or None."""
+        at = bisect.bisect_right(self._received, received_ns)
+        return self._sim[at - 1] if at else None
 
 
 def import_message_class(type_name: str):
@@ -71,8 +115,10 @@ def _make_recorder_class():
     from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock as ClockMessage
 
-    from birotor_msgs_py.executor import set_passive
+    from birotor_msgs_py.conversions import InvalidMessageError, clock_stamp_ns
+    from birotor_msgs_py.executor import set_passive, take_queued
 
     class Recorder(Node):
         """Records to one bag; :meth:`close` finishes it and returns the stats."""
@@ -124,9 +170,16 @@ def _make_recorder_class():
             self.bag_dir = self.writer.bag_dir
             self._subs = {}
             # Subscriptions made so far: the time source's /clock (with use_sim_time). Passive
-            # ones are taken in creation order, so a batch is stamped with the newest sim time.
+            # ones are taken in creation order: the clocks first, then the messages.
             for subscription in self.subscriptions:
                 self._take_in_batches(subscription)
+            # On sim time, a message's log time is that of its receipt (ReceiptClock): every
+            # /clock tick is taken with its reception time, by a passive subscription made (in
+            # discover) with the reliability of the /clock publishers.
+            self._receipt_clock = None
+            self._receipt_sub = None
+            if self.get_parameter('use_sim_time').value:
+                self._receipt_clock = ReceiptClock()
             self._warned: set[str] = set()
             steady = Clock(clock_type=ClockType.STEADY_TIME)
             period = max(0.01, float(self.get_parameter('discovery_period').value))
@@ -150,6 +203,8 @@ def _make_recorder_class():
         def discover(self) -> None:
             if self.closed:
                 return
+            if self._receipt_clock is not None and self._receipt_sub is None:
+                self._subscribe_receipt_clock()
             for name, types in self.get_topic_names_and_types():
                 if name in self._subs or not self._wanted(name) or not types:
                     continue
@@ -190,6 +245,43 @@ def _make_recorder_class():
                 f'({"reliable" if reliable else "best effort"}'
                 f'{", transient local" if latched else ""})')
 
+        def _subscribe_receipt_clock(self) -> None:
+            publishers = self.get_publishers_info_by_topic('/clock')
+            if not publishers:
+                return
+            reliable = all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+                           for p in publishers)
+            self._receipt_sub = self.create_subscription(
+                ClockMessage, '/clock', self._on_clock_tick,
+                QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.queue_depth,
+                           reliability=(ReliabilityPolicy.RELIABLE if reliable
+                                        else ReliabilityPolicy.BEST_EFFORT)), raw=True)
+            set_passive(self._receipt_sub)  # taken when a message needs it (_log_time_ns)
+
+        def _on_clock_tick(self, data: bytes, info) -> None:
+            received = info.get('received_timestamp')
+            try:
+                sim_ns = clock_stamp_ns(data)
+            except InvalidMessageError as error:
+                self.get_logger().warning(f'/clock tick ignored: {error}',
+                                          throttle_duration_sec=1.0)
+                return
+            if received:
+                self._receipt_clock.add(received, sim_ns)
+
+        def _log_time_ns(self, info, clock) -> int:
+            """The log time of a message: on sim time, the tick received last before it
+            (ReceiptClock); else, or before any tick, the node's clock now."""
+            received = info.get('received_timestamp')
+            if self._receipt_sub is not None and received:
+                last = self._receipt_clock.last_received_ns
+                if last is None or received > last:
+                    take_queued(self._receipt_sub)  # ticks not taken yet in this batch
+                log_ns = self._receipt_clock.sim_time_at(received)
+                if log_ns is not None:
+                    return log_ns
+            return clock.now().nanoseconds
+
         def _take_in_batches(self, subscription) -> None:
             """With batch_period > 0: a passive subscription (birotor_msgs_py.executor), taken
             with everything else queued when spin_until_stopped spins."""
@@ -206,7 +298,7 @@ def _make_recorder_class():
             def callback(data, info):  # two arguments: rclpy passes the message info
                 if self.closed:
                     return
-                now = clock.now().nanoseconds
+                now = self._log_time_ns(info, clock)
                 if now == 0:
                     # A simulation's start-up (latched state, log lines, the messages of t = 0)
                     # comes before its first /clock; only many messages mean there is none.

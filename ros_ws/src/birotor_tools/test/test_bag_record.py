@@ -20,7 +20,7 @@ if PKG_DIR not in sys.path:
 
 from birotor_tools import bag_format  # noqa: E402
 from birotor_tools.bag_reader import BagReader  # noqa: E402
-from birotor_tools.record_node import RecorderProcess  # noqa: E402
+from birotor_tools.record_node import ReceiptClock, RecorderProcess  # noqa: E402
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
@@ -333,6 +333,62 @@ def test_use_sim_time_log_times_are_sim_time(ros, tmp_path):
     pairs = list(zip(stamps, logs, strict=True))
     assert all(s <= t <= stamps[-1] for s, t in pairs), pairs
     assert logs == sorted(logs)
+
+
+def test_receipt_clock_gives_the_tick_received_last_before():
+    clock = ReceiptClock(keep=3)
+    assert clock.sim_time_at(100) is None and clock.last_received_ns is None
+    clock.add(100, 5_000)
+    clock.add(200, 5_010)
+    clock.add(150, 5_005)  # out of order: kept in reception order
+    assert [clock.sim_time_at(t) for t in (99, 100, 149, 150, 199, 200, 10**9)] == [
+        None, 5_000, 5_000, 5_005, 5_005, 5_010, 5_010]
+    assert clock.last_received_ns == 200
+    for k in range(3, 10):  # beyond 2 * keep the oldest go, the newest `keep` stay
+        clock.add(100 * k, 5_000 + 10 * k)
+    assert clock.sim_time_at(900) == 5_090 and clock.sim_time_at(700) == 5_070
+    assert clock.sim_time_at(150) is None
+    with pytest.raises(ValueError):
+        ReceiptClock(keep=0)
+
+
+@pytest.mark.parametrize('batch_period', [0.0, 0.05], ids=['each-message', 'batched'])
+def test_log_times_are_the_tick_before_each_message(ros, tmp_path, batch_period):
+    """Lock-step bursts (tick k, then message k): each message is logged at tick k exactly
+    (ReceiptClock), whenever the recorder takes it: in 50 ms batches that hold dozens of
+    steps, or one by one while ticks keep coming."""
+    from rclpy.duration import Duration
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64MultiArray
+
+    _context, node = ros
+    clock = node.create_publisher(Clock, '/clock', _qos(depth=1000))
+    pub = node.create_publisher(Float64MultiArray, 'sim/burst', _qos(depth=1000))
+    bag = str(tmp_path / 'burst_run')
+    rec = RecorderProcess(bag, ['/sim/burst'], use_sim_time=True, env=_env(),
+                          extra_params={'batch_period': batch_period})
+    steps = 300
+    with rec:
+        assert rec.wait_subscribed(['/sim/burst'], 20), rec.stop().stderr
+        wait_for(lambda: pub.get_subscription_count() > 0
+                 and clock.get_subscription_count() >= 2, 20,
+                 "the recorder's time source and receipt clock to subscribe to /clock")
+        time.sleep(0.3)  # its receipt clock's subscription matches the publisher
+        for k in range(steps):
+            c = Clock()
+            c.clock.sec, c.clock.nanosec = 7000 + k // 100, (k % 100) * 10_000_000
+            clock.publish(c)
+            pub.publish(_array(k))
+            if k % 20 == 19:
+                time.sleep(0.002)  # about 2 ms per 20 steps: a batch holds dozens of them
+        assert pub.wait_for_all_acked(Duration(seconds=5))
+        assert clock.wait_for_all_acked(Duration(seconds=5))
+        result = rec.stop(sig=signal.SIGINT)
+    assert result.returncode == 0, result.stderr
+    logs = [m.log_time for m in BagReader(bag).iter_raw()]
+    ticks = [7000 * 10**9 + k * 10_000_000 for k in range(steps)]
+    assert logs == ticks, [(k, t, lt) for k, (t, lt) in enumerate(zip(ticks, logs, strict=False))
+                           if t != lt][:10]
 
 
 def test_recorder_refuses_an_existing_output(tmp_path):
