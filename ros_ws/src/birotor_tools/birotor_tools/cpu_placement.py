@@ -96,14 +96,13 @@ def plan_placement(policy: str, available: Iterable[int] | None, layout: str) ->
 def recorder_batch_period_s(placement: Placement, layout: str) -> float:
     """How long the recorder lets messages queue between takes (its batch_period) [s].
 
-    0 (each message taken on arrival, logged at the sim time of its receipt) where the
-    recorder has CPUs apart from the whole lock-step chain; RECORDER_BATCH_PERIOD_S (5 ms
-    batches: fewer wake-ups on the CPUs it shares with the chain, log times those of the
-    batch) elsewhere. Measured on case A: pinned apart from the chain, 0 ran at 7.7-8.2x
-    against 7.0-7.8x for 5 ms batches; where it shared CPUs with the chain, 5 ms batches were
-    the faster (composed: 7.8-9.7x against 7.5-8.4x; unpinned: 5.8-6.0x against 5.4-5.7x).
-    Logged against its stamp, an odometry message then lay within -20..+70 ms (0) or
-    -130..+140 ms (batches).
+    0 (each message taken on arrival) where the recorder has CPUs apart from the whole
+    lock-step chain; RECORDER_BATCH_PERIOD_S (5 ms batches: fewer wake-ups on the CPUs it
+    shares with the chain) elsewhere. Only the speed differs: the log times are the sim
+    time of receipt either way (record_node.ReceiptClock). Measured on case A: pinned apart
+    from the chain, 0 ran at 7.7-8.2x against 7.0-7.8x for 5 ms batches; where the recorder
+    shared CPUs with the chain, 5 ms batches were the faster (composed: 7.8-9.7x against
+    7.5-8.4x; unpinned: 5.8-6.0x against 5.4-5.7x).
     """
     recorder = placement.cpus_of('recorder')
     chain = [placement.cpus_of(name) for name in CHAIN[layout]]
