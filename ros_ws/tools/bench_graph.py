@@ -66,6 +66,8 @@ def sample_cpu(root_pid: int, labels: dict[int, str | None]
         try:
             if pid not in labels:
                 cmdline = (proc / 'cmdline').read_bytes().decode(errors='replace').split('\0')
+                if not cmdline[0]:
+                    continue  # no command line yet (a process being exec'd): look again
                 label = process_label(cmdline)
                 if label is not None and pid != root_pid:
                     ppid = int((proc / 'stat').read_text().rsplit(')', 1)[1].split()[1])
@@ -116,6 +118,7 @@ def run_one(name: str, bags: str, env: dict, layout: str, placement: str = 'auto
     import yaml
     physics = (yaml.safe_load(scenario.read_text()) or {}).get('physics') or {}
     period_s = float(physics.get('control_period_s', 0.01))
+    summary['control_period_s'] = period_s  # for the per-CPU table (not in summary.json)
     return summary, compute_times(run_dir), cpu_per_step(run_dir, summary, samples, period_s)
 
 
@@ -180,18 +183,39 @@ def main(argv: list[str]) -> int:
               f"{summary['rms_tracking_error_m'] * 100:.2f} / "
               f"{summary['max_tracking_error_m'] * 100:.2f} | "
               f"{summary['landing_error_m'] * 100:.2f} |")
-    cpu_rows = [(name, cpu) for name, summary, _, cpu in rows if cpu]
+    cpu_rows = [(name, summary, cpu) for name, summary, _, cpu in rows if cpu]
     if cpu_rows:
         print()
-        print('CPU per control step while stepping, us (main thread + other threads):')
-        print('| scenario | ' + ' | '.join(PROCESSES) + ' | total |')
-        print('| --- |' + ' ---: |' * (len(PROCESSES) + 1))
-        for name, cpu in cpu_rows:
+        print('CPU per control step while stepping, us (main thread + other threads); pinned, '
+              'also the sum on each CPU against the wall time of a step:')
+        print('| scenario | ' + ' | '.join(PROCESSES) + ' | total | per CPU / step |')
+        print('| --- |' + ' ---: |' * (len(PROCESSES) + 2))
+        for name, summary, cpu in cpu_rows:
             cells = [f'{cpu[p][0]:.0f} + {cpu[p][1]:.0f}' if p in cpu else '-'
                      for p in PROCESSES]
             total = sum(main + other for main, other in cpu.values())
-            print(f'| {name} | ' + ' | '.join(cells) + f' | {total:.0f} |')
+            print(f'| {name} | ' + ' | '.join(cells) + f' | {total:.0f} | '
+                  f'{per_cpu_text(summary, cpu)} |')
     return 0
+
+
+def per_cpu_text(summary: dict, cpu: dict) -> str:
+    """'CPU 0 1210, CPU 1 1130 / 1270': the CPU per step of the processes pinned to each
+    CPU (summary.json's cpu_placement) and a step's wall time, in us; '-' if not pinned."""
+    applied = (summary.get('cpu_placement') or {}).get('applied') or {}
+    rate = summary.get('stepping_real_time_factor') or 0.0
+    names = {'record': 'recorder'}
+    load: dict[int, float] = {}
+    for label, (main, other) in cpu.items():
+        cpus = applied.get(names.get(label, label))
+        if not summary['cpu_placement'].get('planned') or not cpus or len(cpus) != 1:
+            return '-'
+        load[cpus[0]] = load.get(cpus[0], 0.0) + main + other
+    if not load or rate <= 0.0:
+        return '-'
+    step_us = summary['control_period_s'] * 1e6 / rate  # a step's wall time
+    return ', '.join(f'CPU {c} {us:.0f}' for c, us in sorted(load.items())) + \
+        f' / {step_us:.0f}'
 
 
 if __name__ == '__main__':

@@ -99,10 +99,11 @@ def recorder_batch_period_s(placement: Placement, layout: str) -> float:
     0 (each message taken on arrival) where the recorder has CPUs apart from the whole
     lock-step chain; RECORDER_BATCH_PERIOD_S (5 ms batches: fewer wake-ups on the CPUs it
     shares with the chain) elsewhere. Only the speed differs: the log times are the sim
-    time of receipt either way (record_node.ReceiptClock). Measured on case A: pinned apart
-    from the chain, 0 ran at 7.7-8.2x against 7.0-7.8x for 5 ms batches; where the recorder
-    shared CPUs with the chain, 5 ms batches were the faster (composed: 7.8-9.7x against
-    7.5-8.4x; unpinned: 5.8-6.0x against 5.4-5.7x).
+    time of receipt either way (record_node.ReceiptClock). Measured, three pairs each, on
+    arrival against 5 ms batches: pinned apart from the chain, the main demo 7.3-7.5x
+    against 6.6-6.9x and case A 7.3-7.6x against 7.2-7.8x; where the recorder shared CPUs
+    with the chain, batches were the faster (case A composed 8.1-8.7x against 8.9-9.4x,
+    unpinned 5.8-6.2x against 6.2-6.5x).
     """
     recorder = placement.cpus_of('recorder')
     chain = [placement.cpus_of(name) for name in CHAIN[layout]]
