@@ -222,14 +222,9 @@ def _make_recorder_class():
                         f'{name}: type {type_name} is not installed here; not recorded')
                 return
             profiles = [p.qos_profile for p in publishers]
-            reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles)
-            latched = all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in profiles)
-            qos = QoSProfile(
-                history=HistoryPolicy.KEEP_LAST, depth=self.queue_depth,
-                reliability=(ReliabilityPolicy.RELIABLE if reliable
-                             else ReliabilityPolicy.BEST_EFFORT),
-                durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
-                            else DurabilityPolicy.VOLATILE))
+            qos = self._qos_for(profiles)
+            reliable = qos.reliability == ReliabilityPolicy.RELIABLE
+            latched = qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
             type_hash = str(publishers[0].topic_type_hash)
             if type_hash == 'INVALID':
                 type_hash = ''
@@ -245,17 +240,25 @@ def _make_recorder_class():
                 f'({"reliable" if reliable else "best effort"}'
                 f'{", transient local" if latched else ""})')
 
+        def _qos_for(self, offered) -> QoSProfile:
+            """What rosbag2 requests of publishers offering ``offered``: reliable if all
+            are, transient local if all are, a deep KEEP_LAST history."""
+            reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
+            latched = all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
+            return QoSProfile(
+                history=HistoryPolicy.KEEP_LAST, depth=self.queue_depth,
+                reliability=(ReliabilityPolicy.RELIABLE if reliable
+                             else ReliabilityPolicy.BEST_EFFORT),
+                durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                            else DurabilityPolicy.VOLATILE))
+
         def _subscribe_receipt_clock(self) -> None:
             publishers = self.get_publishers_info_by_topic('/clock')
             if not publishers:
                 return
-            reliable = all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE
-                           for p in publishers)
             self._receipt_sub = self.create_subscription(
                 ClockMessage, '/clock', self._on_clock_tick,
-                QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.queue_depth,
-                           reliability=(ReliabilityPolicy.RELIABLE if reliable
-                                        else ReliabilityPolicy.BEST_EFFORT)), raw=True)
+                self._qos_for([p.qos_profile for p in publishers]), raw=True)
             set_passive(self._receipt_sub)  # taken when a message needs it (_log_time_ns)
 
         def _on_clock_tick(self, data: bytes, info) -> None:
