@@ -167,16 +167,19 @@ def main(argv: list[str]) -> int:
                               flush=True)
                         rows.append((label, *run_one(name, bags, env, layout, placement)))
     print()
-    print('| scenario | sim s | wall s | RTF (all) | RTF (stepping) | controller us mean / p99 | '
-          'recorder msg/s | RMS / max tracking cm | landing error cm |')
-    print('| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
+    print('| scenario | sim s | wall s | start-up / shutdown s | RTF (all) | RTF (stepping) | '
+          'controller us mean / p99 | recorder msg/s | RMS / max tracking cm | '
+          'landing error cm |')
+    print('| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
     for name, summary, times, _ in rows:
         if summary is None:
-            print(f'| {name} | failed | | | | | | | |')
+            print(f'| {name} | failed | | | | | | | | |')
             continue
         wall = summary['wall_time_s']
+        phases = summary.get('wall_phases_s') or {}
         rate = summary['messages_recorded'] / wall if summary['messages_recorded'] else 0
         print(f"| {name} | {summary['sim_time_s']:.1f} | {wall:.1f} | "
+              f"{phases.get('startup') or 0:.1f} / {phases.get('shutdown') or 0:.1f} | "
               f"{summary['real_time_factor']:.2f} | {summary['stepping_real_time_factor']:.2f} | "
               f"{times.mean() * 1e6:.0f} / "
               f'{np.percentile(times, 99) * 1e6:.0f} | {rate:.0f} | '

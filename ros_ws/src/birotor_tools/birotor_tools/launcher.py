@@ -345,7 +345,9 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
         applied = {p.name: read_affinity(p.popen.pid) for p in processes
                    if p.popen.poll() is None}
         applied['launcher'] = read_affinity(os.getpid())
+        stop_begin = time.monotonic()
         codes = stop_processes(processes)
+        stopped = time.monotonic()
         if monitor is not None:
             monitor.close()
         if launcher_cpus:
@@ -366,8 +368,23 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
                 print(f'--- {process.name} (exit {process.popen.returncode}), last lines of '
                       f'{process.log_path}:\n{process.tail()}', file=sys.stderr)
         return 2
+    phases = wall_phases(wall_start, monitor.first_seen if monitor else None,
+                         monitor.last_seen if monitor else None, stop_begin, stopped)
     return _finish(scenario, run_dir, wall_s, make_report, sorted(set(UNCLEAN_SHUTDOWN)),
-                   layout, cpu_placement_record(placement, applied, batch_period_s))
+                   layout, cpu_placement_record(placement, applied, batch_period_s), phases)
+
+
+def wall_phases(start: float, first_seen: tuple[float, float] | None,
+                last_seen: tuple[float, float] | None, stop_begin: float,
+                stopped: float) -> dict[str, float | None]:
+    """Wall seconds of a run's start-up (until the first simulated step seen), stepping and
+    shutdown (stopping the processes): where a slow run spent its time."""
+    return {
+        'startup': round(first_seen[0] - start, 3) if first_seen else None,
+        'stepping': (round(last_seen[0] - first_seen[0], 3) if first_seen and last_seen
+                     else None),
+        'shutdown': round(stopped - stop_begin, 3),
+    }
 
 
 def _wait_for(condition, timeout_s: float, what: str, processes: list[Process]) -> None:
@@ -477,7 +494,8 @@ def cpu_placement_record(placement: Placement, applied: dict[str, list[int] | No
 
 
 def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
-            unclean: list[str], process_layout: str, cpu_placement: dict) -> int:
+            unclean: list[str], process_layout: str, cpu_placement: dict,
+            phases: dict[str, float | None]) -> int:
     from birotor_tools import metrics
     run_data = metrics.load_run(str(run_dir))
     summary = metrics.compute_summary(run_data)
@@ -495,6 +513,7 @@ def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
     summary.update({
         'scenario': scenario.name,
         'wall_time_s': round(wall_s, 3),
+        'wall_phases_s': phases,
         'real_time_factor': round(sim_time / wall_s, 3) if wall_s > 0 else None,
         'stepping_real_time_factor': round(STEPPING_RTF[-1], 3) if STEPPING_RTF else None,
         'messages_recorded': recorded,
@@ -519,7 +538,8 @@ def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
     print(f'launcher: summary {run_dir / "summary.json"}')
     for key in ('landed', 'landing_error_m', 'touchdown_speed_mps', 'max_tilt_deg',
                 'rms_tracking_error_m', 'max_tracking_error_m', 'saturation_fraction',
-                'sim_time_s', 'wall_time_s', 'real_time_factor', 'stepping_real_time_factor',
+                'sim_time_s', 'wall_time_s', 'wall_phases_s', 'real_time_factor',
+                'stepping_real_time_factor',
                 'messages_recorded',
                 'messages_dropped'):
         print(f'  {key:22} {summary.get(key)}')

@@ -27,7 +27,8 @@ SCENARIOS = sorted((ROOT / 'ros_ws' / 'scenarios').glob('*.yaml'))
 # Entries of summary.json that depend on the wall clock: the times, and the counts of what is
 # recorded after the end of the flight until the launcher has stopped every process (it
 # detects the end in wall time). Every flight metric must repeat exactly.
-NON_DETERMINISTIC = {'wall_time_s', 'real_time_factor', 'stepping_real_time_factor',
+NON_DETERMINISTIC = {'wall_time_s', 'wall_phases_s', 'real_time_factor',
+                     'stepping_real_time_factor',
                      'unclean_shutdown', 'messages_recorded', 'log_warnings',
                      'controller_samples', 'sim_time_s'}
 
@@ -142,6 +143,9 @@ def default_demo_numbers(tmp_path_factory) -> dict:
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     summary = _summary(bags)
     assert summary['process_layout'] == 'separate'
+    phases = summary['wall_phases_s']  # start-up, stepping and shutdown fit in the wall time
+    assert all(phases[k] > 0.0 for k in ('startup', 'stepping', 'shutdown')), phases
+    assert sum(phases.values()) <= summary['wall_time_s'] + 1e-3, phases
     # --cpu-placement auto: pinned as planned on a 2-CPU machine, else left to the kernel;
     # either way every thread of every process ran where the plan says
     placement = summary['cpu_placement']
