@@ -10,11 +10,11 @@ next step) and the other processes (mode manager, planner, recorder, launcher) w
 Left to the kernel on the project's 2-CPU machine, all of them migrate across both CPUs.
 Putting the chain on one CPU and the others on the other made the stepping faster, with the
 same flights to the digit (docs/performance.md):
-- main demo: 6.0-6.2x -> 7.3-7.6x real time;
-- case A: 6.4-6.7x -> 7.4-8.5x.
+- main demo: mean 5.9x -> 7.3x real time (ten runs each);
+- case A: mean 6.3x -> 7.3x.
 With the flight software composed in one process, the best split measured was the other way
 round: the container alone on one CPU, and the simulator, recorder and launcher on the other
-(case A 7.8x -> 9.2-9.7x; the main demo unchanged at about 8.2x).
+(case A mean 8.0x -> 8.7x; the main demo unchanged at 8.1x).
 
 The recorder's batch period goes with the placement (`recorder_batch_period_s`): on a CPU
 apart from the chain it takes every message on arrival, elsewhere in 5 ms batches.
