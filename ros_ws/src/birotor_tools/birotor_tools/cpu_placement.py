@@ -114,10 +114,17 @@ def recorder_batch_period_s(placement: Placement, layout: str) -> float:
 
 def affinity_preexec(cpus: frozenset[int] | None,
                      then: Callable[[], None] | None = None) -> Callable[[], None]:
-    """A subprocess preexec_fn that pins the child to ``cpus`` (if any), then calls ``then``."""
+    """A subprocess preexec_fn that pins the child to ``cpus`` (if any), then calls ``then``.
+
+    A CPU set the kernel refuses (the usable CPUs changed since the plan) leaves the child
+    where it was, running: the launcher's read-back then shows it and warns.
+    """
     def preexec() -> None:
         if cpus:
-            os.sched_setaffinity(0, cpus)
+            try:
+                os.sched_setaffinity(0, cpus)
+            except OSError:
+                pass
         if then is not None:
             then()
     return preexec

@@ -89,6 +89,14 @@ def test_preexec_pins_every_thread_of_the_child():
 
 
 @pytest.mark.skipif(not LINUX, reason='CPU affinity is Linux only')
+def test_a_refused_cpu_set_leaves_the_child_running_where_it_was():
+    code = 'import os; print(sorted(os.sched_getaffinity(0)))'
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         check=True, preexec_fn=affinity_preexec(frozenset({4095})))
+    assert out.stdout.strip() == str(sorted(usable_cpus()))
+
+
+@pytest.mark.skipif(not LINUX, reason='CPU affinity is Linux only')
 def test_read_affinity_reads_every_thread():
     assert set(read_affinity(os.getpid())) <= usable_cpus()
     assert read_affinity(2 ** 22 + 12345) is None  # no such process
