@@ -205,13 +205,16 @@ def main(argv: list[str]) -> int:
 def per_cpu_text(summary: dict, cpu: dict) -> str:
     """'CPU 0 1210, CPU 1 1130 / 1270': the CPU per step of the processes pinned to each
     CPU (summary.json's cpu_placement) and a step's wall time, in us; '-' if not pinned."""
-    applied = (summary.get('cpu_placement') or {}).get('applied') or {}
+    placement = summary.get('cpu_placement') or {}
+    applied = placement.get('applied') or {}
     rate = summary.get('stepping_real_time_factor') or 0.0
+    if not placement.get('planned'):
+        return '-'
     names = {'record': 'recorder'}
     load: dict[int, float] = {}
     for label, (main, other) in cpu.items():
         cpus = applied.get(names.get(label, label))
-        if not summary['cpu_placement'].get('planned') or not cpus or len(cpus) != 1:
+        if not cpus or len(cpus) != 1:
             return '-'
         load[cpus[0]] = load.get(cpus[0], 0.0) + main + other
     if not load or rate <= 0.0:

@@ -30,9 +30,9 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 import os
 
+from birotor_tools.record_node import DEFAULT_BATCH_PERIOD_S
+
 POLICIES = ('auto', 'none')
-#: The recorder's batch period [s] where it shares a CPU with the chain or the kernel places it.
-RECORDER_BATCH_PERIOD_S = 0.005
 LAYOUTS = ('separate', 'composed')
 
 #: The processes of the lock-step chain (odometry -> rotor command -> next step) per layout.
@@ -97,7 +97,7 @@ def recorder_batch_period_s(placement: Placement, layout: str) -> float:
     """How long the recorder lets messages queue between takes (its batch_period) [s].
 
     0 (each message taken on arrival) where the recorder has CPUs apart from the whole
-    lock-step chain; RECORDER_BATCH_PERIOD_S (5 ms batches: fewer wake-ups on the CPUs it
+    lock-step chain; the recorder's default (5 ms batches: fewer wake-ups on the CPUs it
     shares with the chain) elsewhere. Only the speed differs: the log times are the sim
     time of receipt either way (record_node.ReceiptClock). Measured, three pairs each, on
     arrival against 5 ms batches: pinned apart from the chain, the main demo 7.3-7.5x
@@ -109,7 +109,7 @@ def recorder_batch_period_s(placement: Placement, layout: str) -> float:
     chain = [placement.cpus_of(name) for name in CHAIN[layout]]
     if recorder and all(cpus and recorder.isdisjoint(cpus) for cpus in chain):
         return 0.0
-    return RECORDER_BATCH_PERIOD_S
+    return DEFAULT_BATCH_PERIOD_S
 
 
 def affinity_preexec(cpus: frozenset[int] | None,

@@ -40,6 +40,8 @@ from birotor_tools.bag_reader import BagError
 from birotor_tools.bag_writer import BagWriter, default_bag_name
 
 NODE_NAME = 'recorder'
+#: The default batch_period [s] (the module docstring says why).
+DEFAULT_BATCH_PERIOD_S = 0.005
 #: With use_sim_time, this many messages logged at time 0 (no /clock yet) make a warning.
 EARLY_MESSAGES_WARNING = 100
 
@@ -134,7 +136,7 @@ def _make_recorder_class():
             self.declare_parameter('queue_depth', 1000)
             self.declare_parameter('discovery_period', 0.1)
             self.declare_parameter('flush_interval', 1.0)
-            self.declare_parameter('batch_period', 0.005)
+            self.declare_parameter('batch_period', DEFAULT_BATCH_PERIOD_S)
             self.declare_parameter('chunk_size', 768 * 1024)
             self.declare_parameter('custom_data', None, dynamic)
 
@@ -169,8 +171,8 @@ def _make_recorder_class():
             self._before_clock = 0  # messages received while the sim time was still 0
             self.bag_dir = self.writer.bag_dir
             self._subs = {}
-            # Subscriptions made so far: the time source's /clock (with use_sim_time). Passive
-            # ones are taken in creation order: the clocks first, then the messages.
+            # Subscriptions made so far: the time source's /clock (with use_sim_time), whose
+            # clock gives the log time of a message received before any tick (_log_time_ns).
             for subscription in self.subscriptions:
                 self._take_in_batches(subscription)
             # On sim time, a message's log time is that of its receipt (ReceiptClock): every

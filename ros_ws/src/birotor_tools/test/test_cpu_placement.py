@@ -110,3 +110,14 @@ def test_read_affinity_reads_every_thread():
 ])
 def test_the_recorder_batches_only_beside_the_chain(policy, available, layout, period):
     assert recorder_batch_period_s(plan_placement(policy, available, layout), layout) == period
+
+
+def test_the_summary_record_warns_where_a_process_ran_elsewhere(capsys):
+    placement = plan_placement('auto', {0, 1}, 'separate')
+    applied = {name: sorted(cpus) for name, cpus in placement.cpus.items()}
+    applied['planner'] = [0, 1]  # not where it was planned
+    record = launcher.cpu_placement_record(placement, applied, 0.0)
+    assert record['planned']['planner'] == [1] and record['applied']['planner'] == [0, 1]
+    assert record['recorder_batch_period_s'] == 0.0 and record['policy'] == 'auto'
+    err = capsys.readouterr().err
+    assert err.strip() == 'launcher: warning: planner ran on CPUs [0, 1], planned [1]'
