@@ -53,7 +53,6 @@ from birotor_msgs_py.conversions import (
     SetpointSample,
     flight_mode_sample,
     odometry_sample,
-    odometry_stamp_ns,
     rotor_speed_cdr,
     setpoint_sample,
 )
@@ -237,25 +236,21 @@ class ControllerNode(Node):
 
     def _on_odometry(self, message: Odometry | bytes) -> None:
         try:
-            stamp_ns = odometry_stamp_ns(message)
-        except InvalidMessageError as error:
-            self.rejected_odometry += 1
-            self.get_logger().error(f'odometry rejected ({self.rejected_odometry} so far): '
-                                    f'{error}', throttle_duration_sec=1.0)
-            return  # not even a stamp: no step for it (the stale watchdog holds if none come)
-        try:
             sample = odometry_sample(message)
             if self._last_valid is not None:
-                periods = max(1, (stamp_ns - self._last_valid.stamp_ns) // self._period_ns)
+                periods = max(1, (sample.stamp_ns - self._last_valid.stamp_ns)
+                              // self._period_ns)
                 jump = float(np.linalg.norm(sample.position_m - self._last_valid.position_m))
                 if jump > self._max_jump_m * periods:
                     raise InvalidMessageError(
-                        f'position jumped {jump:.3f} m in {periods} period(s)')
+                        f'position jumped {jump:.3f} m in {periods} period(s)', sample.stamp_ns)
         except InvalidMessageError as error:
             self.rejected_odometry += 1
             self.get_logger().error(f'odometry rejected ({self.rejected_odometry} so far): '
                                     f'{error}', throttle_duration_sec=1.0)
-            self._run_step(stamp_ns, None, InputStatus.ODOMETRY_INVALID)
+            if error.stamp_ns is None:
+                return  # not even a stamp: no step for it (the stale watchdog holds if none come)
+            self._run_step(error.stamp_ns, None, InputStatus.ODOMETRY_INVALID)
             return
         self._last_valid = sample
         self._pending = sample

@@ -40,7 +40,6 @@ from birotor_msgs_py.conversions import (
     InvalidMessageError,
     flight_mode_cdr,
     odometry_sample,
-    odometry_stamp_ns,
 )
 from birotor_msgs_py.node_support import (
     ParameterError,
@@ -174,16 +173,18 @@ class ModeManagerNode(Node):
 
     def _on_odometry(self, message: Odometry | bytes) -> None:
         try:
-            stamp_ns = odometry_stamp_ns(message)
-        except InvalidMessageError as error:
-            self.get_logger().warning(f'odometry ignored: {error}', throttle_duration_sec=1.0)
-            return  # no stamp to step on: the stale-odometry failsafe covers a stream of these
-        try:
             sample = odometry_sample(message)
+            stamp_ns = sample.stamp_ns
             odometry = OdometrySample(sample.time_s, tuple(sample.position_m),
                                       tuple(sample.velocity_mps))
         except InvalidMessageError as error:
+            if error.stamp_ns is None:
+                # no stamp to step on: the stale-odometry failsafe covers a stream of these
+                self.get_logger().warning(f'odometry ignored: {error}',
+                                          throttle_duration_sec=1.0)
+                return
             self.get_logger().warning(f'invalid odometry: {error}', throttle_duration_sec=1.0)
+            stamp_ns = error.stamp_ns
             nan = (math.nan,) * 3
             odometry = OdometrySample(stamp_ns * 1e-9, nan, nan)
         target_ns = stamp_ns + self._lookahead * self._period_ns

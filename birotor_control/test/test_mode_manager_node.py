@@ -5,6 +5,8 @@ so its sim-time timer stays quiet and every FlightMode comes from an odometry me
 test. Waits poll a condition with a timeout.
 """
 
+import math
+
 from nav_msgs.msg import Odometry
 import pytest
 from rclpy.time import Time
@@ -13,7 +15,12 @@ from birotor_control.mode_manager_node import ModeManagerNode
 from birotor_msgs.msg import FlightMode, MotorFault
 from birotor_msgs.srv import InjectFault
 from birotor_msgs_py import topics
-from birotor_msgs_py.conversions import FlightModeSample, flight_mode_sample, odometry_message
+from birotor_msgs_py.conversions import (
+    FlightModeSample,
+    flight_mode_sample,
+    odometry_cdr,
+    odometry_message,
+)
 from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
 from birotor_msgs_py.testing import NodeProcess, RosTestNode, in_process_node
 
@@ -226,3 +233,20 @@ def test_heartbeats_go_on_when_odometry_stops_in_real_time():
         code = process.stop()
     process.assert_exit(0, code)
     assert stamps_ns(modes) == [k * PERIOD_NS for k in range(6)]
+
+
+def test_invalid_odometry_still_gets_its_heartbeat_but_undecodable_bytes_none():
+    """NaN odometry has a stamp: its period is stepped (as a lost sample) and gets its
+    heartbeat. Bytes that are not an Odometry have none: nothing is published for them."""
+    with in_process_node(ModeManagerNode, use_sim_time=True) as node:
+        published = _capture_heartbeats(node)
+        _send_odometry(node, 0)  # heartbeats 0, 1, 2
+        zero = (0.0, 0.0, 0.0)
+        node._on_odometry(odometry_cdr(PERIOD_NS, (math.nan, 0.0, 1.5), zero,
+                                       (1.0, 0.0, 0.0, 0.0), zero))  # 3
+        assert _heartbeat_periods(published) == [0, 1, 2, 3]
+        node._on_odometry(b'\x00\x01\x00\x00 not an odometry')
+        assert _heartbeat_periods(published) == [0, 1, 2, 3], 'a heartbeat for garbage'
+        _send_odometry(node, 2)  # 4
+        assert _heartbeat_periods(published) == [0, 1, 2, 3, 4]
+        assert node.skipped_heartbeats == 0

@@ -32,7 +32,16 @@ from birotor_msgs_py.wire import Codec, WireError
 
 
 class InvalidMessageError(ValueError):
-    """A message with a non-finite number, a wrong length or a wrong frame."""
+    """A message with a non-finite number, a wrong length or a wrong frame.
+
+    ``stamp_ns``: the message's header stamp when it could be read (a message with bad
+    values), None when not (bytes that are not the message): a node can then still act on
+    the stamp (a step marked invalid) without reading the message twice.
+    """
+
+    def __init__(self, text: str, stamp_ns: int | None = None) -> None:
+        super().__init__(text)
+        self.stamp_ns = stamp_ns
 
 
 @dataclass(frozen=True)
@@ -79,10 +88,10 @@ def rotation_matrix_wxyz(q: Sequence[float]) -> np.ndarray:
     ])
 
 
-def _require_finite(name: str, values: Sequence[float]) -> None:
+def _require_finite(name: str, values: Sequence[float], stamp_ns: int | None = None) -> None:
     """math.isfinite per value: a tenth of np.all(np.isfinite()) on these short vectors."""
     if not all(map(math.isfinite, values)):
-        raise InvalidMessageError(f'{name} has a non-finite value: {list(values)}')
+        raise InvalidMessageError(f'{name} has a non-finite value: {list(values)}', stamp_ns)
 
 
 def _decode(codec: Codec, data: bytes, name: str) -> tuple:
@@ -172,8 +181,8 @@ def odometry_sample(message: Odometry | bytes) -> OdometrySample:
     """Read nav_msgs/Odometry, or its CDR bytes (a raw subscription), into an OdometrySample.
 
     Pose in odom, twist in base_link (REP 105); the velocity is rotated into odom. Raises
-    InvalidMessageError for bytes that are not an Odometry, a non-finite number or a
-    quaternion far from unit norm.
+    InvalidMessageError for bytes that are not an Odometry (its stamp_ns None), a non-finite
+    number or a quaternion far from unit norm (its stamp_ns the message's).
     """
     if isinstance(message, Odometry):
         pose = message.pose.pose
@@ -191,11 +200,12 @@ def odometry_sample(message: Odometry | bytes) -> OdometrySample:
         q = (w, x, y, z)
         body_velocity = f[_OD_LINEAR:_OD_LINEAR + 3]
         angular = f[_OD_ANGULAR:_OD_ANGULAR + 3]
-    _require_finite('odometry', (*position, *q, *body_velocity, *angular))
+    _require_finite('odometry', (*position, *q, *body_velocity, *angular), stamp_ns)
     q = np.array(q, dtype=float)
     norm = float(np.linalg.norm(q))
     if abs(norm - 1.0) > 1e-3:
-        raise InvalidMessageError(f'odometry orientation is not a unit quaternion (|q| = {norm})')
+        raise InvalidMessageError(
+            f'odometry orientation is not a unit quaternion (|q| = {norm})', stamp_ns)
     q = q / norm
     return OdometrySample(
         stamp_ns=stamp_ns, position_m=np.array(position, dtype=float),

@@ -97,15 +97,17 @@ def test_odometry_garbage_is_refused(path, bad, expected):
     args = dict(stamp_ns=5, position=(0.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0),
                 orientation=(1.0, 0.0, 0.0, 0.0), angular=(0.0, 0.0, 0.0)) | bad
     make = odometry_message if path == 'message' else odometry_cdr
-    with pytest.raises(InvalidMessageError, match=expected):
+    with pytest.raises(InvalidMessageError, match=expected) as refused:
         odometry_sample(make(*args.values()))
+    assert refused.value.stamp_ns == 5  # readable: the node can still step on its stamp
 
 
 def test_odometry_bytes_that_are_not_odometry_are_refused():
     data = odometry_cdr(*random_odometry_args(False))
     for cut in (0, 3, 11, 100, len(data) - 8):
-        with pytest.raises(InvalidMessageError, match='odometry'):
+        with pytest.raises(InvalidMessageError, match='odometry') as refused:
             odometry_sample(data[:cut])
+        assert refused.value.stamp_ns is None  # not an odometry: no stamp to act on
     for garbage in (b'\x00\x00\x00\x00' + data[4:], data[:8], data[:40],
                     b'\x00\x01\x00\x00 not an odometry'):
         with pytest.raises(InvalidMessageError, match='odometry'):
