@@ -9,7 +9,7 @@ with its name and its range.
 from __future__ import annotations
 
 import collections
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 import contextlib
 from dataclasses import dataclass
 import enum
@@ -21,10 +21,12 @@ import time
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from birotor_msgs_py.executor import make_executor
 
@@ -131,6 +133,27 @@ def declare_parameters(node: Node, table: Iterable[ParameterSpec]) -> dict[str, 
         values[spec.name] = spec.validate(list(value) if isinstance(value, (list, tuple))
                                           or hasattr(value, 'tolist') else value)
     return values
+
+
+def set_parameters_request(values: Mapping[str, Any]) -> SetParameters.Request:
+    """A request for another node's ``<node>/set_parameters`` service (rcl_interfaces).
+
+    What `ros2 param set` sends; here for the launcher and the tests, since ros2cli is not on
+    PyPI. The node's on-set callback may still refuse a value: see set_parameters_refusal.
+    """
+    request = SetParameters.Request()
+    request.parameters = [Parameter(name, value=value).to_parameter_msg()
+                          for name, value in values.items()]
+    return request
+
+
+def set_parameters_refusal(response: SetParameters.Response | None) -> str | None:
+    """None if every value of a set_parameters call was taken, else why not (one line)."""
+    if response is None:
+        return 'no response'
+    refused = [result.reason or 'refused' for result in response.results
+               if not result.successful]
+    return '; '.join(refused) if refused else None
 
 
 def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> int:

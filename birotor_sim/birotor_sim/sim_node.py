@@ -15,7 +15,11 @@ motor faults. Two time modes:
 
 Both modes wait, before the first step, until ``wait_for_subscribers`` subscriptions are
 matched on ``odometry`` (the launcher sets it to the number of nodes that listen), so that no
-node misses the first state.
+node misses the first state. Started with ``paused: true``, the simulator also holds the first
+step until ``paused`` is set to false at run time (``ros2 param set /simulator paused false``,
+or the SetParameters service): the launcher starts it with the other nodes, paused, so that
+its start-up overlaps theirs, and releases it once the whole graph has discovered itself.
+Pausing a simulation that has started is refused.
 """
 
 from __future__ import annotations
@@ -27,8 +31,10 @@ import time
 from geometry_msgs.msg import Point, PoseStamped, TransformStamped
 from nav_msgs.msg import Odometry, Path
 import numpy as np
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMessage
 from std_msgs.msg import ColorRGBA, Float64MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
@@ -113,6 +119,9 @@ SIM_PARAMETERS = (
     ParameterSpec('startup_settle_s', 0.5,
                   'wall time to wait after the subscribers matched, so that every reader has '
                   'matched this writer too before the first state', 's', 0.0, 10.0),
+    ParameterSpec('paused', False,
+                  'hold the first step until this is set to false at run time (start-up '
+                  'only: pausing a running simulation is refused)'),
     ParameterSpec('end_time_s', 0.0, 'stop advancing at this sim time (0 = never)', 's', 0.0,
                   1e6),
     ParameterSpec('visualization_rate_hz', 10.0,
@@ -180,6 +189,7 @@ class SimulatorNode(Node):
         self._lockstep_timeout_s = values['lockstep_timeout_s']
         self._wait_for_subscribers = values['wait_for_subscribers']
         self._settle_s = values['startup_settle_s']
+        self._paused = values['paused']
         self._matched_at: float | None = None
         self._end_ns = round(values['end_time_s'] * 1e9)
         self._visualization_every = max(1, round(
@@ -230,11 +240,29 @@ class SimulatorNode(Node):
             self._tick = self.create_timer(self._period_s / values['real_time_factor'],
                                            self._on_real_time_tick, clock=steady)
         self._startup = self.create_timer(0.02, self._try_start, clock=steady)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(
             f"simulator ready: {'lock-step' if self._lockstep else 'real-time'}, physics "
             f"{values['physics_dt_s'] * 1e3:g} ms, control period {self._period_s * 1e3:g} ms, "
             f"gyroscopic model '{config.gyroscopic_model.value}', waiting for "
-            f'{self._wait_for_subscribers} odometry subscriber(s)')
+            f'{self._wait_for_subscribers} odometry subscriber(s)'
+            + (" and for 'paused' to be set to false" if self._paused else ''))
+
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        """Run-time changes: 'paused' may go from true to false before the first step."""
+        for parameter in parameters:
+            if parameter.name == 'paused' and parameter.value and self._started:
+                return SetParametersResult(
+                    successful=False, reason='the simulation is running: pausing it is not '
+                    'supported (start it paused with -p paused:=true)')
+        for parameter in parameters:
+            if parameter.name == 'paused' and self._paused and not parameter.value:
+                self._paused = False
+                self.get_logger().info("'paused' set to false: the simulation starts once "
+                                       'its subscribers have matched')
+            elif parameter.name == 'paused':
+                self._paused = bool(parameter.value)
+        return SetParametersResult(successful=True)
 
     # ---- start and stepping -------------------------------------------------------------
     def _try_start(self) -> None:
@@ -245,7 +273,7 @@ class SimulatorNode(Node):
             return
         if self._matched_at is None:
             self._matched_at = time.monotonic()
-        if time.monotonic() - self._matched_at < self._settle_s:
+        if time.monotonic() - self._matched_at < self._settle_s or self._paused:
             return
         self._started = True
         self._startup.cancel()

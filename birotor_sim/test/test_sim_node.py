@@ -12,12 +12,14 @@ import signal
 
 from nav_msgs.msg import Odometry
 import pytest
+from rcl_interfaces.srv import SetParameters
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
 from birotor_msgs.msg import MotorFault
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import rotor_speed_message
+from birotor_msgs_py.node_support import set_parameters_refusal, set_parameters_request
 from birotor_msgs_py.stamps import from_seconds, to_nanoseconds
 from birotor_msgs_py.testing import NodeProcess, RosTestNode
 from birotor_sim.vehicle import VehicleParams
@@ -86,6 +88,32 @@ def test_sim_lockstep_starts_when_subscribed_steps_per_command_and_holds():
         assert first[0].header.frame_id == topics.WORLD_FRAME
         assert first[0].child_frame_id == topics.BODY_FRAME
         assert first[0].pose.pose.position.z == 1.0  # initial.position_m default
+        sim.assert_exit(0, sim.stop())
+
+
+def test_sim_started_paused_holds_until_released_and_refuses_a_pause_once_running():
+    # The launcher's start gate: matched and past its settle time, the paused simulator still
+    # publishes nothing; paused := false (SetParameters, as `ros2 param set` sends it)
+    # starts it; pausing it once it runs is refused with the reason, and it keeps stepping.
+    with simulator({**LOCKSTEP, 'paused': True}) as sim, ros_after(sim) as ros:
+        sim.wait_for_output("and for 'paused' to be set to false")
+        odometry = ros.collect(Odometry, topics.ODOMETRY, topics.QOS_STREAM)
+        ros.wait_for_publishers(odometry.subscription, processes=[sim])
+        ros.observe(NO_STEP_WINDOW_S + 0.5)  # startup_settle_s is 0.5 s
+        assert odometry == []
+        client = ros.node.create_client(SetParameters, '/simulator/set_parameters')
+        release = ros.call(client, set_parameters_request({'paused': False}), processes=[sim])
+        assert set_parameters_refusal(release) is None
+        ros.wait_for(lambda: len(odometry) == 1, 10.0, 'the state at t = 0', [sim])
+        assert stamps_ns(odometry) == [0]
+
+        refusal = set_parameters_refusal(
+            ros.call(client, set_parameters_request({'paused': True}), processes=[sim]))
+        assert refusal is not None and 'pausing it is not supported' in refusal
+        publisher = command_publisher(ros)
+        ros.wait_for_subscribers(publisher, processes=[sim])
+        step(ros, sim, publisher, odometry, [HOVER_RAD_S] * 4, 2)
+        assert stamps_ns(odometry) == [0, PERIOD_NS]
         sim.assert_exit(0, sim.stop())
 
 

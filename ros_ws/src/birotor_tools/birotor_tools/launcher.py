@@ -311,15 +311,16 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
         (run_dir / 'params').mkdir()
         monitor = Monitor()
         composed: list[str] = []  # --params-file arguments of the composed nodes
-        for name in NODES:
-            if name == 'simulator':
-                # The clock starts with the simulator: first let the recorder subscribe to
-                # what the flight software publishes and let the peers discover each other.
-                _wait_for_flight_software(monitor, recorder_log, topics, processes)
+        # The simulator first (its start-up is the longest), paused: the clock starts only
+        # when _release_simulator sets 'paused' to false, once the recorder has subscribed to
+        # every topic and the nodes have discovered each other. Starting every node at once
+        # and gating the first step saves 0.6-0.9 s of a 3 s start-up (docs/performance.md).
+        for name in ('simulator', *(n for n in NODES if n != 'simulator')):
             parameters = dict(scenario.node_parameters[name])
             parameters['use_sim_time'] = name != 'simulator'
             if name == 'simulator':
                 parameters['wait_for_subscribers'] = _ODOMETRY_SUBSCRIBERS
+                parameters['paused'] = True
             params_file = run_dir / 'params' / f'{name}.yaml'
             write_params_file(params_file, name, parameters)
             arguments = ['--ros-args', '--params-file', str(params_file)]
@@ -332,6 +333,8 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
                 name, arguments = 'flight_software', [*CONTAINER_ORDER, '--ros-args', *composed]
             processes.append(start_process(name, arguments, run_dir / 'logs' / f'{name}.log',
                                            placement.cpus_of(name)))
+        _wait_for_graph(monitor, recorder_log, topics, processes)
+        _release_simulator(monitor, processes)
         failure = _supervise(scenario, processes, monitor, timeout_s)
         if monitor.first_seen and monitor.last_seen and \
                 monitor.last_seen[0] > monitor.first_seen[0]:
@@ -396,26 +399,34 @@ def _wait_for(condition, timeout_s: float, what: str, processes: list[Process]) 
         time.sleep(0.05)
 
 
-# Topics of the flight software (publisher count, subscribers expected besides the recorder
-# and this launcher): the launcher waits for them before it starts the simulator.
-_FLIGHT_SOFTWARE_TOPICS = {
+# Topics of the graph (publisher count, subscribers expected besides the recorder and this
+# launcher): the launcher waits for all of them before it releases the simulator.
+_GRAPH_TOPICS = {
+    '/odometry': (1, 3),               # controller, mode manager, planner
+    '/odometry/ground_truth': (1, 0),
+    '/rotor_speeds/applied': (1, 0),
+    '/rotor_speeds/command': (1, 1),   # simulator
     '/flight_mode': (1, 2),            # controller, planner
     '/trajectory/setpoint': (1, 1),    # controller
     '/trajectory/path': (1, 0),
     '/controller/state': (1, 0),
-    '/rotor_speeds/command': (1, 0),   # the simulator comes later
-    '/fault/injected': (1, 0),
+    '/fault/injected': (1, 1),         # simulator
+    '/touchdown': (1, 1),              # mode manager
+    '/vehicle/transform': (1, 0),
+    '/vehicle/markers': (1, 0),
+    '/vehicle/trail': (1, 0),
 }
+# This launcher's own subscriptions (Monitor)
+_LAUNCHER_SUBSCRIPTIONS = {'/flight_mode': 1, '/vehicle/transform': 1, '/touchdown': 1}
 
 
-def _wait_for_flight_software(monitor: Monitor, recorder_log: Path, recorded: list[str],
-                              processes: list[Process], timeout_s: float = 30.0) -> None:
+def _wait_for_graph(monitor: Monitor, recorder_log: Path, recorded: list[str],
+                    processes: list[Process], timeout_s: float = 30.0) -> None:
     """Wait until the recorder has subscribed to, and this launcher sees, every publisher
-    and subscriber of the flight software's topics (DDS discovery can take a few seconds;
+    and subscriber of the graph's recorded topics (DDS discovery can take a few seconds;
     a message sent before it completes would be missing from the bag)."""
     node = monitor.node
-    wanted = {t: c for t, c in _FLIGHT_SOFTWARE_TOPICS.items() if t in recorded}
-    own = {'/flight_mode': 1}  # the launcher's own subscription
+    wanted = {t: c for t, c in _GRAPH_TOPICS.items() if t in recorded}
 
     def ready() -> bool:
         monitor.spin(0.02)
@@ -425,11 +436,39 @@ def _wait_for_flight_software(monitor: Monitor, recorder_log: Path, recorded: li
                 return False
             if node.count_publishers(topic) < publishers:
                 return False
-            if node.count_subscribers(topic) < subscribers + 1 + own.get(topic, 0):
+            if node.count_subscribers(topic) < \
+                    subscribers + 1 + _LAUNCHER_SUBSCRIPTIONS.get(topic, 0):
                 return False
         return True
-    _wait_for(ready, timeout_s, 'the flight software and the recorder to discover each other',
+    _wait_for(ready, timeout_s, 'the nodes and the recorder to discover each other',
               processes)
+
+
+def _release_simulator(monitor: Monitor, processes: list[Process],
+                       timeout_s: float = 30.0) -> None:
+    """Set the simulator's 'paused' to false (it was started paused): the clock starts.
+
+    The simulator still waits for its odometry subscribers and its settle time itself.
+    """
+    from rcl_interfaces.srv import SetParameters
+
+    from birotor_msgs_py.node_support import set_parameters_refusal, set_parameters_request
+    client = monitor.node.create_client(SetParameters, '/simulator/set_parameters')
+
+    def spun(condition) -> bool:
+        monitor.spin(0.02)
+        return condition()
+    try:
+        _wait_for(lambda: spun(client.service_is_ready), timeout_s,
+                  "the simulator's set_parameters service", processes)
+        future = client.call_async(set_parameters_request({'paused': False}))
+        _wait_for(lambda: spun(future.done), timeout_s,
+                  "the simulator's answer to paused := false", processes)
+        refusal = set_parameters_refusal(future.result())
+        if refusal is not None:
+            raise LaunchError(f'the simulator refused to start: {refusal}')
+    finally:
+        monitor.node.destroy_client(client)
 
 
 def _check_alive(processes: list[Process]) -> None:
