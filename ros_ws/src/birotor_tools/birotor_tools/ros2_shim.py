@@ -9,6 +9,8 @@ hand needs:
     ros2 topic list [-t]
     ros2 topic echo <topic> [--once] [--no-arr]
     ros2 topic hz <topic> [--window N]
+    ros2 param get <node> <name>
+    ros2 param set <node> <name> <value>          (value as YAML, as ros2cli reads it)
 
 Every other subcommand says it is not available here. With a real Jazzy install sourced, the
 real ros2cli is used instead and this file is never run.
@@ -23,9 +25,9 @@ from pathlib import Path
 import sys
 import time
 
-SUPPORTED = 'run, pkg prefix, topic list, topic echo, topic hz'
+SUPPORTED = 'run, pkg prefix, topic list, topic echo, topic hz, param get, param set'
 NOT_AVAILABLE = (
-    'bag', 'launch', 'node', 'param', 'service', 'action', 'interface', 'doctor', 'daemon',
+    'bag', 'launch', 'node', 'service', 'action', 'interface', 'doctor', 'daemon',
     'lifecycle', 'multicast', 'security', 'component', 'wtf',
 )
 
@@ -193,6 +195,83 @@ def cmd_topic_hz(topic: str, window: int) -> int:
     return _with_node(work)
 
 
+def _call_parameter_service(node, node_name: str, service: str, service_type, request,
+                            timeout_s: float = 10.0):
+    """Call <node>/<service> (rcl_interfaces); the response, or LookupError."""
+    import rclpy
+    name = f"/{node_name.lstrip('/')}/{service}"
+    client = node.create_client(service_type, name)
+    deadline = time.monotonic() + timeout_s
+    while not client.service_is_ready():
+        if time.monotonic() > deadline:
+            raise LookupError(f"no node '{node_name}' (service {name}) after {timeout_s:.0f} s")
+        rclpy.spin_once(node, timeout_sec=0.1)
+    future = client.call_async(request)
+    while not future.done():
+        if time.monotonic() > deadline:
+            raise LookupError(f'no answer from {name} after {timeout_s:.0f} s')
+        rclpy.spin_once(node, timeout_sec=0.1)
+    return future.result()
+
+
+def cmd_param_get(node_name: str, name: str) -> int:
+    """Print a parameter's value in ros2cli's words ('Boolean value is: True')."""
+    from rcl_interfaces.msg import ParameterType
+    from rcl_interfaces.srv import GetParameters
+    from rclpy.parameter import parameter_value_to_python
+    words = {ParameterType.PARAMETER_BOOL: 'Boolean', ParameterType.PARAMETER_INTEGER: 'Integer',
+             ParameterType.PARAMETER_DOUBLE: 'Double', ParameterType.PARAMETER_STRING: 'String',
+             ParameterType.PARAMETER_BOOL_ARRAY: 'Boolean values are',
+             ParameterType.PARAMETER_INTEGER_ARRAY: 'Integer values are',
+             ParameterType.PARAMETER_DOUBLE_ARRAY: 'Double values are',
+             ParameterType.PARAMETER_STRING_ARRAY: 'String values are',
+             ParameterType.PARAMETER_BYTE_ARRAY: 'Byte values are'}
+
+    def work(node) -> int:
+        try:
+            response = _call_parameter_service(node, node_name, 'get_parameters', GetParameters,
+                                               GetParameters.Request(names=[name]))
+        except LookupError as error:
+            return _fail(str(error))
+        value = response.values[0] if response.values else None
+        if value is None or value.type == ParameterType.PARAMETER_NOT_SET:
+            return _fail(f"parameter '{name}' is not set on '{node_name}'")
+        word = words.get(value.type, 'Value')
+        verb = '' if word.endswith(' are') else ' value is'
+        print(f'{word}{verb}: {parameter_value_to_python(value)}')
+        return 0
+    return _with_node(work)
+
+
+def cmd_param_set(node_name: str, name: str, value_text: str) -> int:
+    """Set a parameter; exit code 1 with the node's reason when it refuses."""
+    from rcl_interfaces.srv import SetParameters
+    import yaml
+
+    from birotor_msgs_py.node_support import set_parameters_refusal, set_parameters_request
+    value = yaml.safe_load(value_text)
+    if value is None:
+        value = value_text
+
+    def work(node) -> int:
+        try:
+            request = set_parameters_request({name: value})
+        except (TypeError, ValueError) as error:
+            return _fail(f'cannot set {name} to {value_text!r}: {error}')
+        try:
+            response = _call_parameter_service(node, node_name, 'set_parameters', SetParameters,
+                                               request)
+        except LookupError as error:
+            return _fail(str(error))
+        refusal = set_parameters_refusal(response)
+        if refusal is not None:
+            print(f'Setting parameter failed: {refusal}')
+            return 1
+        print('Set parameter successful')
+        return 0
+    return _with_node(work)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog='ros2',
@@ -216,6 +295,15 @@ def build_parser() -> argparse.ArgumentParser:
     hz = topic_sub.add_parser('hz')
     hz.add_argument('topic')
     hz.add_argument('--window', type=int, default=100)
+    param = sub.add_parser('param', help='parameter get / set')
+    param_sub = param.add_subparsers(dest='verb')
+    get = param_sub.add_parser('get')
+    get.add_argument('node')
+    get.add_argument('name')
+    put = param_sub.add_parser('set')
+    put.add_argument('node')
+    put.add_argument('name')
+    put.add_argument('value')
     return parser
 
 
@@ -241,6 +329,10 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_topic_echo(args.topic, args.once, args.no_arr)
     if args.command == 'topic' and args.verb == 'hz':
         return cmd_topic_hz(args.topic, args.window)
+    if args.command == 'param' and args.verb == 'get':
+        return cmd_param_get(args.node, args.name)
+    if args.command == 'param' and args.verb == 'set':
+        return cmd_param_set(args.node, args.name, args.value)
     build_parser().print_help()
     return 2
 
