@@ -41,6 +41,10 @@ class ParameterSpec:
 
     `default` fixes the type (bool, int, float, str, or a list of float/int/str). For lists,
     `length` fixes the number of elements (None = any) and the range applies to each element.
+    `read_only`: the node reads the value once, at start-up, so a change at run time
+    (`ros2 param set`) is refused by rclpy ("Trying to set a read-only parameter") instead of
+    being accepted and ignored. Only a parameter that its node handles at run time (the
+    simulator's `paused`) sets it to False.
     """
 
     name: str
@@ -51,7 +55,7 @@ class ParameterSpec:
     maximum: float | None = None
     choices: tuple[str, ...] | None = None
     length: int | None = None
-    read_only: bool = False
+    read_only: bool = True
 
     def range_text(self) -> str:
         """The valid range in words, for descriptors and error messages."""

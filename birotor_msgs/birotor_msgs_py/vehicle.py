@@ -38,5 +38,5 @@ def vehicle_parameter_table(defaults: Mapping[str, Any]) -> tuple[ParameterSpec,
         value = defaults[name]
         default = [float(v) for v in value] if length else float(value)
         table.append(ParameterSpec(f'vehicle.{name}', default, description, unit, low, high,
-                                   length=length, read_only=True))
+                                   length=length))
     return tuple(table)

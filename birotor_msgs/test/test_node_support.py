@@ -3,7 +3,11 @@
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rcl_interfaces.srv import SetParameters
 
-from birotor_msgs_py.node_support import set_parameters_refusal, set_parameters_request
+from birotor_msgs_py.node_support import (
+    ParameterSpec,
+    set_parameters_refusal,
+    set_parameters_request,
+)
 
 
 def test_set_parameters_request_carries_each_value_with_its_type():
@@ -27,3 +31,8 @@ def test_set_parameters_refusal_is_none_only_when_every_value_was_taken():
         SetParametersResult(successful=False)])
     assert set_parameters_refusal(refused) == 'not now; refused'
     assert set_parameters_refusal(None) == 'no response'
+
+
+def test_parameters_are_read_only_unless_a_node_handles_them_at_run_time():
+    assert ParameterSpec('seed', 0, 'noise seed').descriptor().read_only is True
+    assert ParameterSpec('paused', False, 'hold', read_only=False).descriptor().read_only is False

@@ -121,7 +121,7 @@ SIM_PARAMETERS = (
                   'matched this writer too before the first state', 's', 0.0, 10.0),
     ParameterSpec('paused', False,
                   'hold the first step until this is set to false at run time (start-up '
-                  'only: pausing a running simulation is refused)'),
+                  'only: pausing a running simulation is refused)', read_only=False),
     ParameterSpec('end_time_s', 0.0, 'stop advancing at this sim time (0 = never)', 's', 0.0,
                   1e6),
     ParameterSpec('visualization_rate_hz', 10.0,

@@ -29,6 +29,11 @@ def test_param_get_and_set_release_a_paused_simulator_and_report_a_refusal():
         refused = ros2('param', 'set', '/simulator', 'paused', 'true')
         assert refused.returncode == 1
         assert refused.stdout.startswith('Setting parameter failed: the simulation is running')
+        # A parameter read at start-up only is refused at run time, not accepted and ignored.
+        start_up_only = ros2('param', 'set', '/simulator', 'physics_dt_s', '0.002')
+        assert start_up_only.returncode == 1
+        assert start_up_only.stdout.strip() == \
+            'Setting parameter failed: Trying to set a read-only parameter: physics_dt_s.'
         wrong_type = ros2('param', 'set', '/simulator', 'paused', '3')
         assert wrong_type.returncode == 1 and 'Setting parameter failed' in wrong_type.stdout
         sim.assert_exit(0, sim.stop())
