@@ -40,6 +40,7 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 from birotor_tools.cpu_placement import (
@@ -89,6 +90,25 @@ GRAPH_TOPICS = (
 )
 
 
+#: The failure of a run stopped by Ctrl-C (SIGINT) or SIGTERM.
+INTERRUPTED = 'interrupted (Ctrl-C)'
+
+
+#: Set by the SIGINT / SIGTERM handler, which also raises KeyboardInterrupt, except while a
+#: node is being started (SPAWNING): there the exception could be raised inside an at-fork
+#: callback, where Python prints it ("Exception ignored in _releaseLock") and drops it, or
+#: inside Popen after the fork, which would lose the Popen object and the node with it. Every
+#: wait of the run checks the flag (_check_alive), so the stop follows within one poll.
+STOP_REQUESTED = threading.Event()
+SPAWNING = threading.Event()
+
+
+def _on_stop_signal(_signal_number, _frame) -> None:
+    STOP_REQUESTED.set()
+    if not SPAWNING.is_set():
+        raise KeyboardInterrupt
+
+
 class LaunchError(RuntimeError):
     """The run could not be carried out (a node died, a timeout); the message says why."""
 
@@ -132,17 +152,26 @@ def child_environment() -> dict[str, str]:
     return env
 
 
-def start_process(name: str, arguments: list[str], log_path: Path,
-                  cpus: frozenset[int] | None = None) -> Process:
-    """Start a node's executable, pinned to ``cpus`` (None: the launcher's CPUs)."""
+def start_process(processes: list[Process], name: str, arguments: list[str], log_path: Path,
+                  cpus: frozenset[int] | None = None) -> None:
+    """Start a node's executable, pinned to ``cpus`` (None: the launcher's CPUs), and add it
+    to ``processes``, the list of what the run stops at its end.
+
+    Between the fork and the append a Ctrl-C only sets STOP_REQUESTED (SPAWNING): raised
+    there, the KeyboardInterrupt would lose the Popen object and leave the node running.
+    """
     package, exe = _EXECUTABLES[name]
     log = open(log_path, 'w')  # noqa: SIM115 - closed when the process ends
     from birotor_msgs_py.node_support import reset_signals_in_child
-    popen = subprocess.Popen([executable(package, exe), *arguments], stdout=log,
-                             stderr=subprocess.STDOUT, env=child_environment(),
-                             start_new_session=True,
-                             preexec_fn=affinity_preexec(cpus, reset_signals_in_child))
-    return Process(name, popen, log_path)
+    SPAWNING.set()
+    try:
+        popen = subprocess.Popen([executable(package, exe), *arguments], stdout=log,
+                                 stderr=subprocess.STDOUT, env=child_environment(),
+                                 start_new_session=True,
+                                 preexec_fn=affinity_preexec(cpus, reset_signals_in_child))
+        processes.append(Process(name, popen, log_path))
+    finally:
+        SPAWNING.clear()
 
 
 def cpu_seconds(pid: int) -> float | None:
@@ -300,11 +329,11 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
     failure: str | None = None
     try:
         topics = list(scenario.record_topics) or list(GRAPH_TOPICS)
-        processes.append(start_process('recorder', [
+        start_process(processes, 'recorder', [
             '--ros-args', '-p', f'output:={run_dir}', '-p', f'topics:={json.dumps(topics)}',
             '-p', f'compression:={scenario.record_compression}', '-p', 'use_sim_time:=true',
             '-p', f'batch_period:={float(batch_period_s)!r}'],
-            recorder_log, placement.cpus_of('recorder')))
+            recorder_log, placement.cpus_of('recorder'))
         _wait_for(lambda: run_dir.is_dir(), 30.0, 'the recorder to create the bag',
                   processes)
         (run_dir / 'logs').mkdir()
@@ -331,8 +360,8 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
                 if name != FLIGHT_SOFTWARE[-1]:
                     continue
                 name, arguments = 'flight_software', [*CONTAINER_ORDER, '--ros-args', *composed]
-            processes.append(start_process(name, arguments, run_dir / 'logs' / f'{name}.log',
-                                           placement.cpus_of(name)))
+            start_process(processes, name, arguments, run_dir / 'logs' / f'{name}.log',
+                          placement.cpus_of(name))
         _wait_for_graph(monitor, recorder_log, topics, processes)
         _release_simulator(monitor, processes)
         failure = _supervise(scenario, processes, monitor, timeout_s)
@@ -343,7 +372,7 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
     except LaunchError as error:
         failure = str(error)
     except KeyboardInterrupt:
-        failure = 'interrupted (Ctrl-C)'
+        failure = INTERRUPTED
     finally:
         applied = {p.name: read_affinity(p.popen.pid) for p in processes
                    if p.popen.poll() is None}
@@ -366,6 +395,17 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
             f'{n} ({c})' for n, c in bad_exits.items())
     if failure is not None:
         print(f'launcher: FAILED: {failure}', file=sys.stderr)
+        if failure == INTERRUPTED:
+            # Stopped on purpose: a node stopped while it was still starting may end with an
+            # error (a Ctrl-C inside rclpy's import surfaces as an ImportError, exit 1), which
+            # says nothing about the node. The codes are listed; the logs stay in the run.
+            logs = run_dir / 'logs'
+            where = (f'; their logs are in {logs}' if logs.is_dir() else
+                     f'; the recorder log is {recorder_log}' if recorder_log.exists() else '')
+            print('launcher: stopped ' + ', '.join(
+                f'{p.name} (exit {p.popen.returncode})' for p in processes) + where,
+                file=sys.stderr)
+            return 2
         for process in processes:
             if process.name in bad_exits or process.popen.returncode not in (0, -2, None):
                 print(f'--- {process.name} (exit {process.popen.returncode}), last lines of '
@@ -472,6 +512,9 @@ def _release_simulator(monitor: Monitor, processes: list[Process],
 
 
 def _check_alive(processes: list[Process]) -> None:
+    """Raise KeyboardInterrupt if a stop was asked, LaunchError if a node has ended."""
+    if STOP_REQUESTED.is_set():
+        raise KeyboardInterrupt
     for process in processes:
         code = process.popen.poll()
         if code is not None:
@@ -617,7 +660,9 @@ def main(argv: list[str] | None = None) -> int:
             scenario.node_parameters[name]['lockstep'] = False
         scenario.node_parameters['controller']['input_sync'] = 'latest'
     bags = Path(args.bags) if args.bags else root / 'bags'
-    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    STOP_REQUESTED.clear()
+    for signal_number in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signal_number, _on_stop_signal)
     return run(scenario, bags, args.timeout_s, not args.no_report, args.compose,
                args.cpu_placement)
 

@@ -219,6 +219,43 @@ def test_killed_node_fails_the_run_fast(tmp_path):
     assert _our_processes(marker) == []
 
 
+@pytest.mark.parametrize('when', ['start-up', 'flight'])
+def test_ctrl_c_stops_the_run_cleanly(when, tmp_path):
+    # SIGINT to the launcher (what Ctrl-C sends), while the nodes start (a node may be inside
+    # rclpy's import) or in flight: exit code 2, one line that says so, no node's traceback
+    # printed as a failure, nothing left running.
+    scenario = ROOT / 'ros_ws/scenarios/paper_case_a.yaml'
+    process = subprocess.Popen(
+        [sys.executable, '-m', 'birotor_tools.launcher', str(scenario), '--bags',
+         str(tmp_path), '--no-report'], env=_env(), stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True, cwd=ROOT, preexec_fn=reset_signals_in_child)
+    marker = str(tmp_path)
+    try:
+        deadline = time.monotonic() + 90.0
+        while time.monotonic() < deadline:
+            logs = {p.name: p.read_text() for p in tmp_path.glob('*/logs/*.log')}
+            if when == 'start-up' and 'controller.log' in logs:
+                break
+            if when == 'flight' and 'simulation started' in logs.get('simulator.log', ''):
+                time.sleep(1.0)
+                break
+            time.sleep(0.05)
+        else:
+            pytest.fail(f'the run never reached its {when}')
+        process.send_signal(signal.SIGINT)
+        interrupted_at = time.monotonic()
+        stdout, stderr = process.communicate(timeout=60.0)
+        elapsed = time.monotonic() - interrupted_at
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 2, f'{stdout}\n{stderr}'
+    assert 'launcher: FAILED: interrupted (Ctrl-C)' in stderr
+    assert 'launcher: stopped ' in stderr and 'Traceback' not in stderr, stderr
+    assert elapsed < 20.0
+    assert _our_processes(marker) == []
+
+
 def test_paper_law_diverges_on_the_consistent_model_through_the_graph(tmp_path):
     """Issue 8's finding, kept visible: the paper's law crashes on the consistent model."""
     scenario = ROOT / 'ros_ws/scenarios/studies/study_paper_law_on_consistent_model.yaml'
