@@ -187,12 +187,17 @@ def test_executor_and_process_layout_fly_the_same_numbers(default_demo_numbers, 
     assert expected <= logs
 
 
+def _start_launcher(scenario: Path, bags: Path) -> subprocess.Popen:
+    """The launcher as a child with default signals (stdout and stderr piped), for tests
+    that act on it while it runs."""
+    return subprocess.Popen(
+        [sys.executable, '-m', 'birotor_tools.launcher', str(scenario), '--bags', str(bags),
+         '--no-report'], env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True, cwd=ROOT, preexec_fn=reset_signals_in_child)
+
+
 def test_killed_node_fails_the_run_fast(tmp_path):
-    scenario = ROOT / 'ros_ws/scenarios/paper_case_a.yaml'
-    process = subprocess.Popen(
-        [sys.executable, '-m', 'birotor_tools.launcher', str(scenario), '--bags',
-         str(tmp_path), '--no-report'], env=_env(), stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, text=True, cwd=ROOT, preexec_fn=reset_signals_in_child)
+    process = _start_launcher(ROOT / 'ros_ws/scenarios/paper_case_a.yaml', tmp_path)
     marker = str(tmp_path)
     try:
         deadline = time.monotonic() + 90.0
@@ -224,11 +229,7 @@ def test_ctrl_c_stops_the_run_cleanly(when, tmp_path):
     # SIGINT to the launcher (what Ctrl-C sends), while the nodes start (a node may be inside
     # rclpy's import) or in flight: exit code 2, one line that says so, no node's traceback
     # printed as a failure, nothing left running.
-    scenario = ROOT / 'ros_ws/scenarios/paper_case_a.yaml'
-    process = subprocess.Popen(
-        [sys.executable, '-m', 'birotor_tools.launcher', str(scenario), '--bags',
-         str(tmp_path), '--no-report'], env=_env(), stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, text=True, cwd=ROOT, preexec_fn=reset_signals_in_child)
+    process = _start_launcher(ROOT / 'ros_ws/scenarios/paper_case_a.yaml', tmp_path)
     marker = str(tmp_path)
     try:
         deadline = time.monotonic() + 90.0
