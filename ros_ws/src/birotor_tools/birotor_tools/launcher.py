@@ -460,6 +460,23 @@ _GRAPH_TOPICS = {
 _LAUNCHER_SUBSCRIPTIONS = {'/flight_mode': 1, '/vehicle/transform': 1, '/touchdown': 1}
 
 
+def _check_no_foreign_publishers(node) -> None:
+    """LaunchError if a graph topic has more publishers than this run's own.
+
+    Nodes of another run (or a player) on the same ROS_DOMAIN_ID would mix their odometry and
+    commands with this run's: a leftover controller once flew a later run off course. Extra
+    subscribers (an echo, Foxglove) are harmless and allowed.
+    """
+    for topic, (publishers, _subscribers) in _GRAPH_TOPICS.items():
+        count = node.count_publishers(topic)
+        if count > publishers:
+            raise LaunchError(
+                f'{topic} has {count} publishers where this run has {publishers}: another '
+                f"graph or a player runs on ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}"
+                " and its messages would mix with this run's; stop it or choose another "
+                'ROS_DOMAIN_ID')
+
+
 def _wait_for_graph(monitor: Monitor, recorder_log: Path, recorded: list[str],
                     processes: list[Process], timeout_s: float = 30.0) -> None:
     """Wait until the recorder has subscribed to, and this launcher sees, every publisher
@@ -470,6 +487,7 @@ def _wait_for_graph(monitor: Monitor, recorder_log: Path, recorded: list[str],
 
     def ready() -> bool:
         monitor.spin(0.02)
+        _check_no_foreign_publishers(node)
         log = recorder_log.read_text(errors='replace') if recorder_log.exists() else ''
         for topic, (publishers, subscribers) in wanted.items():
             if f'subscribed to {topic} ' not in log:
@@ -539,6 +557,7 @@ def _supervise(scenario: Scenario, processes: list[Process], monitor: Monitor,
                               f'(stuck at t = {monitor.time_s:.2f} s)')
         if now - last_print >= 1.0:
             last_print = now
+            _check_no_foreign_publishers(monitor.node)
             distance = (math.dist(monitor.position, landing)
                         if monitor.position is not None else float('nan'))
             print(f'  t = {monitor.time_s:7.2f} s  mode {MODE_NAMES.get(monitor.mode, "-"):18}'

@@ -257,6 +257,26 @@ def test_ctrl_c_stops_the_run_cleanly(when, tmp_path):
     assert _our_processes(marker) == []
 
 
+def test_a_foreign_publisher_on_the_domain_refuses_the_run(tmp_path):
+    # A node of another run (here: a second command publisher) on this ROS_DOMAIN_ID would mix
+    # its messages with this run's; the launcher refuses before the first step.
+    from std_msgs.msg import Float64MultiArray
+
+    from birotor_msgs_py import topics
+    from birotor_msgs_py.testing import RosTestNode
+    with RosTestNode('foreign_controller') as ros:
+        ros.node.create_publisher(Float64MultiArray, topics.ROTOR_SPEEDS_COMMAND,
+                                  topics.QOS_STREAM)
+        result = _launch(ROOT / 'ros_ws/scenarios/paper_case_a.yaml', tmp_path, timeout_s=90.0,
+                         env={'ROS_DOMAIN_ID': os.environ['ROS_DOMAIN_ID']})
+    assert result.returncode == 2, result.stdout[-2000:] + result.stderr[-2000:]
+    assert ('/rotor_speeds/command has 2 publishers where this run has 1: another graph or a '
+            'player runs on ROS_DOMAIN_ID=') in result.stderr
+    assert 'simulation started' not in (list(tmp_path.glob('*/logs/simulator.log'))[0]
+                                        .read_text())
+    assert _our_processes(str(tmp_path)) == []
+
+
 def test_paper_law_diverges_on_the_consistent_model_through_the_graph(tmp_path):
     """Issue 8's finding, kept visible: the paper's law crashes on the consistent model."""
     scenario = ROOT / 'ros_ws/scenarios/studies/study_paper_law_on_consistent_model.yaml'
