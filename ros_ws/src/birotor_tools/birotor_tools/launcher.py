@@ -11,21 +11,26 @@ Jazzy it runs the same way). It
    (<dir>_0.mcap + metadata.yaml) into it;
 2. starts every node as its own process, the same executables `ros2 run` starts, with
    --params-file (the vehicle file and the node's parameters, kept in <run>/params/) and the
-   logs in <run>/logs/; the simulator starts the clock only once all odometry subscribers
-   (controller, planner, mode manager, recorder) are matched; with ``--compose`` the three
-   flight-software nodes share one process instead (``birotor_tools container``, named
-   flight_software in the logs), which is faster (docs/performance.md); on a 2-CPU machine
-   each process is pinned to the CPU that cpu_placement.py plans (``--cpu-placement none``:
-   the kernel decides), recorded with what each process got in summary.json; the recorder's
-   batch period goes with the placement (cpu_placement.recorder_batch_period_s);
+   logs in <run>/logs/; the simulator starts first and paused, and the launcher releases it
+   (``paused`` := false) once the recorder has subscribed to every topic and every node is
+   discovered, after which the simulator starts the clock once all odometry subscribers
+   (controller, planner, mode manager, recorder) are matched; a graph topic with more
+   publishers than the run's own (another run on the domain) fails the run; with
+   ``--compose`` the three flight-software nodes share one process instead
+   (``birotor_tools container``, named flight_software in the logs), which is faster
+   (docs/performance.md); on a 2-CPU machine each process is pinned to the CPU that
+   cpu_placement.py plans (``--cpu-placement none``: the kernel decides), recorded with what
+   each process got in summary.json; the recorder's batch period goes with the placement
+   (cpu_placement.recorder_batch_period_s);
 3. watches: a node that exits ends the run at once with its exit code and the tail of its
    log; prints progress (sim time, mode, distance to the landing point) every second;
+   Ctrl-C or SIGTERM at any moment stops every node and exits 2;
 4. ends 1 s of sim time after DISARMED or at the scenario's duration, stops every process
    with SIGINT (SIGKILL after a grace period, reported), leaving none behind;
 5. writes <run>/summary.json (landed, landing error, touchdown speed, tilt, tracking errors,
    saturation, sim and wall time, real-time factor, messages recorded and dropped) and the
    report figures in <run>/report/; exit code 0 only when the vehicle landed within the
-   scenario's tolerance.
+   scenario's tolerance, 1 when it did not, 2 when the run could not be carried out.
 """
 
 from __future__ import annotations
