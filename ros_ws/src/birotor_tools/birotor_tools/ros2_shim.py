@@ -141,9 +141,16 @@ def message_to_yaml(message, indent: int = 0, no_arrays: bool = False) -> str:
             else:
                 lines.append(f'{pad}{field}: {items}')
         else:
-            lines.append(f'{pad}{field}: {value!r}' if isinstance(value, str)
+            lines.append(f'{pad}{field}: {_yaml_string(value)}' if isinstance(value, str)
                          else f'{pad}{field}: {value}')
     return '\n'.join(lines)
+
+
+def _yaml_string(text: str) -> str:
+    """A string as ros2cli's YAML prints it: bare (odom), quoted only where YAML needs it."""
+    import yaml
+    dumped = yaml.safe_dump(text, width=1 << 20).rstrip('\n')
+    return dumped[:-4] if dumped.endswith('\n...') else dumped
 
 
 def cmd_topic_echo(topic: str, once: bool, no_arrays: bool) -> int:

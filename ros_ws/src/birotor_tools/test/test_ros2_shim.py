@@ -1,5 +1,8 @@
-"""The minimal `ros2` (ros2_shim) over real DDS: param get / set against a paused simulator."""
+"""The minimal `ros2` (ros2_shim) over real DDS, against a simulator: param get / set (a
+paused one), topic list / echo / hz (one in real time)."""
 
+import re
+import signal
 import subprocess
 import sys
 
@@ -45,3 +48,39 @@ def test_param_of_a_missing_node_is_a_clear_error():
     assert "ros2: no node '/no_such_node'" in missing.stderr
     usage = ros2('param')
     assert usage.returncode == 2
+
+
+def test_topic_list_echo_and_hz_on_a_simulator_in_real_time():
+    with NodeProcess('birotor_sim', 'simulator', {'lockstep': False}) as sim:
+        sim.wait_for_output('simulation started')
+        listed = ros2('topic', 'list', '-t')
+        assert listed.returncode == 0, listed.stderr
+        assert '/odometry [nav_msgs/msg/Odometry]' in listed.stdout.splitlines()
+        assert '/clock [rosgraph_msgs/msg/Clock]' in listed.stdout.splitlines()
+
+        echoed = ros2('topic', 'echo', '/odometry', '--once', '--no-arr')
+        assert echoed.returncode == 0, echoed.stderr
+        lines = echoed.stdout.splitlines()
+        assert lines[-1] == '---' and lines.count('---') == 1
+        assert 'header:' in lines and '  frame_id: odom' in lines
+        assert 'child_frame_id: base_link' in lines  # bare, as ros2cli prints strings
+
+        hz = subprocess.Popen([sys.executable, '-m', 'birotor_tools.ros2_shim', 'topic', 'hz',
+                               '/clock', '--window', '50'], env=child_environment(),
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            first = ''
+            while 'average rate' not in first:
+                first = hz.stdout.readline()
+                assert first, hz.stderr.read()
+            details = hz.stdout.readline()
+            hz.send_signal(signal.SIGINT)
+            _, stderr = hz.communicate(timeout=20)
+        finally:
+            if hz.poll() is None:
+                hz.kill()
+        rate = float(re.match(r'average rate: ([0-9.]+)', first).group(1))
+        assert 20.0 < rate < 500.0  # the simulator's 100 Hz at 1x, with room for a busy machine
+        assert 'window:' in details
+        assert hz.returncode == 0 and 'Traceback' not in stderr, stderr
+        sim.assert_exit(0, sim.stop())
