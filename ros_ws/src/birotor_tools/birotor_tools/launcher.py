@@ -99,18 +99,21 @@ GRAPH_TOPICS = (
 INTERRUPTED = 'interrupted (Ctrl-C)'
 
 
-#: Set by the SIGINT / SIGTERM handler, which also raises KeyboardInterrupt, except while a
-#: node is being started (SPAWNING): there the exception could be raised inside an at-fork
-#: callback, where Python prints it ("Exception ignored in _releaseLock") and drops it, or
-#: inside Popen after the fork, which would lose the Popen object and the node with it. Every
-#: wait of the run checks the flag (_check_alive), so the stop follows within one poll.
+#: Set by the SIGINT / SIGTERM handler. While the graph runs, the handler only sets it, and
+#: every wait of the run checks it (_check_alive: a stop follows within one 50 ms poll). A
+#: KeyboardInterrupt raised by the handler could land anywhere, and did: inside rclpy's C++
+#: (a take then fails with "Unable to convert call argument"), inside Python's at-fork
+#: callbacks (printed as "Exception ignored in _releaseLock" and dropped), inside Popen after
+#: the fork (the Popen object, and with it the node, lost), or in the middle of stopping the
+#: nodes. Only while the summary and report are written (INTERRUPTIBLE: plain Python, no
+#: rclpy) does the handler raise KeyboardInterrupt at once.
 STOP_REQUESTED = threading.Event()
-SPAWNING = threading.Event()
+INTERRUPTIBLE = threading.Event()
 
 
 def _on_stop_signal(_signal_number, _frame) -> None:
     STOP_REQUESTED.set()
-    if not SPAWNING.is_set():
+    if INTERRUPTIBLE.is_set():
         raise KeyboardInterrupt
 
 
@@ -157,26 +160,17 @@ def child_environment() -> dict[str, str]:
     return env
 
 
-def start_process(processes: list[Process], name: str, arguments: list[str], log_path: Path,
-                  cpus: frozenset[int] | None = None) -> None:
-    """Start a node's executable, pinned to ``cpus`` (None: the launcher's CPUs), and add it
-    to ``processes``, the list of what the run stops at its end.
-
-    Between the fork and the append a Ctrl-C only sets STOP_REQUESTED (SPAWNING): raised
-    there, the KeyboardInterrupt would lose the Popen object and leave the node running.
-    """
+def start_process(name: str, arguments: list[str], log_path: Path,
+                  cpus: frozenset[int] | None = None) -> Process:
+    """Start a node's executable, pinned to ``cpus`` (None: the launcher's CPUs)."""
     package, exe = _EXECUTABLES[name]
     log = open(log_path, 'w')  # noqa: SIM115 - closed when the process ends
     from birotor_msgs_py.node_support import reset_signals_in_child
-    SPAWNING.set()
-    try:
-        popen = subprocess.Popen([executable(package, exe), *arguments], stdout=log,
-                                 stderr=subprocess.STDOUT, env=child_environment(),
-                                 start_new_session=True,
-                                 preexec_fn=affinity_preexec(cpus, reset_signals_in_child))
-        processes.append(Process(name, popen, log_path))
-    finally:
-        SPAWNING.clear()
+    popen = subprocess.Popen([executable(package, exe), *arguments], stdout=log,
+                             stderr=subprocess.STDOUT, env=child_environment(),
+                             start_new_session=True,
+                             preexec_fn=affinity_preexec(cpus, reset_signals_in_child))
+    return Process(name, popen, log_path)
 
 
 def cpu_seconds(pid: int) -> float | None:
@@ -334,11 +328,11 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
     failure: str | None = None
     try:
         topics = list(scenario.record_topics) or list(GRAPH_TOPICS)
-        start_process(processes, 'recorder', [
+        processes.append(start_process('recorder', [
             '--ros-args', '-p', f'output:={run_dir}', '-p', f'topics:={json.dumps(topics)}',
             '-p', f'compression:={scenario.record_compression}', '-p', 'use_sim_time:=true',
             '-p', f'batch_period:={float(batch_period_s)!r}'],
-            recorder_log, placement.cpus_of('recorder'))
+            recorder_log, placement.cpus_of('recorder')))
         _wait_for(lambda: run_dir.is_dir(), 30.0, 'the recorder to create the bag',
                   processes)
         (run_dir / 'logs').mkdir()
@@ -365,8 +359,8 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
                 if name != FLIGHT_SOFTWARE[-1]:
                     continue
                 name, arguments = 'flight_software', [*CONTAINER_ORDER, '--ros-args', *composed]
-            start_process(processes, name, arguments, run_dir / 'logs' / f'{name}.log',
-                          placement.cpus_of(name))
+            processes.append(start_process(name, arguments, run_dir / 'logs' / f'{name}.log',
+                                           placement.cpus_of(name)))
         _wait_for_graph(monitor, recorder_log, topics, processes)
         _release_simulator(monitor, processes)
         failure = _supervise(scenario, processes, monitor, timeout_s)
@@ -392,6 +386,8 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
         if recorder_log.exists():
             if (run_dir / 'logs').is_dir():
                 recorder_log.replace(run_dir / 'logs' / 'recorder.log')
+    if STOP_REQUESTED.is_set() and failure is None:
+        failure = INTERRUPTED  # Ctrl-C while the nodes were being stopped at the end
     wall_s = time.monotonic() - wall_start
     bad_exits = {name: code for name, code in codes.items()
                  if code not in (0, -2) and name not in UNCLEAN_SHUTDOWN}
@@ -418,8 +414,20 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
         return 2
     phases = wall_phases(wall_start, monitor.first_seen if monitor else None,
                          monitor.last_seen if monitor else None, stop_begin, stopped)
-    return _finish(scenario, run_dir, wall_s, make_report, sorted(set(UNCLEAN_SHUTDOWN)),
-                   layout, cpu_placement_record(placement, applied, batch_period_s), phases)
+    INTERRUPTIBLE.set()
+    try:
+        if STOP_REQUESTED.is_set():
+            raise KeyboardInterrupt
+        return _finish(scenario, run_dir, wall_s, make_report, sorted(set(UNCLEAN_SHUTDOWN)),
+                       layout, cpu_placement_record(placement, applied, batch_period_s),
+                       phases)
+    except KeyboardInterrupt:
+        print(f'launcher: FAILED: {INTERRUPTED} while writing the summary and the report; the '
+              f'bag is complete in {run_dir} (the report: ros2 run birotor_tools report '
+              f'{run_dir})', file=sys.stderr)
+        return 2
+    finally:
+        INTERRUPTIBLE.clear()
 
 
 def wall_phases(start: float, first_seen: tuple[float, float] | None,

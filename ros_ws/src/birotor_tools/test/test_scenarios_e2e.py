@@ -224,15 +224,17 @@ def test_killed_node_fails_the_run_fast(tmp_path):
     assert _our_processes(marker) == []
 
 
-@pytest.mark.parametrize('when', ['start-up', 'flight'])
+@pytest.mark.parametrize('when', ['start-up', 'flight', 'shutdown'])
 def test_ctrl_c_stops_the_run_cleanly(when, tmp_path):
     # SIGINT to the launcher (what Ctrl-C sends), while the nodes start (a node may be inside
-    # rclpy's import) or in flight: exit code 2, one line that says so, no node's traceback
-    # printed as a failure, nothing left running.
+    # rclpy's import), in flight, or once the flight is over (while the nodes are stopped and
+    # the summary written): exit code 2, one line that says so, no traceback printed, nothing
+    # left running.
     process = _start_launcher(ROOT / 'ros_ws/scenarios/paper_case_a.yaml', tmp_path)
     marker = str(tmp_path)
     try:
         deadline = time.monotonic() + 90.0
+        head = ''
         while time.monotonic() < deadline:
             logs = {p.name: p.read_text() for p in tmp_path.glob('*/logs/*.log')}
             if when == 'start-up' and 'controller.log' in logs:
@@ -240,19 +242,27 @@ def test_ctrl_c_stops_the_run_cleanly(when, tmp_path):
             if when == 'flight' and 'simulation started' in logs.get('simulator.log', ''):
                 time.sleep(1.0)
                 break
+            if when == 'shutdown':
+                head += process.stdout.readline()  # the stop begins with this line
+                if 'launcher: CPU time per process' in head:
+                    break
+                continue
             time.sleep(0.05)
         else:
             pytest.fail(f'the run never reached its {when}')
         process.send_signal(signal.SIGINT)
         interrupted_at = time.monotonic()
         stdout, stderr = process.communicate(timeout=60.0)
+        stdout = head + stdout
         elapsed = time.monotonic() - interrupted_at
     finally:
         if process.poll() is None:
             process.kill()
     assert process.returncode == 2, f'{stdout}\n{stderr}'
     assert 'launcher: FAILED: interrupted (Ctrl-C)' in stderr
-    assert 'launcher: stopped ' in stderr and 'Traceback' not in stderr, stderr
+    assert 'Traceback' not in stderr, stderr
+    if when != 'shutdown':  # there the nodes may have stopped already, and the summary be next
+        assert 'launcher: stopped ' in stderr, stderr
     assert elapsed < 20.0
     assert _our_processes(marker) == []
 
