@@ -139,6 +139,29 @@ def declare_parameters(node: Node, table: Iterable[ParameterSpec]) -> dict[str, 
     return values
 
 
+def call_service(client, request, spin: Callable[[], None], timeout_s: float,
+                 check: Callable[[], None] | None = None):
+    """Call a service once it is available and wait for its answer; the response.
+
+    ``spin()`` spins the client's node briefly (the caller's executor); ``check()``, if
+    given, runs every round and may raise (a process that died, a stop asked). Both waits
+    share ``timeout_s``; TimeoutError says which one ran out.
+    """
+    deadline = time.monotonic() + timeout_s
+
+    def wait(condition: Callable[[], bool], what: str) -> None:
+        while not condition():
+            if check is not None:
+                check()
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'timed out after {timeout_s:g} s waiting for {what}')
+            spin()
+    wait(client.service_is_ready, f'service {client.srv_name}')
+    future = client.call_async(request)
+    wait(future.done, f'the answer of {client.srv_name}')
+    return future.result()
+
+
 def set_parameters_request(values: Mapping[str, Any]) -> SetParameters.Request:
     """A request for another node's ``<node>/set_parameters`` service (rcl_interfaces).
 

@@ -1,10 +1,13 @@
 """node_support without DDS: the SetParameters request and the reading of its response."""
 
+import pytest
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rcl_interfaces.srv import SetParameters
+from rclpy.task import Future
 
 from birotor_msgs_py.node_support import (
     ParameterSpec,
+    call_service,
     set_parameters_refusal,
     set_parameters_request,
 )
@@ -36,3 +39,45 @@ def test_set_parameters_refusal_is_none_only_when_every_value_was_taken():
 def test_parameters_are_read_only_unless_a_node_handles_them_at_run_time():
     assert ParameterSpec('seed', 0, 'noise seed').descriptor().read_only is True
     assert ParameterSpec('paused', False, 'hold', read_only=False).descriptor().read_only is False
+
+
+class _FakeClient:
+    """A service client whose service shows up after `ready_after` spins and answers at once
+    (answer=True) or never."""
+
+    srv_name = '/node/service'
+
+    def __init__(self, ready_after: int, answer: bool = True) -> None:
+        self.spins, self.ready_after, self.answer, self.requests = 0, ready_after, answer, []
+
+    def service_is_ready(self) -> bool:
+        return self.spins >= self.ready_after
+
+    def call_async(self, request) -> Future:
+        self.requests.append(request)
+        future = Future()
+        if self.answer:
+            future.set_result(('response to', request))
+        return future
+
+
+def test_call_service_waits_for_the_service_then_returns_the_answer():
+    client = _FakeClient(ready_after=3)
+    spin = lambda: setattr(client, 'spins', client.spins + 1)  # noqa: E731
+    assert call_service(client, 'req', spin, timeout_s=5.0) == ('response to', 'req')
+    assert client.spins == 3 and client.requests == ['req']
+
+
+@pytest.mark.parametrize('client, what', [
+    (_FakeClient(ready_after=10**9), 'service /node/service'),
+    (_FakeClient(ready_after=0, answer=False), 'the answer of /node/service')])
+def test_call_service_times_out_saying_which_wait(client, what):
+    with pytest.raises(TimeoutError, match=f'^timed out after 0.05 s waiting for {what}$'):
+        call_service(client, 'req', lambda: None, timeout_s=0.05)
+
+
+def test_call_service_check_can_end_the_wait():
+    def check():
+        raise RuntimeError('the node died')
+    with pytest.raises(RuntimeError, match='the node died'):
+        call_service(_FakeClient(ready_after=10**9), 'req', lambda: None, 5.0, check=check)

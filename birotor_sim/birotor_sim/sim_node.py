@@ -256,12 +256,12 @@ class SimulatorNode(Node):
                     successful=False, reason='the simulation is running: pausing it is not '
                     'supported (start it paused with -p paused:=true)')
         for parameter in parameters:
-            if parameter.name == 'paused' and self._paused and not parameter.value:
-                self._paused = False
+            if parameter.name != 'paused':
+                continue
+            if self._paused and not parameter.value:
                 self.get_logger().info("'paused' set to false: the simulation starts once "
                                        'its subscribers have matched')
-            elif parameter.name == 'paused':
-                self._paused = bool(parameter.value)
+            self._paused = bool(parameter.value)
         return SetParametersResult(successful=True)
 
     # ---- start and stepping -------------------------------------------------------------

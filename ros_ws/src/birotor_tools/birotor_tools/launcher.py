@@ -523,23 +523,23 @@ def _release_simulator(monitor: Monitor, processes: list[Process],
     """
     from rcl_interfaces.srv import SetParameters
 
-    from birotor_msgs_py.node_support import set_parameters_refusal, set_parameters_request
+    from birotor_msgs_py.node_support import (
+        call_service,
+        set_parameters_refusal,
+        set_parameters_request,
+    )
     client = monitor.node.create_client(SetParameters, '/simulator/set_parameters')
-
-    def spun(condition) -> bool:
-        monitor.spin(0.02)
-        return condition()
     try:
-        _wait_for(lambda: spun(client.service_is_ready), timeout_s,
-                  "the simulator's set_parameters service", processes)
-        future = client.call_async(set_parameters_request({'paused': False}))
-        _wait_for(lambda: spun(future.done), timeout_s,
-                  "the simulator's answer to paused := false", processes)
-        refusal = set_parameters_refusal(future.result())
-        if refusal is not None:
-            raise LaunchError(f'the simulator refused to start: {refusal}')
+        response = call_service(client, set_parameters_request({'paused': False}),
+                                lambda: monitor.spin(0.02), timeout_s,
+                                check=lambda: _check_alive(processes))
+    except TimeoutError as error:
+        raise LaunchError(f'{error} (the simulator, to set paused := false)') from None
     finally:
         monitor.node.destroy_client(client)
+    refusal = set_parameters_refusal(response)
+    if refusal is not None:
+        raise LaunchError(f'the simulator refused to start: {refusal}')
 
 
 def _check_alive(processes: list[Process]) -> None:

@@ -206,19 +206,18 @@ def _call_parameter_service(node, node_name: str, service: str, service_type, re
                             timeout_s: float = 10.0):
     """Call <node>/<service> (rcl_interfaces); the response, or LookupError."""
     import rclpy
+
+    from birotor_msgs_py.node_support import call_service
     name = f"/{node_name.lstrip('/')}/{service}"
     client = node.create_client(service_type, name)
-    deadline = time.monotonic() + timeout_s
-    while not client.service_is_ready():
-        if time.monotonic() > deadline:
-            raise LookupError(f"no node '{node_name}' (service {name}) after {timeout_s:.0f} s")
-        rclpy.spin_once(node, timeout_sec=0.1)
-    future = client.call_async(request)
-    while not future.done():
-        if time.monotonic() > deadline:
-            raise LookupError(f'no answer from {name} after {timeout_s:.0f} s')
-        rclpy.spin_once(node, timeout_sec=0.1)
-    return future.result()
+    try:
+        return call_service(client, request, lambda: rclpy.spin_once(node, timeout_sec=0.1),
+                            timeout_s)
+    except TimeoutError:
+        if not client.service_is_ready():
+            raise LookupError(f"no node '{node_name}' (service {name}) after "
+                              f'{timeout_s:.0f} s') from None
+        raise LookupError(f'no answer from {name} after {timeout_s:.0f} s') from None
 
 
 def cmd_param_get(node_name: str, name: str) -> int:

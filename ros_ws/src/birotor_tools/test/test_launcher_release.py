@@ -46,6 +46,6 @@ def test_a_refused_release_is_a_launch_error_with_the_reason(monitor):
 
 
 def test_no_simulator_times_out_naming_its_service(monitor):
-    with pytest.raises(LaunchError, match="timed out after 1 s waiting for the simulator's "
-                                          'set_parameters service'):
+    with pytest.raises(LaunchError, match='^timed out after 1 s waiting for service '
+                                          r'/simulator/set_parameters \(the simulator'):
         _release_simulator(monitor, [], timeout_s=1.0)
