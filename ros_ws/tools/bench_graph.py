@@ -1,8 +1,9 @@
 """Benchmark of the whole graph in lock-step: prints numbers, asserts nothing.
 
     python ros_ws/tools/bench_graph.py [--repeat N] [--layout separate|composed|both]
-        [--cpu-placement auto|none|both] [scenario ...]
-        (default: the main demo and case A, once each, both layouts, both placements)
+        [--cpu-placement auto|none|both] [--cpu-latency auto|none|both] [scenario ...]
+        (default: the main demo and case A, once each, both layouts, both placements, both
+        latency settings)
 
 For each scenario it runs the launcher (recorder on, report off) and prints the wall time,
 the real-time factor of the whole run (start-up of the processes included) and while the
@@ -92,14 +93,15 @@ def sample_cpu(root_pid: int, labels: dict[int, str | None]
     return sample
 
 
-def run_one(name: str, bags: str, env: dict, layout: str, placement: str = 'auto'
-            ) -> tuple[dict | None, np.ndarray | None, dict]:
+def run_one(name: str, bags: str, env: dict, layout: str, placement: str = 'auto',
+            latency: str = 'auto') -> tuple[dict | None, np.ndarray | None, dict]:
     scenario = ROOT / 'ros_ws' / 'scenarios' / f'{name}.yaml'
     before = set(Path(bags).glob(f'{name}-*'))
     compose = ['--compose'] if layout == 'composed' else []
     launcher = subprocess.Popen(
         [sys.executable, '-m', 'birotor_tools.launcher', str(scenario), '--bags', bags,
-         '--no-report', '--cpu-placement', placement, *compose], env=env,
+         '--no-report', '--cpu-placement', placement, '--cpu-latency', latency, *compose],
+        env=env,
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     samples: list[tuple[float, dict]] = []
     labels: dict[int, str | None] = {}
@@ -152,7 +154,11 @@ def main(argv: list[str]) -> int:
                         help='process layout (separate: every node its own process)')
     parser.add_argument('--cpu-placement', choices=('auto', 'none', 'both'), default='both',
                         help="the launcher's --cpu-placement (auto pins on a 2-CPU machine)")
+    parser.add_argument('--cpu-latency', choices=('auto', 'none', 'both'), default='both',
+                        help="the launcher's --cpu-latency (auto: a 0 us wake-up latency "
+                             'request where /dev/cpu_dma_latency is writable)')
     args = parser.parse_args(argv)
+    latencies = ('auto', 'none') if args.cpu_latency == 'both' else (args.cpu_latency,)
     layouts = ('separate', 'composed') if args.layout == 'both' else (args.layout,)
     placements = ('auto', 'none') if args.cpu_placement == 'both' else (args.cpu_placement,)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', BIROTOR_ROOT=str(ROOT))
@@ -162,10 +168,15 @@ def main(argv: list[str]) -> int:
             for layout in layouts:
                 for attempt in range(args.repeat):
                     for placement in placements:
-                        label = f'{name} ({layout}, cpu {placement})'
-                        print(f'bench: running {label} ({attempt + 1}/{args.repeat}) ...',
-                              flush=True)
-                        rows.append((label, *run_one(name, bags, env, layout, placement)))
+                        for latency in latencies:
+                            print(f'bench: running {name} ({layout}, cpu {placement}, latency '
+                                  f'{latency}) ({attempt + 1}/{args.repeat}) ...', flush=True)
+                            summary, *rest = run_one(name, bags, env, layout, placement,
+                                                     latency)
+                            held = bool(summary and summary['cpu_latency']['held'])
+                            label = (f'{name} ({layout}, cpu {placement}, latency '
+                                     f"{'0 us' if held else 'default'})")
+                            rows.append((label, summary, *rest))
     print()
     print('| scenario | sim s | wall s | start-up / shutdown s | RTF (all) | RTF (stepping) | '
           'controller us mean / p99 | recorder msg/s | RMS / max tracking cm | '

@@ -2,6 +2,7 @@
 
     ros2 run birotor_tools scenario ros_ws/scenarios/demo_inflight_failure.yaml [--real-time]
         [--bags DIR] [--no-report] [--timeout-s S] [--compose] [--cpu-placement auto|none]
+        [--cpu-latency auto|none]
 
 launch / launch_ros are not on PyPI, so this is the project's own small launcher (on a real
 Jazzy it runs the same way). It
@@ -21,7 +22,9 @@ Jazzy it runs the same way). It
    (docs/performance.md); on a 2-CPU machine each process is pinned to the CPU that
    cpu_placement.py plans (``--cpu-placement none``: the kernel decides), recorded with what
    each process got in summary.json; the recorder's batch period goes with the placement
-   (cpu_placement.recorder_batch_period_s);
+   (cpu_placement.recorder_batch_period_s); in lock-step, where /dev/cpu_dma_latency is
+   writable, a 0 us CPU wake-up latency request is held while the run lasts
+   (cpu_latency.py; ``--cpu-latency none``: not asked), also recorded in summary.json;
 3. watches: a node that exits ends the run at once with its exit code and the tail of its
    log; prints progress (sim time, mode, distance to the landing point) every second;
    Ctrl-C or SIGTERM at any moment stops every node and exits 2;
@@ -36,6 +39,7 @@ Jazzy it runs the same way). It
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from dataclasses import dataclass
 import datetime as dt
 import json
@@ -48,6 +52,8 @@ import sys
 import threading
 import time
 
+from birotor_tools.cpu_latency import POLICIES as LATENCY_POLICIES
+from birotor_tools.cpu_latency import LatencyRequest, request_cpu_latency
 from birotor_tools.cpu_placement import (
     POLICIES,
     Placement,
@@ -293,11 +299,13 @@ class Monitor:
 
 
 def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
-        compose: bool = False, cpu_placement: str = 'auto') -> int:
+        compose: bool = False, cpu_placement: str = 'auto', cpu_latency: str = 'auto') -> int:
     """Run one scenario; returns the exit code (0 = landed within tolerance).
 
     compose: the flight-software nodes in one container process instead of three.
     cpu_placement: a cpu_placement.POLICIES entry ('auto': pinned on a 2-CPU machine).
+    cpu_latency: a cpu_latency.POLICIES entry ('auto': a 0 us wake-up latency request in
+    lock-step where the device is writable).
     """
     layout = 'composed' if compose else 'separate'
     placement = plan_placement(cpu_placement, usable_cpus(), layout)
@@ -315,6 +323,8 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
           f"{'lock-step' if scenario.lockstep else 'real time'}, ROS_DOMAIN_ID="
           f"{os.environ.get('ROS_DOMAIN_ID', '0')}, run directory {run_dir}", flush=True)
     print(f'launcher: CPU placement {placement.policy}: {placement.reason}', flush=True)
+    latency = request_cpu_latency(cpu_latency, scenario.lockstep)
+    print(f'launcher: CPU latency {latency.policy}: {latency.reason}', flush=True)
     own_cpus = placement.cpus_of('launcher')
     launcher_cpus = usable_cpus() if own_cpus else None
     if own_cpus:
@@ -379,6 +389,7 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
         stop_begin = time.monotonic()
         codes = stop_processes(processes)
         stopped = time.monotonic()
+        latency.release()
         if monitor is not None:
             monitor.close()
         if launcher_cpus:
@@ -420,7 +431,7 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
             raise KeyboardInterrupt
         return _finish(scenario, run_dir, wall_s, make_report, sorted(set(UNCLEAN_SHUTDOWN)),
                        layout, cpu_placement_record(placement, applied, batch_period_s),
-                       phases)
+                       latency, phases)
     except KeyboardInterrupt:
         print(f'launcher: FAILED: {INTERRUPTED} while writing the summary and the report; the '
               f'bag is complete in {run_dir} (the report: ros2 run birotor_tools report '
@@ -609,7 +620,7 @@ def cpu_placement_record(placement: Placement, applied: dict[str, list[int] | No
 
 def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
             unclean: list[str], process_layout: str, cpu_placement: dict,
-            phases: dict[str, float | None]) -> int:
+            cpu_latency: LatencyRequest, phases: dict[str, float | None]) -> int:
     from birotor_tools import metrics
     run_data = metrics.load_run(str(run_dir))
     summary = metrics.compute_summary(run_data)
@@ -636,6 +647,7 @@ def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
         'unclean_shutdown': unclean,
         'process_layout': process_layout,
         'cpu_placement': cpu_placement,
+        'cpu_latency': cpu_latency.as_dict(),
         'log_warnings': count_log_warnings(run_dir / 'logs'),
     })
     landed = bool(summary.get('landed')) and summary.get('landing_error_m') is not None \
@@ -680,6 +692,11 @@ def main(argv: list[str] | None = None) -> int:
                         help='auto: on a 2-CPU machine, pin the lock-step chain and the other '
                              'processes to one CPU each (docs/performance.md); none: the kernel '
                              'places them')
+    parser.add_argument('--cpu-latency', choices=LATENCY_POLICIES, default='auto',
+                        help='auto: in lock-step, hold a 0 us CPU wake-up latency request '
+                             '(/dev/cpu_dma_latency, needs root) while the run lasts, so that '
+                             'idle CPUs poll instead of halting (docs/performance.md); none: '
+                             'do not ask')
     args = parser.parse_args(argv)
     root = repo_root()
     try:
@@ -688,15 +705,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f'launcher: invalid scenario: {error}', file=sys.stderr)
         return 2
     if args.real_time:
-        for name in ('simulator',):
-            scenario.node_parameters[name]['lockstep'] = False
+        scenario = dataclasses.replace(scenario, lockstep=False)  # also what the log says
+        scenario.node_parameters['simulator']['lockstep'] = False
         scenario.node_parameters['controller']['input_sync'] = 'latest'
     bags = Path(args.bags) if args.bags else root / 'bags'
     STOP_REQUESTED.clear()
     for signal_number in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signal_number, _on_stop_signal)
     return run(scenario, bags, args.timeout_s, not args.no_report, args.compose,
-               args.cpu_placement)
+               args.cpu_placement, args.cpu_latency)
 
 
 if __name__ == '__main__':

@@ -19,6 +19,7 @@ import pytest
 import yaml
 
 from birotor_msgs_py.node_support import reset_signals_in_child
+from birotor_tools.cpu_latency import DEVICE
 from birotor_tools.cpu_placement import plan_placement, recorder_batch_period_s, usable_cpus
 from birotor_tools.scenario import ScenarioError, build_scenario, load_scenario
 
@@ -132,7 +133,7 @@ DEMO = ROOT / 'ros_ws/scenarios/demo_inflight_failure.yaml'
 
 def _flight_numbers(bags: Path) -> dict:
     return {k: v for k, v in _summary(bags).items()
-            if k not in NON_DETERMINISTIC | {'process_layout', 'cpu_placement'}}
+            if k not in NON_DETERMINISTIC | {'process_layout', 'cpu_placement', 'cpu_latency'}}
 
 
 @pytest.fixture(scope='module')
@@ -157,22 +158,30 @@ def default_demo_numbers(tmp_path_factory) -> dict:
                                          'recorder', 'launcher'}
     for name, cpus in placement['applied'].items():
         assert cpus == plan.get(name, sorted(usable_cpus())), name
+    # --cpu-latency auto, lock-step: the 0 us request is held exactly where the device can be
+    # opened for writing (root on Linux), and the launcher said which
+    latency = summary['cpu_latency']
+    writable = os.access(DEVICE, os.W_OK)
+    assert latency['policy'] == 'auto' and latency['held'] == writable, latency
+    assert f"launcher: CPU latency auto: {latency['reason']}" in result.stdout
     return _flight_numbers(bags)
 
 
 @pytest.mark.parametrize(('arguments', 'env', 'layout'), [
     ((), {'BIROTOR_EXECUTOR': 'rclpy'}, 'separate'),
     (('--compose',), {}, 'composed'),
-    (('--cpu-placement', 'none'), {}, 'separate'),
-], ids=['rclpy-executor', 'composed-flight-software', 'no-cpu-placement'])
+    (('--cpu-placement', 'none', '--cpu-latency', 'none'), {}, 'separate'),
+], ids=['rclpy-executor', 'composed-flight-software', 'no-cpu-tuning'])
 def test_executor_and_process_layout_fly_the_same_numbers(default_demo_numbers, tmp_path,
                                                           arguments, env, layout):
     """rclpy's SingleThreadedExecutor in every process, the three flight-software nodes in
-    one container process, or no CPU pinning: lock-step makes the flight independent of
-    each."""
+    one container process, or neither CPU pinning nor the wake-up latency request: lock-step
+    makes the flight independent of each."""
     result = _launch(DEMO, tmp_path, *arguments, env=env)
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     assert _summary(tmp_path)['process_layout'] == layout
+    if '--cpu-latency' in arguments:
+        assert not _summary(tmp_path)['cpu_latency']['held']
     run_dir = next(p for p in tmp_path.iterdir() if p.is_dir())
     numbers = _flight_numbers(tmp_path)
     differing = sorted(k for k in set(numbers) | set(default_demo_numbers)
