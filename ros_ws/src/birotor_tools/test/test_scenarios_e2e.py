@@ -315,3 +315,8 @@ def test_real_time_mode_lands(tmp_path):
     summary = _summary(tmp_path)
     assert summary['landed_within_tolerance'] is True
     assert 0.8 < summary['stepping_real_time_factor'] < 1.2
+    # the launcher says real time, and asks for no wake-up latency (polling for 17 s of wall
+    # time would gain nothing)
+    assert ', real time, ROS_DOMAIN_ID=' in result.stdout
+    assert not summary['cpu_latency']['held']
+    assert 'real time' in summary['cpu_latency']['reason']
