@@ -582,14 +582,21 @@ def _supervise(scenario: Scenario, processes: list[Process], monitor: Monitor,
         if now - last_print >= 1.0:
             last_print = now
             _check_no_foreign_publishers(monitor.node)
-            distance = (math.dist(monitor.position, landing)
-                        if monitor.position is not None else float('nan'))
-            print(f'  t = {monitor.time_s:7.2f} s  mode {MODE_NAMES.get(monitor.mode, "-"):18}'
-                  f'  distance to landing point {distance:6.3f} m', flush=True)
+            print(progress_line(monitor.time_s, monitor.mode, monitor.position, landing),
+                  flush=True)
         if monitor.time_s >= scenario.duration_s - 1e-9:
             return None
         if monitor.disarmed_at_s is not None and monitor.time_s >= monitor.disarmed_at_s + 1.0:
             return None
+
+
+def progress_line(time_s: float, mode: int | None,
+                  position: tuple[float, float, float] | None,
+                  landing: tuple[float, float, float]) -> str:
+    """One progress line; '-' for what has not been received yet (the first second)."""
+    distance = f'{math.dist(position, landing):6.3f} m' if position is not None else '     - m'
+    return (f'  t = {time_s:7.2f} s  mode {MODE_NAMES.get(mode, "-"):18}'
+            f'  distance to landing point {distance}')
 
 
 def count_log_warnings(logs_dir: Path) -> dict[str, int]:
