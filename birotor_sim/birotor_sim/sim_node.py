@@ -250,18 +250,17 @@ class SimulatorNode(Node):
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Run-time changes: 'paused' may go from true to false before the first step."""
-        for parameter in parameters:
-            if parameter.name == 'paused' and parameter.value and self._started:
-                return SetParametersResult(
-                    successful=False, reason='the simulation is running: pausing it is not '
-                    'supported (start it paused with -p paused:=true)')
-        for parameter in parameters:
-            if parameter.name != 'paused':
-                continue
-            if self._paused and not parameter.value:
-                self.get_logger().info("'paused' set to false: the simulation starts once "
-                                       'its subscribers have matched')
-            self._paused = bool(parameter.value)
+        paused = next((bool(p.value) for p in parameters if p.name == 'paused'), None)
+        if paused is None:
+            return SetParametersResult(successful=True)
+        if paused and self._started:
+            return SetParametersResult(
+                successful=False, reason='the simulation is running: pausing it is not '
+                'supported (start it paused with -p paused:=true)')
+        if self._paused and not paused:
+            self.get_logger().info("'paused' set to false: the simulation starts once its "
+                                   'subscribers have matched')
+        self._paused = paused
         return SetParametersResult(successful=True)
 
     # ---- start and stepping -------------------------------------------------------------

@@ -53,7 +53,7 @@ import threading
 import time
 
 from birotor_tools.cpu_latency import POLICIES as LATENCY_POLICIES
-from birotor_tools.cpu_latency import LatencyRequest, request_cpu_latency
+from birotor_tools.cpu_latency import request_cpu_latency
 from birotor_tools.cpu_placement import (
     POLICIES,
     Placement,
@@ -431,7 +431,7 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
             raise KeyboardInterrupt
         return _finish(scenario, run_dir, wall_s, make_report, sorted(set(UNCLEAN_SHUTDOWN)),
                        layout, cpu_placement_record(placement, applied, batch_period_s),
-                       latency, phases)
+                       latency.as_dict(), phases)
     except KeyboardInterrupt:
         print(f'launcher: FAILED: {INTERRUPTED} while writing the summary and the report; the '
               f'bag is complete in {run_dir} (the report: ros2 run birotor_tools report '
@@ -627,7 +627,7 @@ def cpu_placement_record(placement: Placement, applied: dict[str, list[int] | No
 
 def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
             unclean: list[str], process_layout: str, cpu_placement: dict,
-            cpu_latency: LatencyRequest, phases: dict[str, float | None]) -> int:
+            cpu_latency: dict, phases: dict[str, float | None]) -> int:
     from birotor_tools import metrics
     run_data = metrics.load_run(str(run_dir))
     summary = metrics.compute_summary(run_data)
@@ -654,7 +654,7 @@ def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
         'unclean_shutdown': unclean,
         'process_layout': process_layout,
         'cpu_placement': cpu_placement,
-        'cpu_latency': cpu_latency.as_dict(),
+        'cpu_latency': cpu_latency,
         'log_warnings': count_log_warnings(run_dir / 'logs'),
     })
     landed = bool(summary.get('landed')) and summary.get('landing_error_m') is not None \

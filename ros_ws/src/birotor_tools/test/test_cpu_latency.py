@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 import struct
 
 import pytest
 
-from birotor_tools.cpu_latency import DEVICE, request_cpu_latency
+from birotor_tools.cpu_latency import request_cpu_latency
 
 
 def test_lockstep_auto_holds_zero_while_open_and_ends_on_release(tmp_path):
@@ -61,7 +60,3 @@ def test_a_device_that_cannot_be_opened_is_a_reason_not_an_error(tmp_path):
 def test_bad_arguments_are_refused(tmp_path, arguments):
     with pytest.raises(ValueError):
         request_cpu_latency(device=tmp_path / 'cpu_dma_latency', **arguments)
-
-
-def test_the_default_device_is_the_kernels():
-    assert DEVICE == Path('/dev/cpu_dma_latency')

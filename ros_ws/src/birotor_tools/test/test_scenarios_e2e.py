@@ -42,12 +42,17 @@ def _env() -> dict[str, str]:
     return env
 
 
+def _launcher_command(scenario: Path, bags: Path, *extra: str) -> list[str]:
+    return [sys.executable, '-m', 'birotor_tools.launcher', str(scenario), '--bags', str(bags),
+            '--no-report', *extra]
+
+
 def _launch(scenario: Path, bags: Path, *extra: str, timeout_s: float = 240.0,
             env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, '-m', 'birotor_tools.launcher', str(scenario), '--bags', str(bags),
-         '--no-report', *extra], env={**_env(), **(env or {})}, capture_output=True, text=True,
-        timeout=timeout_s, cwd=ROOT, preexec_fn=reset_signals_in_child)
+        _launcher_command(scenario, bags, *extra), env={**_env(), **(env or {})},
+        capture_output=True, text=True, timeout=timeout_s, cwd=ROOT,
+        preexec_fn=reset_signals_in_child)
 
 
 def _summary(bags: Path) -> dict:
@@ -200,9 +205,8 @@ def _start_launcher(scenario: Path, bags: Path) -> subprocess.Popen:
     """The launcher as a child with default signals (stdout and stderr piped), for tests
     that act on it while it runs."""
     return subprocess.Popen(
-        [sys.executable, '-m', 'birotor_tools.launcher', str(scenario), '--bags', str(bags),
-         '--no-report'], env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-        text=True, cwd=ROOT, preexec_fn=reset_signals_in_child)
+        _launcher_command(scenario, bags), env=_env(), stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True, cwd=ROOT, preexec_fn=reset_signals_in_child)
 
 
 def test_killed_node_fails_the_run_fast(tmp_path):
