@@ -58,8 +58,10 @@ from birotor_msgs_py.conversions import (
 )
 from birotor_msgs_py.executor import set_passive
 from birotor_msgs_py.node_support import (
+    STAMP_PARAMETERS,
     ParameterError,
     ParameterSpec,
+    StampCheck,
     dataclass_parameter_table,
     declare_parameters,
     log_at_exit,
@@ -125,6 +127,8 @@ NODE_PARAMETERS = (
 )
 
 
+_MAX_LOOKAHEAD_PERIODS = 10  # the range of the mode manager's and planner's lookahead_periods
+
 _MOMENTUM_DESCRIPTIONS = {
     'rate_max_rad_s': ('momentum law: LQR weight, acceptable tilting body rate', 'rad/s'),
     'direction_max': ('momentum law: LQR weight, acceptable thrust-direction error', ''),
@@ -159,8 +163,9 @@ class ControllerNode(Node):
                  + dataclass_parameter_table('birotor', BirotorGains(), _BIROTOR_DESCRIPTIONS)
                  + dataclass_parameter_table('nominal', NominalGains(), _NOMINAL_DESCRIPTIONS)
                  + dataclass_parameter_table('momentum', LqrWeights(), _MOMENTUM_DESCRIPTIONS)
-                 + NODE_PARAMETERS)
+                 + NODE_PARAMETERS + STAMP_PARAMETERS)
         values = declare_parameters(self, table)
+        self._stamps = StampCheck(self, values)
         try:
             self._model = ModelParams.from_mapping(section(values, 'vehicle'))
             birotor_gains = BirotorGains.from_mapping(section(values, 'birotor'))
@@ -172,6 +177,9 @@ class ControllerNode(Node):
         except (ValueError, TypeError) as error:
             raise ParameterError(str(error)) from None
         self._period_ns = round(values['control_period_s'] * 1e9)
+        # Setpoints and modes are stamped up to the mode manager's lookahead ahead (at most
+        # its range, 10 periods): allowed on top of the stamp tolerance.
+        self._inputs_ahead_ns = _MAX_LOOKAHEAD_PERIODS * self._period_ns
         self._exact = values['input_sync'] == 'exact'
         self._sync_timeout_s = values['input_sync_timeout_s']
         self._stale_ns = values['odometry_timeout_periods'] * self._period_ns
@@ -221,7 +229,7 @@ class ControllerNode(Node):
         self._store_step_input(self._setpoints, setpoint_sample, 'setpoint', message)
 
     def _on_mode(self, message: FlightMode | bytes) -> None:
-        self._store_step_input(self._modes, flight_mode_sample, 'flight mode', message)
+        self._store_step_input(self._modes, _known_flight_mode, 'flight mode', message)
 
     def _store_step_input(self, table: dict, read, name: str, message) -> None:
         """Keep a step's setpoint or mode by its stamp (the last 100 periods), try the step."""
@@ -230,6 +238,8 @@ class ControllerNode(Node):
         except InvalidMessageError as error:
             self.get_logger().error(f'{name} rejected: {error}', throttle_duration_sec=1.0)
             return
+        if self._stamps.refuses(sample.stamp_ns, name, self._inputs_ahead_ns):
+            return  # it would prune the table of every real input
         table[sample.stamp_ns] = sample
         _prune(table, sample.stamp_ns - 100 * self._period_ns)
         self._try_pending()
@@ -237,6 +247,8 @@ class ControllerNode(Node):
     def _on_odometry(self, message: Odometry | bytes) -> None:
         try:
             sample = odometry_sample(message)
+            if self._stamps.refuses(sample.stamp_ns, 'odometry'):
+                return  # a stamp off the clock steps nothing (nor the stale watchdog's time)
             if self._last_valid is not None:
                 periods = max(1, (sample.stamp_ns - self._last_valid.stamp_ns)
                               // self._period_ns)
@@ -250,6 +262,8 @@ class ControllerNode(Node):
                                     f'{error}', throttle_duration_sec=1.0)
             if error.stamp_ns is None:
                 return  # not even a stamp: no step for it (the stale watchdog holds if none come)
+            if self._stamps.refuses(error.stamp_ns, 'odometry'):
+                return
             self._run_step(error.stamp_ns, None, InputStatus.ODOMETRY_INVALID)
             return
         self._last_valid = sample
@@ -321,7 +335,9 @@ class ControllerNode(Node):
             result = self._supervisor.step(stamp_ns * 1e-9, state, reference, yaw_reference,
                                            mode, status)
         except ValueError as error:
-            self.get_logger().error(f'law refused the step: {error}; holding',
+            # The no-valid-state fallback: the last command for at most hold_last_command_s,
+            # then a blind descent (a refused step does not renew the hold).
+            self.get_logger().error(f'law refused the step: {error}; no valid state for it',
                                     throttle_duration_sec=1.0)
             result = self._supervisor.step(stamp_ns * 1e-9, None, None, 0.0, mode,
                                            InputStatus.ODOMETRY_INVALID)
@@ -352,6 +368,14 @@ class ControllerNode(Node):
 def _prune(table: dict, older_than: int) -> None:
     for stamp in [s for s in table if s < older_than]:
         del table[stamp]
+
+
+def _known_flight_mode(message: FlightMode | bytes) -> FlightModeSample:
+    """flight_mode_sample, refusing a mode number FlightMode.msg does not define."""
+    sample = flight_mode_sample(message)
+    if sample.mode not in FlightModeId.__members__.values():
+        raise InvalidMessageError(f'unknown flight mode {sample.mode}', sample.stamp_ns)
+    return sample
 
 
 def _mode_input(sample: FlightModeSample | None) -> ModeInput:

@@ -42,8 +42,10 @@ from birotor_msgs_py.conversions import (
     odometry_sample,
 )
 from birotor_msgs_py.node_support import (
+    STAMP_PARAMETERS,
     ParameterError,
     ParameterSpec,
+    StampCheck,
     declare_parameters,
     spin_node,
     uses_sim_time,
@@ -139,7 +141,8 @@ class ModeManagerNode(Node):
     def __init__(self, **node_options) -> None:
         """node_options go to rclpy's Node (context, parameter_overrides, ...)."""
         super().__init__('mode_manager', **node_options)
-        values = declare_parameters(self, PARAMETERS)
+        values = declare_parameters(self, PARAMETERS + STAMP_PARAMETERS)
+        self._stamps = StampCheck(self, values)
         self._config = config_from_parameters(values)
         self._core = ModeManager(self._config)
         self._period_ns = round(self._config.control_period_s * 1e9)
@@ -187,6 +190,8 @@ class ModeManagerNode(Node):
             stamp_ns = error.stamp_ns
             nan = (math.nan,) * 3
             odometry = OdometrySample(stamp_ns * 1e-9, nan, nan)
+        if self._stamps.refuses(stamp_ns, 'odometry'):
+            return  # a stamp off the clock steps nothing (the stale failsafe covers a stream)
         target_ns = stamp_ns + self._lookahead * self._period_ns
         if self._last_stamp_ns is None:  # the first odometry: heartbeats from its stamp on
             for ahead in range(self._lookahead + 1):

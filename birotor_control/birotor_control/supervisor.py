@@ -3,10 +3,18 @@
 Plain Python (no ROS): the controller node converts messages and calls
 `FlightControlSupervisor.step` once per control period. The supervisor
 
-* picks the law from the flight mode: NOMINAL -> the four-rotor law; FAILURE_DETECTED,
-  EMERGENCY_LANDING and LANDED -> the birotor law for the failed motor (built at start-up,
-  reset at every switch, so integrators and the desired-angle filter start from the state
-  at the switch); DISARMED -> all motors at zero;
+* picks the command from the flight mode, for every mode and failed motor (never "the last
+  command" for a mode it does not handle):
+
+  | mode | failed motor 1..4 | no failed motor |
+  | --- | --- | --- |
+  | NOMINAL | four-rotor law, failed motor off | four-rotor law |
+  | FAILURE_DETECTED, EMERGENCY_LANDING | birotor law | four-rotor law (no failure known) |
+  | LANDED | birotor law (on the ground) | all motors off (a four-rotor landing) |
+  | DISARMED | all motors off | all motors off |
+
+  The birotor law for a motor is built at start-up and reset at every switch, so
+  integrators and the desired-angle filter start from the state at the switch;
 * forces to zero every motor the mode manager switched off (defence in depth: the birotor
   law already commands them to zero);
 * without a valid state (stale, non-finite or jumping odometry: the node passes None), holds
@@ -87,6 +95,7 @@ class StepResult:
 
 
 _AXIS_NUMBER = {ControlledAxis.PITCH: 1, ControlledAxis.ROLL: 2}
+_MOTORS = (1, 2, 3, 4)
 
 
 class FlightControlSupervisor:
@@ -129,17 +138,22 @@ class FlightControlSupervisor:
              input_status: InputStatus = InputStatus.OK) -> StepResult:
         """One control period at time t_s (s). state None = no valid state this period."""
         zero = np.zeros(3)
-        if mode.mode == FlightModeId.DISARMED:
+        birotor = mode.failed_motor in _MOTORS
+        if mode.mode == FlightModeId.DISARMED or (
+                mode.mode == FlightModeId.LANDED and not birotor):
+            # Disarmed, or landed on four rotors: on the ground, every motor off.
             self._active = LawId.NONE
             self._last_command = np.zeros(4)
             return StepResult(np.zeros(4), LawId.NONE, 0, input_status, zero)
         if state is None or reference is None:
             return self._without_state(t_s, mode, input_status)
-        self._last_valid_time_s = t_s
-        if mode.mode == FlightModeId.NOMINAL:
+        if mode.mode == FlightModeId.NOMINAL or not birotor:
+            # NOMINAL, or a birotor mode that names no failed motor: no failure is known,
+            # so the four-rotor law flies (the motors switched off stay off below).
             result = self._nominal_step(state, reference, yaw_reference_paper_rad, input_status)
         else:
             result = self._birotor_step(state, reference, mode, input_status)
+        self._last_valid_time_s = t_s  # only once a law gave a command for this state
         speeds = _apply_motors_off(result.rotor_speeds_rad_s, mode.motors_off)
         self._last_command = speeds
         return replace(result, rotor_speeds_rad_s=speeds)
@@ -159,8 +173,6 @@ class FlightControlSupervisor:
 
     def _birotor_step(self, state: PaperState, reference: PaperReference, mode: ModeInput,
                       input_status: InputStatus) -> StepResult:
-        if mode.failed_motor not in (1, 2, 3, 4):
-            raise ValueError(f'birotor mode {mode.mode.name} without a failed motor (1..4)')
         if self._birotor is None or self._birotor_motor != mode.failed_motor \
                 or self._active not in (LawId.BIROTOR_PAPER, LawId.BIROTOR_LQR):
             self._birotor = self._birotor_laws[mode.failed_motor]

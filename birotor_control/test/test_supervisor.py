@@ -100,3 +100,98 @@ def test_never_a_valid_state_commands_nothing():
 def test_bad_configuration_is_refused(kwargs):
     with pytest.raises(ValueError):
         make(**kwargs)
+
+
+# ---- every mode x failed motor has a defined command ----------------------------------------
+def _mode_as_sent(mode: FlightModeId, failed_motor: int) -> ModeInput:
+    """The ModeInput the mode manager sends for (mode, failed motor): its motors_off."""
+    off = [False] * 4
+    if mode == FlightModeId.DISARMED:
+        off = [True] * 4
+    elif failed_motor:
+        off[failed_motor - 1] = True
+        if mode != FlightModeId.FAILURE_DETECTED and mode != FlightModeId.NOMINAL:
+            off[(failed_motor + 1) % 4] = True  # the opposite motor: pairs 1-3 and 2-4
+    return ModeInput(mode, failed_motor, tuple(off))
+
+
+_EXPECTED_LAW = {  # (mode, a failed motor is named) -> law
+    (FlightModeId.NOMINAL, False): LawId.NOMINAL,
+    (FlightModeId.NOMINAL, True): LawId.NOMINAL,
+    (FlightModeId.FAILURE_DETECTED, False): LawId.NOMINAL,
+    (FlightModeId.FAILURE_DETECTED, True): LawId.BIROTOR_PAPER,
+    (FlightModeId.EMERGENCY_LANDING, False): LawId.NOMINAL,
+    (FlightModeId.EMERGENCY_LANDING, True): LawId.BIROTOR_PAPER,
+    (FlightModeId.LANDED, False): LawId.NONE,
+    (FlightModeId.LANDED, True): LawId.BIROTOR_PAPER,
+    (FlightModeId.DISARMED, False): LawId.NONE,
+    (FlightModeId.DISARMED, True): LawId.NONE,
+}
+
+
+@pytest.mark.parametrize('failed_motor', [0, 1, 2, 3, 4])
+@pytest.mark.parametrize('mode', list(FlightModeId), ids=[m.name for m in FlightModeId])
+def test_every_mode_and_failed_motor_has_a_defined_command(mode, failed_motor):
+    """After a nominal hover, each (mode, failed motor): its law, no exception, no hold."""
+    supervisor = make()
+    hover = supervisor.step(0.0, HOVER_STATE, HOVER_REFERENCE, 0.0, NOMINAL)
+    mode_input = _mode_as_sent(mode, failed_motor)
+    result = supervisor.step(0.01, HOVER_STATE, HOVER_REFERENCE, 0.0, mode_input)
+    speeds = result.rotor_speeds_rad_s
+    assert result.law == _EXPECTED_LAW[(mode, bool(failed_motor))]
+    assert not result.holding
+    assert np.all(np.isfinite(speeds)) and np.all(speeds >= 0.0)
+    assert np.all(speeds <= MODEL.max_rotor_speed_rad_s)
+    assert not np.any(speeds[np.asarray(mode_input.motors_off)])  # switched-off motors: zero
+    if result.law == LawId.NONE:
+        assert not np.any(speeds)
+    else:
+        assert np.any(speeds > 100.0)  # a law flies: not the old command by default
+    if mode == FlightModeId.NOMINAL and not failed_motor:
+        np.testing.assert_allclose(speeds, hover.rotor_speeds_rad_s, rtol=1e-6)
+
+
+def test_landed_without_a_failed_motor_switches_the_motors_off_after_a_climb():
+    """The by-hand defect: a climb command, then LANDED with no failure must not hold it."""
+    supervisor = make()
+    climb = paper_reference_from_rep103([0.0, 0.0, 5.0], [0.0] * 3, [0.0] * 3, [0.0] * 3)
+    flying = supervisor.step(0.0, HOVER_STATE, climb, 0.0, NOMINAL)
+    assert np.all(flying.rotor_speeds_rad_s > 500.0)
+    landed = ModeInput(FlightModeId.LANDED)
+    for k in range(1, 50):
+        result = supervisor.step(k * 0.01, HOVER_STATE, climb, 0.0, landed)
+        assert not np.any(result.rotor_speeds_rad_s) and result.law == LawId.NONE
+    without_state = supervisor.step(0.5, None, None, 0.0, landed, InputStatus.ODOMETRY_STALE)
+    assert not np.any(without_state.rotor_speeds_rad_s)
+
+
+def test_a_law_that_refuses_its_step_does_not_keep_the_hold_alive():
+    """A law raising ValueError (the node then steps without a state): held at most the hold
+    time from the last step the law did command, then the blind descent."""
+    refusing = {'on': False}
+
+    class Law:
+        def __init__(self, model, gains, failed_motor):
+            from birotor_control.birotor_law import BirotorController
+            self._law = BirotorController(model, gains, failed_motor)
+
+        def reset(self):
+            self._law.reset()
+
+        def update(self, state, reference):
+            if refusing['on']:
+                raise ValueError('refused')
+            return self._law.update(state, reference)
+
+    supervisor = make(birotor_law_factory=Law, hold_last_command_s=0.05)
+    first = supervisor.step(0.0, HOVER_STATE, HOVER_REFERENCE, 0.0, EMERGENCY_2)
+    refusing['on'] = True
+    results = []
+    for k in range(1, 11):
+        with pytest.raises(ValueError):
+            supervisor.step(k * 0.01, HOVER_STATE, HOVER_REFERENCE, 0.0, EMERGENCY_2)
+        results.append(supervisor.step(k * 0.01, None, None, 0.0, EMERGENCY_2,
+                                       InputStatus.ODOMETRY_INVALID))
+    np.testing.assert_array_equal(results[3].rotor_speeds_rad_s, first.rotor_speeds_rad_s)
+    thrust = MODEL.thrust_coefficient * np.sum(results[-1].rotor_speeds_rad_s ** 2)
+    assert thrust == pytest.approx(0.9 * MODEL.mass_kg * MODEL.gravity_mps2)  # blind descent

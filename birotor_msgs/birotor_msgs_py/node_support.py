@@ -29,6 +29,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from birotor_msgs_py.executor import make_executor
+from birotor_msgs_py.stamps import NS_PER_S, stamp_problem
 
 
 class ParameterError(ValueError):
@@ -139,6 +140,85 @@ def declare_parameters(node: Node, table: Iterable[ParameterSpec]) -> dict[str, 
     return values
 
 
+#: Overrides a node may be given without declaring them: rclpy declares `qos_overrides.*`
+#: only for the publishers and subscriptions that opt in, when they are created.
+_RCLPY_OWNED_PREFIXES = ('qos_overrides.',)
+
+
+def unknown_overrides(node: Node, shared: Iterable[str] = ()) -> list[str]:
+    """Names of the parameter overrides given to node that it never declared.
+
+    rclpy takes any name from a params file or `-p name:=value` and ignores the ones nobody
+    declares, so a misspelled gain would fly with its default. Call after the node declared
+    its table. `shared`: names of a file that several nodes read in part (the vehicle file,
+    section `/**`), accepted from a node that does not declare them; rclpy's own names
+    (`use_sim_time`, ...) are declared by rclpy and so known.
+    """
+    accepted = set(shared)
+    # rclpy keeps the overrides in a private field only (Jazzy has no public getter).
+    return sorted(name for name in node._parameter_overrides
+                  if not node.has_parameter(name) and name not in accepted
+                  and not name.startswith(_RCLPY_OWNED_PREFIXES))
+
+
+def refuse_unknown_overrides(node: Node) -> None:
+    """ParameterError naming every override the node did not declare (see unknown_overrides)."""
+    from birotor_msgs_py.vehicle import VEHICLE_PARAMETER_NAMES
+    unknown = unknown_overrides(node, VEHICLE_PARAMETER_NAMES)
+    if unknown:
+        known = ', '.join(sorted(name for name in node._parameters
+                                 if not name.startswith(_RCLPY_OWNED_PREFIXES)))
+        raise ParameterError(
+            f"unknown parameter(s) for node '{node.get_name()}': "
+            + ', '.join(f"'{name}'" for name in unknown) + f' (known: {known})')
+
+
+#: The stamp check's two tolerances, in every table of a node that steps on received stamps.
+STAMP_PARAMETERS = (
+    ParameterSpec('stamp_max_lead_s', 0.25,
+                  "a received stamp (odometry, flight mode, setpoint) further ahead of this "
+                  "node's clock is refused; it must cover the graph's own lead: a state is "
+                  'published just before its /clock tick, heartbeats and setpoints are stamped '
+                  'the lookahead periods ahead', 's', 0.0, 10.0),
+    ParameterSpec('stamp_max_lag_s', 1.0,
+                  "a received stamp further behind this node's clock is refused (a message "
+                  'that old would step the node on a state of the past)', 's', 0.0, 3600.0),
+)
+
+
+class StampCheck:
+    """Refuses received stamps not plausible against the node's clock (stamps.stamp_problem).
+
+    On sim time only: a node on the wall clock cannot compare it with the graph's sim-time
+    stamps (uses_sim_time warns about that, and the sim-time watchdogs are off as well).
+    Each refusal is counted and logged, throttled to one line a second.
+    """
+
+    def __init__(self, node: Node, values: Mapping[str, Any]) -> None:
+        self._node = node
+        self._lead_ns = round(values['stamp_max_lead_s'] * NS_PER_S)
+        self._lag_ns = round(values['stamp_max_lag_s'] * NS_PER_S)
+        self._enabled = bool(node.get_parameter('use_sim_time').value)
+        self.refused = 0
+
+    def refuses(self, stamp_ns: int, what: str, ahead_by_design_ns: int = 0) -> bool:
+        """True (and one throttled log line) if the stamp must not be stepped on.
+
+        ahead_by_design_ns: how far ahead the sender stamps by design (the heartbeat's
+        lookahead), allowed on top of stamp_max_lead_s.
+        """
+        if not self._enabled:
+            return False
+        problem = stamp_problem(stamp_ns, self._node.get_clock().now().nanoseconds,
+                                self._lead_ns + ahead_by_design_ns, self._lag_ns, what)
+        if problem is None:
+            return False
+        self.refused += 1
+        self._node.get_logger().error(f'{problem}: refused ({self.refused} so far)',
+                                      throttle_duration_sec=1.0)
+        return True
+
+
 def call_service(client, request, spin: Callable[[], None], timeout_s: float,
                  check: Callable[[], None] | None = None):
     """Call a service once it is available and wait for its answer; the response.
@@ -187,7 +267,8 @@ def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) 
     """The Jazzy main(): init, spin, quiet exit on Ctrl-C / SIGTERM, clean shutdown.
 
     A ParameterError ends the process with exit code 2, a FatalNodeError with exit code 3,
-    each with one clear line instead of a traceback.
+    each with one clear line instead of a traceback. A parameter given to the node that it
+    does not declare (a typo in a params file) is a ParameterError too.
     """
     return spin_nodes([make_node], args)
 
@@ -207,6 +288,7 @@ def spin_nodes(make_nodes: Sequence[Callable[[], Node]],
         executor = make_executor()
         for make_node in make_nodes:
             nodes.append(make_node())
+            refuse_unknown_overrides(nodes[-1])
             executor.add_node(nodes[-1])
         with _profiled(nodes):
             executor.spin()
@@ -367,7 +449,8 @@ def uses_sim_time(node: Node) -> bool:
         return True
     node.get_logger().warning(
         "use_sim_time is false but the graph is stamped with the simulator's /clock: run "
-        'with --ros-args -p use_sim_time:=true (the sim-time watchdogs are off until then)')
+        'with --ros-args -p use_sim_time:=true (the sim-time watchdogs and the checks of '
+        'received stamps against the clock are off until then)')
     return False
 
 

@@ -35,3 +35,29 @@ def from_nanoseconds(nanoseconds: int) -> Time:
 def from_seconds(seconds: float) -> Time:
     """builtin_interfaces/Time of seconds, rounded to the nearest nanosecond."""
     return from_nanoseconds(round(seconds * NS_PER_S))
+
+
+def stamp_problem(stamp_ns: int, clock_ns: int, max_lead_ns: int, max_lag_ns: int,
+                  what: str = 'stamp') -> str | None:
+    """None if a received stamp is plausible against the receiving node's clock, else why not.
+
+    Every stamp a node steps on (odometry, the flight-mode heartbeat, setpoints) must lie in
+    [clock - max_lag, clock + max_lead] (all in ns of the graph's time, sim time in
+    simulation). One message stamped far ahead would otherwise carry the node's notion of
+    time with it (a mode manager that steps every heartbeat up to it, a controller whose
+    tables are pruned to it), and every later, real message would then be dropped as old.
+    The graph's own traffic leads the clock by design: the simulator publishes each state
+    just before its /clock tick (so before the first tick, clock 0, the first state at t = 0
+    leads by nothing), and heartbeats and setpoints are stamped a few periods ahead.
+    `what` names the stamp in the answer, e.g. 'odometry'.
+    """
+    lead_ns = stamp_ns - clock_ns
+    if lead_ns > max_lead_ns:
+        return (f'{what} stamped t = {stamp_ns * 1e-9:.3f} s is {lead_ns * 1e-9:.3f} s ahead of '
+                f"this node's clock (t = {clock_ns * 1e-9:.3f} s; at most "
+                f'{max_lead_ns * 1e-9:g} s ahead is plausible)')
+    if -lead_ns > max_lag_ns:
+        return (f'{what} stamped t = {stamp_ns * 1e-9:.3f} s is {-lead_ns * 1e-9:.3f} s behind '
+                f"this node's clock (t = {clock_ns * 1e-9:.3f} s; at most "
+                f'{max_lag_ns * 1e-9:g} s behind is plausible)')
+    return None

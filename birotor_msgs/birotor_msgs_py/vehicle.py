@@ -28,6 +28,9 @@ _ROWS = (
     ('gravity_mps2', 'gravitational acceleration g', 'm/s^2', 0.0, 100.0, None),
 )
 
+#: Every name of a vehicle file: a node given the file may read only some of them.
+VEHICLE_PARAMETER_NAMES = frozenset(f'vehicle.{row[0]}' for row in _ROWS)
+
 
 def vehicle_parameter_table(defaults: Mapping[str, Any]) -> tuple[ParameterSpec, ...]:
     """ParameterSpecs 'vehicle.<field>' for the fields present in defaults (read only)."""

@@ -35,8 +35,10 @@ from birotor_msgs_py.conversions import (
 )
 from birotor_msgs_py.executor import set_passive
 from birotor_msgs_py.node_support import (
+    STAMP_PARAMETERS,
     ParameterError,
     ParameterSpec,
+    StampCheck,
     declare_parameters,
     spin_node,
 )
@@ -110,7 +112,8 @@ class PlannerNode(Node):
     def __init__(self, **node_options) -> None:
         """node_options go to rclpy's Node (context, parameter_overrides, ...)."""
         super().__init__('planner', **node_options)
-        values = declare_parameters(self, PARAMETERS)
+        values = declare_parameters(self, PARAMETERS + STAMP_PARAMETERS)
+        self._stamps = StampCheck(self, values)
         self._period_ns = round(values['control_period_s'] * 1e9)
         self._lookahead_ns = values['lookahead_periods'] * self._period_ns
         waypoints = values['mission.waypoints']
@@ -170,6 +173,8 @@ class PlannerNode(Node):
             self.get_logger().warning(f'invalid odometry ignored: {error}',
                                       throttle_duration_sec=1.0)
             return
+        if self._stamps.refuses(stamp_ns, 'odometry'):
+            return  # it would prune every real sample kept for the landing plan
         self._latest_odometry = message
         self._odometry[stamp_ns] = message
         for stamp in [s for s in self._odometry if s < stamp_ns - 50 * self._period_ns]:
@@ -195,6 +200,8 @@ class PlannerNode(Node):
             self.get_logger().error(f'flight mode rejected: {error}', throttle_duration_sec=1.0)
             return
         stamp_ns = heartbeat.stamp_ns
+        if self._stamps.refuses(stamp_ns, 'flight mode', self._lookahead_ns):
+            return
         starts_landing = (heartbeat.mode == _EMERGENCY_LANDING
                           and self._mode != _EMERGENCY_LANDING)
         self._mode = heartbeat.mode
