@@ -50,7 +50,7 @@ from birotor_msgs_py.node_support import (
     spin_node,
     uses_sim_time,
 )
-from birotor_msgs_py.stamps import NS_PER_S, from_nanoseconds, from_seconds
+from birotor_msgs_py.stamps import NS_PER_S, from_nanoseconds, from_seconds, to_nanoseconds
 
 _DEFAULTS = ModeManagerConfig()
 
@@ -148,6 +148,7 @@ class ModeManagerNode(Node):
         self._period_ns = round(self._config.control_period_s * 1e9)
         self._lookahead = values['lookahead_periods']
         self._last_stamp_ns: int | None = None
+        self._first_stamp_ns: int | None = None  # of the first odometry stepped on
         self.skipped_heartbeats = 0  # heartbeats stepped without their odometry
         self._touchdown_reported = False
         self._mode_pub = self.create_publisher(FlightMode, topics.FLIGHT_MODE,
@@ -171,7 +172,20 @@ class ModeManagerNode(Node):
             f'mode manager ready: start {self._config.start_mode.name}, scheduled faults: '
             f'{faults}, detection latency {self._config.detection_latency_s * 1e3:g} ms')
 
-    def _on_touchdown(self, _message: Touchdown) -> None:
+    def _on_touchdown(self, message: Touchdown) -> None:
+        """A touchdown from before this node's first odometry is not a landing.
+
+        The touchdown topic is latched: a node started after the vehicle touched the ground
+        (by hand, in real time) gets that old contact at once; it tells nothing of the flight
+        this node supervises. A report counts for the next step only.
+        """
+        stamp_ns = to_nanoseconds(message.header.stamp)
+        if self._first_stamp_ns is None or stamp_ns < self._first_stamp_ns:
+            since = ('before any odometry' if self._first_stamp_ns is None else
+                     f'before the first odometry, t = {self._first_stamp_ns * 1e-9:.3f} s')
+            self.get_logger().info(f'touchdown at t = {stamp_ns * 1e-9:.3f} s ignored: reported '
+                                   f'{since} (not a landing of this flight)')
+            return
         self._touchdown_reported = True
 
     def _on_odometry(self, message: Odometry | bytes) -> None:
@@ -194,6 +208,7 @@ class ModeManagerNode(Node):
             return  # a stamp off the clock steps nothing (the stale failsafe covers a stream)
         target_ns = stamp_ns + self._lookahead * self._period_ns
         if self._last_stamp_ns is None:  # the first odometry: heartbeats from its stamp on
+            self._first_stamp_ns = stamp_ns
             for ahead in range(self._lookahead + 1):
                 self._step_and_publish(stamp_ns + ahead * self._period_ns, odometry)
             return
@@ -245,6 +260,7 @@ class ModeManagerNode(Node):
         if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
             return
         status = self._core.step(stamp_ns * 1e-9, odometry, self._touchdown_reported)
+        self._touchdown_reported = False  # 'since the last step' (ModeManager.step)
         self._last_stamp_ns = stamp_ns
         for fault in status.faults_to_inject:
             message = MotorFault(motor=fault.motor, effectiveness=float(fault.effectiveness),

@@ -12,7 +12,7 @@ import pytest
 from rclpy.time import Time
 
 from birotor_control.mode_manager_node import ModeManagerNode
-from birotor_msgs.msg import FlightMode, MotorFault
+from birotor_msgs.msg import FlightMode, MotorFault, Touchdown
 from birotor_msgs.srv import InjectFault
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import (
@@ -249,4 +249,49 @@ def test_invalid_odometry_still_gets_its_heartbeat_but_undecodable_bytes_none():
         assert _heartbeat_periods(published) == [0, 1, 2, 3], 'a heartbeat for garbage'
         _send_odometry(node, 2)  # 4
         assert _heartbeat_periods(published) == [0, 1, 2, 3, 4]
+        assert node.skipped_heartbeats == 0
+
+
+def _touchdown(stamp_ns: int) -> Touchdown:
+    message = Touchdown(vertical_speed=4.4)
+    message.header.stamp = from_nanoseconds(stamp_ns)
+    return message
+
+
+def test_a_touchdown_from_before_the_first_odometry_is_not_a_landing():
+    """By hand, the latched touchdown of a vehicle that fell before this node started comes
+    at once: it must not land (then disarm, or hold thrust in) the flight it supervises."""
+    with in_process_node(ModeManagerNode, use_sim_time=True) as node:
+        published = _capture_heartbeats(node)
+        node._on_touchdown(_touchdown(45 * PERIOD_NS))  # before any odometry
+        for k in range(100, 140):  # airborne at 1.5 m, from t = 1 s on
+            node.get_clock().set_ros_time_override(Time(nanoseconds=k * PERIOD_NS))
+            _send_odometry(node, k)
+        node._on_touchdown(_touchdown(50 * PERIOD_NS))  # older than the first odometry
+        for k in range(140, 150):
+            node.get_clock().set_ros_time_override(Time(nanoseconds=k * PERIOD_NS))
+            _send_odometry(node, k)
+        assert {m.mode for m in published} == {FlightMode.MODE_NOMINAL}
+        node._on_touchdown(_touchdown(150 * PERIOD_NS))  # a real one, in this flight
+        node.get_clock().set_ros_time_override(Time(nanoseconds=150 * PERIOD_NS))
+        _send_odometry(node, 150)
+        assert published[-1].mode == FlightMode.MODE_LANDED
+
+
+def test_a_future_or_far_past_odometry_steps_nothing():
+    """Stamped 100 s ahead of the clock, at sec = 2^31-1 (with NaN too), or 50 s behind:
+    refused, counted, no heartbeat; the next real sample gets its heartbeat."""
+    with in_process_node(ModeManagerNode, use_sim_time=True) as node:
+        published = _capture_heartbeats(node)
+        zero, unit = (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0)
+        node.get_clock().set_ros_time_override(Time(nanoseconds=60 * 10**9))
+        _send_odometry(node, 6000)  # heartbeats 6000, 6001, 6002
+        for stamp_ns, value in ((160 * 10**9, 1.5), ((2**31 - 1) * 10**9, 1.5),
+                                ((2**31 - 1) * 10**9, math.nan), (10 * 10**9, 1.5)):
+            node._on_odometry(odometry_cdr(stamp_ns, (0.0, 0.0, value), zero, unit, zero))
+        assert node._stamps.refused == 4
+        assert _heartbeat_periods(published) == [6000, 6001, 6002]
+        node.get_clock().set_ros_time_override(Time(nanoseconds=6001 * PERIOD_NS))
+        _send_odometry(node, 6001)
+        assert _heartbeat_periods(published) == [6000, 6001, 6002, 6003]
         assert node.skipped_heartbeats == 0

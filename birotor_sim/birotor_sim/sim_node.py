@@ -6,7 +6,9 @@ motor faults. Two time modes:
 
 * real time (``lockstep: false``, for runs by hand): a wall-clock timer advances the physics
   one control period at a time, at ``real_time_factor`` times real time, with the last valid
-  command (an ESC holds its last setpoint);
+  command (an ESC holds its last setpoint). With ``hold_until_commanded`` (default) the time
+  runs but the vehicle is held in its initial state until a command drives a rotor: a
+  vehicle started in the air waits for the flight software instead of falling;
 * lock-step (``lockstep: true``, for scenarios): the simulator advances one control period
   only when the command stamped with the current step's time has arrived, so a run is as fast
   as the graph allows and gives the same numbers every time for the same seed. A command that
@@ -122,6 +124,10 @@ SIM_PARAMETERS = (
     ParameterSpec('paused', False,
                   'hold the first step until this is set to false at run time (start-up '
                   'only: pausing a running simulation is refused)', read_only=False),
+    ParameterSpec('hold_until_commanded', True,
+                  'real time: the time runs but the vehicle is held in its initial state (on '
+                  'a stand) until a rotor command drives a rotor, so that a vehicle started '
+                  'in the air is not dropped before the flight software flies it'),
     ParameterSpec('end_time_s', 0.0, 'stop advancing at this sim time (0 = never)', 's', 0.0,
                   1e6),
     ParameterSpec('visualization_rate_hz', 10.0,
@@ -190,6 +196,7 @@ class SimulatorNode(Node):
         self._wait_for_subscribers = values['wait_for_subscribers']
         self._settle_s = values['startup_settle_s']
         self._paused = values['paused']
+        self._holding = values['hold_until_commanded'] and not self._lockstep
         self._matched_at: float | None = None
         self._end_ns = round(values['end_time_s'] * 1e9)
         self._visualization_every = max(1, round(
@@ -202,6 +209,7 @@ class SimulatorNode(Node):
         self._finished = False
         self._waiting_since = time.monotonic()
         self.rejected_commands = 0
+        self.clamped_commands = 0  # commands above max_rotor_speed_rad_s (clamped to it)
         self.applied_commands = 0
         # Lock-step timing (logged at exit): wall time from publishing a step's state to the
         # command for it (the rest of the graph), and the simulator's own time per step.
@@ -277,11 +285,17 @@ class SimulatorNode(Node):
         self._started = True
         self._startup.cancel()
         self._waiting_since = time.monotonic()
-        self.get_logger().info('simulation started')
+        self.get_logger().info('simulation started' + (
+            ': holding the initial state until a rotor command drives a rotor'
+            if self._holding else ''))
         self._publish_state()
 
     def _advance_one_period(self) -> None:
-        touchdowns = self._sim.advance(self._period_s)
+        if self._holding:
+            self._sim.hold(self._period_s)
+            touchdowns = []
+        else:
+            touchdowns = self._sim.advance(self._period_s)
         self._step += 1
         self._time_ns = self._step * self._period_ns
         for touchdown in touchdowns:
@@ -317,6 +331,16 @@ class SimulatorNode(Node):
                 f'valid one: {error}', throttle_duration_sec=1.0)
             return
         self.applied_commands += 1
+        limit = self._vehicle.max_rotor_speed_rad_s
+        if np.any(speeds > limit + 1e-6):
+            self.clamped_commands += 1
+            self.get_logger().warning(
+                f'rotor command {speeds.tolist()} rad/s above the limit {limit:g} rad/s: '
+                f'clamped to it ({self.clamped_commands} so far)', throttle_duration_sec=1.0)
+        if self._holding and np.any(speeds > 0.0):
+            self._holding = False
+            self.get_logger().info('first rotor command that drives a rotor: the simulation '
+                                   'runs')
         if self._lockstep and self._started and not self._finished:
             started = time.monotonic()
             self.command_waits_s.append(started - self._waiting_since)

@@ -406,14 +406,7 @@ class Simulator:
 
         Returns the touchdowns that happened during this call (usually none).
         """
-        try:
-            duration = float(duration_s)
-        except (TypeError, ValueError):
-            raise ValueError(f'duration_s must be a number, got {duration_s!r}') from None
-        n = round(duration / self._dt) if math.isfinite(duration) else -1
-        if n < 0 or abs(n * self._dt - duration) > 1e-9:
-            raise ValueError(f'duration_s must be >= 0 and a whole number of physics steps of '
-                             f'{self._dt} s, got {duration_s!r}')
+        n = self._physics_steps(duration_s)
         new: list[Touchdown] = []
         k_end = self._step + n
         while self._step < k_end:
@@ -439,6 +432,27 @@ class Simulator:
             self._step = k + 1
         self._touchdowns.extend(new)
         return new
+
+    def hold(self, duration_s: float) -> None:
+        """
+        Let duration_s pass with the vehicle held still in its state (no physics, no contact).
+
+        A vehicle on a stand waiting for its flight software: the time runs (faults keep
+        their onsets), the state and the rotor speeds do not change.
+        """
+        self._step += self._physics_steps(duration_s)
+
+    def _physics_steps(self, duration_s: float) -> int:
+        """Physics steps in duration_s (a whole number of them, tolerance 1e-9 s)."""
+        try:
+            duration = float(duration_s)
+        except (TypeError, ValueError):
+            raise ValueError(f'duration_s must be a number, got {duration_s!r}') from None
+        n = round(duration / self._dt) if math.isfinite(duration) else -1
+        if n < 0 or abs(n * self._dt - duration) > 1e-9:
+            raise ValueError(f'duration_s must be >= 0 and a whole number of physics steps of '
+                             f'{self._dt} s, got {duration_s!r}')
+        return n
 
     def _run(self, n: int, h: float, eff: np.ndarray, t0: float, new: list[Touchdown]) -> None:
         """n steps of h from time t0, collecting touchdowns."""

@@ -360,3 +360,18 @@ def test_config_from_mapping():
         SimConfig.from_mapping({'dt': 0.001})
     with pytest.raises(ValueError, match="'position_variance'"):
         NoiseConfig.from_mapping({'position_variance': 0.1})
+
+
+def test_hold_lets_time_pass_with_the_vehicle_still_then_physics_resumes():
+    """A vehicle held on a stand at 1 m: the time runs, it does not fall; released, it does."""
+    sim = Simulator(V, SimConfig(), InitialState(position_m=(0.0, 0.0, 1.0)))
+    sim.hold(0.5)
+    truth = sim.truth()
+    assert sim.time_s == pytest.approx(0.5)
+    np.testing.assert_array_equal(truth.position_m, [0.0, 0.0, 1.0])
+    np.testing.assert_array_equal(truth.velocity_mps, [0.0, 0.0, 0.0])
+    assert sim.touchdowns == ()
+    sim.advance(0.1)
+    assert sim.truth().position_m[2] == pytest.approx(1.0 - 0.5 * G * 0.1**2, abs=1e-9)
+    with pytest.raises(ValueError, match='whole number of physics steps'):
+        sim.hold(0.0005)

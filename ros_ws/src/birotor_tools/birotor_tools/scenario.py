@@ -1,10 +1,12 @@
 """Scenario files: everything one run needs, validated, turned into each node's parameters.
 
-Plain Python (no ROS). A scenario is a YAML mapping; every key is listed in SCHEMA below, an
-unknown key or a value of the wrong type or range is an error that names the key (e.g.
-``fault.onsett_s: unknown key (known: motor, effectiveness, onset_time_s, ...)``). Values the
-nodes validate themselves (gains, physics) are passed through and refused by the node with its
-parameter name.
+Plain Python (no ROS). A scenario is a YAML mapping (UTF-8; a key given twice in one mapping
+is an error); every key is listed in SCHEMA below, an unknown key or a value of the wrong
+type or range is an error that names the key (e.g.
+``fault.onsett_s: unknown key (known: motor, effectiveness, onset_time_s, ...)``). The
+controller's gain groups and the mode manager's overrides are checked against the names the
+nodes declare (``controller.birotor.k_nonexistent: unknown key``); their values are passed
+through and refused by the node with its parameter name and range.
 
 Top-level keys (units in the names; see ros_ws/scenarios/*.yaml for commented examples):
   name, description        -- identification (name: letters, digits, '-', '_')
@@ -168,6 +170,73 @@ def _check(key: str, value: Any, spec: Any) -> None:
         raise ScenarioError(f'{key}: must be finite, got {value!r}')
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """yaml.SafeLoader that refuses a key given twice in one mapping (PyYAML keeps the last)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen: dict[Any, Any] = {}
+        for key_node, _value in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise ScenarioError(
+                    f'{key}: given twice in one mapping (lines {seen[key].start_mark.line + 1} '
+                    f'and {key_node.start_mark.line + 1})')
+            seen[key] = key_node
+        return super().construct_mapping(node, deep=deep)
+
+
+def _read_yaml(path: Path) -> Any:
+    """The YAML document of a UTF-8 file; ScenarioError for bad bytes, bad YAML, a repeated key."""
+    try:
+        text = path.read_bytes().decode('utf-8')
+    except OSError as error:
+        raise ScenarioError(f'cannot read scenario {path}: {error}') from None
+    except UnicodeDecodeError as error:
+        raise ScenarioError(f'{path}: not UTF-8 text (byte {error.start}: '
+                            f'{error.object[error.start:error.start + 1]!r})') from None
+    try:
+        return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader)
+    except ScenarioError as error:
+        raise ScenarioError(f'{path}: {error}') from None
+    except yaml.YAMLError as error:
+        raise ScenarioError(f'{path}: not valid YAML: {error}') from None
+
+
+def _node_parameter_names() -> dict[str, frozenset[str]]:
+    """Names a scenario may override: the controller's gain groups, the mode manager's table.
+
+    From the nodes' own dataclasses and table, so that a name is never written twice. The
+    mode manager's table lives in its node module (it loads rclpy).
+    """
+    from dataclasses import fields
+
+    from birotor_control.mode_manager_node import PARAMETERS
+    from birotor_control.momentum_law import LqrWeights
+    from birotor_control.params import BirotorGains, NominalGains
+    from birotor_msgs_py.node_support import STAMP_PARAMETERS
+
+    def names(config) -> frozenset[str]:
+        return frozenset(f.name for f in fields(config))
+    return {'controller.birotor': names(BirotorGains), 'controller.nominal': names(NominalGains),
+            'controller.momentum': names(LqrWeights),
+            'mode_manager': frozenset(p.name for p in PARAMETERS + STAMP_PARAMETERS)}
+
+
+def _check_overrides(data: Mapping[str, Any]) -> None:
+    """ScenarioError naming an override no node declares (rclpy would ignore it silently)."""
+    given = {'mode_manager': data.get('mode_manager', {})}
+    for group in ('birotor', 'nominal', 'momentum'):
+        given[f'controller.{group}'] = data.get('controller', {}).get(group, {})
+    if not any(given.values()):
+        return
+    known = _node_parameter_names()
+    for section, overrides in given.items():
+        for key in overrides:
+            if key not in known[section]:
+                raise ScenarioError(f'{section}.{key}: unknown key (known: '
+                                    f'{", ".join(sorted(known[section]))})')
+
+
 def _floats(values) -> list[float]:
     return [float(v) for v in values]
 
@@ -175,12 +244,7 @@ def _floats(values) -> list[float]:
 def load_scenario(path: str | Path, repo_root: str | Path) -> Scenario:
     """Read and validate a scenario file; ScenarioError names the offending key."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as error:
-        raise ScenarioError(f'cannot read scenario {path}: {error}') from None
-    except yaml.YAMLError as error:
-        raise ScenarioError(f'{path}: not valid YAML: {error}') from None
+    data = _read_yaml(path)
     if not isinstance(data, dict):
         raise ScenarioError(f'{path}: a scenario is a mapping of keys')
     try:
@@ -192,6 +256,7 @@ def load_scenario(path: str | Path, repo_root: str | Path) -> Scenario:
 def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
     """Validate a scenario mapping and derive the node parameters."""
     _check('scenario', data, SCHEMA)
+    _check_overrides(data)
     for required in ('name', 'duration_s'):
         if required not in data:
             raise ScenarioError(f'{required}: missing (required)')

@@ -142,7 +142,8 @@ def test_by_hand_in_the_readme_order_the_vehicle_is_not_dropped():
                                          extra).start())
             processes[-1].wait_for_output('ready:')
         flight = Flight(processes)
-        flight.fly_until(4.0, 30.0)
+        flight.fly_until(0.0, 10.0)
+        flight.fly_until(flight.sim_time_s() + 4.0, 30.0)  # 4 s with the flight software
         altitudes = flight.altitudes_m()
         output = simulator.stdout() + simulator.stderr()
         assert 'touchdown' not in output, simulator.output_tail()
