@@ -1,6 +1,8 @@
 # Flight mode of the fault-tolerant flight software, published by the mode manager.
 # Published every control period (a heartbeat stamped with the time the mode applies from)
-# with reliable, transient-local QoS (depth 1), so a late subscriber and a recording see it.
+# with reliable, transient-local QoS, depth 100 (birotor_msgs_py/topics.py QOS_LATCHED_STREAM:
+# at many times real time no period's mode is overwritten before every reader has it), so a
+# late subscriber and a recording see it.
 #
 # Motor numbering is the paper's (Lippiello et al. 2014, Fig. 1): motors 1..4, motor 1 at the
 # back (-x of base_link), 2 left (+y), 3 front (+x), 4 right (-y); opposite pairs 1-3 and 2-4.

@@ -189,7 +189,8 @@ def test_sim_real_time_keeps_the_last_valid_command():
 @pytest.mark.parametrize('period_s', [0.02])
 def test_sim_real_time_publishes_odometry_at_the_configured_period(period_s):
     parameters = {'control_period_s': period_s, 'real_time_factor': 2.0,
-                  'wait_for_subscribers': 1, 'ground_enabled': False}
+                  'wait_for_subscribers': 1, 'ground_enabled': False,
+                  'hold_until_commanded': False}  # falls from t = 0, with no command
     with simulator(parameters) as sim, ros_after(sim) as ros:
         truth = ros.collect(Odometry, topics.ODOMETRY_GROUND_TRUTH, topics.QOS_STREAM)
         ros.wait_for_publishers(truth.subscription, processes=[sim])
@@ -208,6 +209,29 @@ def test_sim_real_time_publishes_odometry_at_the_configured_period(period_s):
     # Without a command the vehicle falls freely: z(t) = 1 - g t^2 / 2 (ground off).
     t = got[-1] * 1e-9
     assert odometry[29].pose.pose.position.z == pytest.approx(1.0 - 9.81 * t * t / 2, abs=1e-6)
+
+
+def test_sim_real_time_holds_the_vehicle_until_a_command_drives_a_rotor():
+    """By hand the simulator starts first: the time runs, the vehicle stays at its initial
+    state (no fall, no touchdown) through zero commands, and flies from the first command
+    that drives a rotor (here too weak to hover: it sinks)."""
+    parameters = {'real_time_factor': 2.0, 'wait_for_subscribers': 1, 'ground_enabled': False}
+    with simulator(parameters) as sim, ros_after(sim) as ros:
+        publisher = command_publisher(ros)
+        odometry = ros.collect(Odometry, topics.ODOMETRY, topics.QOS_STREAM)
+        ros.wait_for_subscribers(publisher, processes=[sim])
+        ros.wait_for(lambda: len(odometry) >= 20, 20.0, '20 odometry messages', [sim])
+        publisher.publish(rotor_speed_message([0.0] * 4))
+        held = len(odometry)
+        ros.wait_for(lambda: len(odometry) >= held + 20, 20.0, '20 more', [sim])
+        publisher.publish(rotor_speed_message([0.5 * HOVER_RAD_S] * 4))
+        released = len(odometry)
+        ros.wait_for(lambda: len(odometry) >= released + 30, 20.0, '30 more', [sim])
+        sim.assert_exit(0, sim.stop())
+    assert stamps_ns(odometry[:held + 20]) == [k * PERIOD_NS for k in range(held + 20)]
+    assert {m.pose.pose.position.z for m in odometry[:held + 20]} == {1.0}
+    assert odometry[-1].pose.pose.position.z < 1.0 - 1e-3
+    assert 'the simulation runs' in sim.stderr() and 'touchdown' not in sim.stderr()
 
 
 def test_sim_motor_fault_message_is_applied_from_its_onset():
