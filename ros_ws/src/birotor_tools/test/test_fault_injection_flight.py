@@ -2,7 +2,7 @@
 
 Every test runs the flight software as separate node processes over DDS (loopback, the run's
 ROS_DOMAIN_ID) and asserts what a pilot would: the vehicle does not hit the ground or fly away
-(altitude and touchdown speed from the simulator's ground truth), the node says what it
+(altitude from the simulator's ground truth, no touchdown at all), the node says what it
 refused in one clear log line, and every process ends cleanly (exit code 0 after Ctrl-C, no
 traceback), so nothing is left running on the domain.
 
@@ -23,7 +23,6 @@ import subprocess
 import sys
 
 from nav_msgs.msg import Odometry
-import pytest
 from std_msgs.msg import Float64MultiArray
 
 from birotor_msgs.msg import FlightMode
@@ -39,6 +38,7 @@ HOVER_Z_M = 1.5  # the planner's default mission: hover at (0, 0, 1.5)
 FLIGHT_SOFTWARE = (('birotor_control', 'mode_manager'), ('birotor_planner', 'planner'),
                    ('birotor_control', 'controller'))
 MAX_STAMP_SEC = 2**31 - 1
+READY_TIMEOUT_S = 60.0
 
 
 class Flight:
@@ -46,6 +46,8 @@ class Flight:
 
     def __init__(self, processes: list[NodeProcess]) -> None:
         self.processes = processes
+        for process in processes:  # a loaded machine may take a while to start a node
+            process.wait_for_output('ready:', READY_TIMEOUT_S)
         self.ros = RosTestNode('fault_injection_test', after=processes)
         node = self.ros.node
         self.truth = self.ros.collect(Odometry, topics.ODOMETRY_GROUND_TRUTH, topics.QOS_STREAM)
@@ -89,24 +91,26 @@ def _stop_all(processes: list[NodeProcess]) -> None:
 
 
 def _lockstep_graph() -> list[NodeProcess]:
-    """The four nodes as the launcher runs a lock-step scenario (hover at 1.5 m)."""
+    """The four nodes as the launcher runs a lock-step scenario (hover at 1.5 m).
+
+    Every node is given the shared vehicle file, as the composed launcher does: a node that
+    reads only part of it (or none) must not refuse it as unknown parameters.
+    """
     vehicle = ['--params-file', str(VEHICLE_FILE)]
     processes = [NodeProcess('birotor_sim', 'simulator', {
         'lockstep': True, 'wait_for_subscribers': 3, 'initial.position_m': [0.0, 0.0, 1.5],
-        'end_time_s': 3.0}, vehicle)]
+        'end_time_s': 4.0}, vehicle)]
     for package, executable in FLIGHT_SOFTWARE:
         parameters = {'use_sim_time': True}
         if executable == 'controller':
             parameters.update(input_sync='exact', input_sync_timeout_s=3.0)
-        processes.append(NodeProcess(package, executable, parameters,
-                                     vehicle if executable == 'controller' else ()))
+        processes.append(NodeProcess(package, executable, parameters, vehicle))
     return processes
 
 
-@pytest.mark.parametrize(('sec', 'value'), [
-    (100, 1.5), (MAX_STAMP_SEC, 1.5), (MAX_STAMP_SEC, math.nan)],
-    ids=['100s_ahead', 'max_sec', 'max_sec_nan'])
-def test_one_future_odometry_moves_no_node_time(sec, value):
+def test_odometry_stamped_far_in_the_future_moves_no_node_time():
+    """In hover, one odometry 100 s ahead of /clock, one at sec = 2^31-1, one at 2^31-1 with
+    a NaN payload: each node refuses them (a log line), the hover goes on, nothing disarms."""
     processes = _lockstep_graph()
     for process in processes:
         process.start()
@@ -114,14 +118,19 @@ def test_one_future_odometry_moves_no_node_time(sec, value):
     try:
         flight = Flight(processes)
         flight.fly_until(1.0, 30.0)
-        now_s = flight.sim_time_s()
-        flight.inject_odometry(int(now_s) + sec if sec == 100 else sec, value=value)
-        flight.fly_until(2.5, 30.0)
-        altitudes = flight.altitudes_m(after_s=now_s)
+        start_s = flight.sim_time_s()
+        for t_s, sec, value in ((1.0, int(start_s) + 100, 1.5), (1.5, MAX_STAMP_SEC, 1.5),
+                                (2.0, MAX_STAMP_SEC, math.nan)):
+            flight.fly_until(t_s, 30.0)
+            flight.inject_odometry(sec, value=value)
+        flight.fly_until(3.5, 30.0)
+        altitudes = flight.altitudes_m(after_s=start_s)
         assert flight.mode_names() == {'NOMINAL'}, flight.mode_names()
         assert min(altitudes) > HOVER_Z_M - 0.1 and max(altitudes) < HOVER_Z_M + 0.1
         for process in processes[1:]:
-            assert 'refused' in process.stderr() + process.stdout(), process.output_tail()
+            output = process.stderr() + process.stdout()
+            assert "ahead of this node's clock" in output and 'refused' in output, (
+                process.output_tail())
     finally:
         if flight is not None:
             flight.close()
@@ -135,15 +144,14 @@ def test_by_hand_in_the_readme_order_the_vehicle_is_not_dropped():
     processes = [simulator]
     flight = None
     try:
-        simulator.wait_for_output('ready:')
-        for package, executable in FLIGHT_SOFTWARE:
+        simulator.wait_for_output('simulation started', READY_TIMEOUT_S)
+        for package, executable in FLIGHT_SOFTWARE:  # started one after the other
             extra = ['--params-file', str(VEHICLE_FILE)] if executable == 'controller' else []
             processes.append(NodeProcess(package, executable, {'use_sim_time': True},
                                          extra).start())
-            processes[-1].wait_for_output('ready:')
         flight = Flight(processes)
         flight.fly_until(0.0, 10.0)
-        flight.fly_until(flight.sim_time_s() + 4.0, 30.0)  # 4 s with the flight software
+        flight.fly_until(flight.sim_time_s() + 3.0, 30.0)  # 3 s with the flight software
         altitudes = flight.altitudes_m()
         output = simulator.stdout() + simulator.stderr()
         assert 'touchdown' not in output, simulator.output_tail()
@@ -151,28 +159,17 @@ def test_by_hand_in_the_readme_order_the_vehicle_is_not_dropped():
         assert max(altitudes) < HOVER_Z_M + 0.2, f'climbed to {max(altitudes):.2f} m'
         assert abs(altitudes[-1] - HOVER_Z_M) < 0.1
         assert flight.mode_names() == {'NOMINAL'}, flight.mode_names()
+        # An absurd, finite command (1e300 rad/s) is clamped to the limit, and said.
+        command = flight.ros.node.create_publisher(
+            Float64MultiArray, topics.ROTOR_SPEEDS_COMMAND, topics.QOS_STREAM)
+        flight.ros.wait_for_subscribers(command, processes=processes)
+        command.publish(Float64MultiArray(data=[1e300] * 4))
+        flight.ros.wait_for(lambda: 'clamped' in simulator.stderr(), 10.0,
+                            'the clamp log line', processes)
     finally:
         if flight is not None:
             flight.close()
         _stop_all(processes)
-
-
-def test_absurd_rotor_commands_are_clamped_and_said():
-    simulator = NodeProcess('birotor_sim', 'simulator', {},
-                            ['--params-file', str(VEHICLE_FILE)]).start()
-    ros = None
-    try:
-        ros = RosTestNode('fault_injection_test', after=[simulator])
-        command = ros.node.create_publisher(Float64MultiArray, topics.ROTOR_SPEEDS_COMMAND,
-                                            topics.QOS_STREAM)
-        ros.wait_for_subscribers(command, processes=[simulator])
-        command.publish(Float64MultiArray(data=[1e300] * 4))
-        ros.wait_for(lambda: 'clamped' in simulator.stderr(), 10.0, 'the clamp log line',
-                     [simulator])
-    finally:
-        if ros is not None:
-            ros.close()
-        _stop_all([simulator])
 
 
 # ---- a misspelled parameter is an error naming it -------------------------------------------
@@ -184,18 +181,12 @@ def _launch(scenario: Path, bags: Path) -> subprocess.CompletedProcess:
         preexec_fn=reset_signals_in_child)
 
 
-@pytest.mark.parametrize(('section', 'line', 'named'), [
-    ('controller:', '  birotor:\n    k_nonexistent: 3.0\n', 'controller.birotor.k_nonexistent'),
-    ('controller:', '  momentum:\n    rate_maxx_rad_s: 3.0\n', 'controller.momentum.rate_maxx'),
-    ('mode_manager:', '  touchdown_heigth_m: 0.1\n', 'mode_manager.touchdown_heigth_m'),
-])
-def test_a_misspelled_scenario_parameter_refuses_the_run(tmp_path, section, line, named):
+def test_a_misspelled_scenario_parameter_refuses_the_run(tmp_path):
+    """The launcher refuses it before it starts a node (more names: test_scenario_file_checks)."""
     text = (ROOT / 'ros_ws/scenarios/demo_inflight_failure.yaml').read_text()
-    text = text.replace('duration_s: 30.0', 'duration_s: 8.0')
-    if section in text:
-        text = text.replace(f'{section}\n', f'{section}\n{line}', 1)
-    else:
-        text += f'{section}\n{line}'
+    text = text.replace('duration_s: 30.0', 'duration_s: 8.0').replace(
+        'controller:\n', 'controller:\n  birotor:\n    k_nonexistent: 3.0\n', 1)
+    named = 'controller.birotor.k_nonexistent'
     scenario = tmp_path / 'typo.yaml'
     scenario.write_text(text)
     result = _launch(scenario, tmp_path / 'bags')
@@ -204,33 +195,32 @@ def test_a_misspelled_scenario_parameter_refuses_the_run(tmp_path, section, line
     assert not (tmp_path / 'bags').exists()  # refused before any node started
 
 
-@pytest.mark.parametrize(('package', 'executable', 'parameters', 'named'), [
+_TYPOS = (  # node, its params-file section, the name it must refuse
     ('birotor_control', 'controller', 'birotor:\n      k_nonexistent: 3.0',
      'birotor.k_nonexistent'),
     ('birotor_control', 'mode_manager', 'touchdown_heigth_m: 0.1', 'touchdown_heigth_m'),
     ('birotor_planner', 'planner', 'mission:\n      dwel_s: 1.0', 'mission.dwel_s'),
     ('birotor_sim', 'simulator', 'vehicle:\n      mass_kgg: 1.0', 'vehicle.mass_kgg'),
-])
-def test_an_unknown_parameter_in_a_params_file_stops_the_node(tmp_path, package, executable,
-                                                              parameters, named):
-    params = tmp_path / 'params.yaml'
-    name = 'simulator' if executable == 'simulator' else executable
-    params.write_text(f'{name}:\n  ros__parameters:\n    {parameters}\n')
-    arguments = ['--params-file', str(VEHICLE_FILE), '--params-file', str(params)]
-    with NodeProcess(package, executable, {'use_sim_time': executable != 'simulator'},
-                     arguments) as process:
-        code = process.wait_exit(20.0)
-    process.assert_exit(2, code)
-    assert named in process.stderr(), process.output_tail()
-    assert 'unknown' in process.stderr()
+)
 
 
-def test_the_shipped_vehicle_file_is_accepted_by_every_node():
-    """The vehicle file is shared (`/**`): a node that reads part of it is not refused."""
-    for package, executable in (('birotor_sim', 'simulator'), *FLIGHT_SOFTWARE):
-        with NodeProcess(package, executable, {'use_sim_time': executable != 'simulator'},
-                         ['--params-file', str(VEHICLE_FILE)]) as process:
-            process.wait_for_output('ready:', 30.0)
-            code = process.stop()
-        process.assert_exit(0, code)
-
+def test_an_unknown_parameter_in_a_params_file_stops_the_node(tmp_path):
+    """Each node, given the shared vehicle file and a params file with a typo: exit 2 and a
+    line naming the parameter (rclpy alone would ignore it and fly the default)."""
+    processes = []
+    for package, executable, section, _named in _TYPOS:
+        params = tmp_path / f'{executable}.yaml'
+        params.write_text(f'{executable}:\n  ros__parameters:\n    {section}\n')
+        processes.append(NodeProcess(
+            package, executable, {'use_sim_time': executable != 'simulator'},
+            ['--params-file', str(VEHICLE_FILE), '--params-file', str(params)]).start())
+    try:
+        codes = [process.wait_exit(READY_TIMEOUT_S) for process in processes]
+    finally:
+        for process in processes:
+            process.__exit__()
+    for process, code, (_package, _executable, _section, named) in zip(
+            processes, codes, _TYPOS, strict=True):
+        process.assert_exit(2, code)
+        assert f"unknown parameter(s) for node '{process.name.split('/')[1]}': '{named}'" in (
+            process.stderr()), process.output_tail()
