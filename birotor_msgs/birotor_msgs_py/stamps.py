@@ -47,10 +47,14 @@ def stamp_problem(stamp_ns: int, clock_ns: int, max_lead_ns: int, max_lag_ns: in
     time with it (a mode manager that steps every heartbeat up to it, a controller whose
     tables are pruned to it), and every later, real message would then be dropped as old.
     The graph's own traffic leads the clock by design: the simulator publishes each state
-    just before its /clock tick (so before the first tick, clock 0, the first state at t = 0
-    leads by nothing), and heartbeats and setpoints are stamped a few periods ahead.
+    just before its /clock tick, and heartbeats and setpoints are stamped a few periods ahead.
+    A clock at 0 is a node that has no /clock tick yet (a sim-time clock reads 0 until the
+    first one; a node started by hand after the simulator gets its first state before its
+    first tick): there is nothing to compare with then, and only a negative stamp is refused.
     `what` names the stamp in the answer, e.g. 'odometry'.
     """
+    if clock_ns == 0 and stamp_ns >= 0:
+        return None
     lead_ns = stamp_ns - clock_ns
     if lead_ns > max_lead_ns:
         return (f'{what} stamped t = {stamp_ns * 1e-9:.3f} s is {lead_ns * 1e-9:.3f} s ahead of '

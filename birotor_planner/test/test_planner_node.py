@@ -154,10 +154,7 @@ def test_planner_plans_the_landing_from_the_odometry_the_switch_was_decided_on()
 
 
 def test_planner_case_a_reference_when_it_starts_in_emergency():
-    # Heartbeats 10 s apart sample the schedule; without use_sim_time the planner does not
-    # hold them against a /clock (there is none here), which would refuse a jump of 10 s.
-    parameters = {'landing.trajectory': 'case_a', 'use_sim_time': False}
-    with planner(**parameters) as process, ros_after(process) as ros:
+    with planner(**{'landing.trajectory': 'case_a'}) as process, ros_after(process) as ros:
         graph = Graph(ros, process)
         stamps = [0, 10_000_000_000, 25_000_000_000]  # 0, 10 s (halfway), 25 s (after 20 s)
         for stamp in stamps:

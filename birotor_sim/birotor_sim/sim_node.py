@@ -439,6 +439,10 @@ class SimulatorNode(Node):
     def destroy_node(self) -> None:
         if self.step_times_s:
             log_at_exit(self, _timing_summary(self.command_waits_s, self.step_times_s))
+        if self.rejected_commands or self.clamped_commands:
+            log_at_exit(self, f'rotor commands: {self.applied_commands} applied, of which '
+                        f'{self.clamped_commands} clamped to the limit; '
+                        f'{self.rejected_commands} rejected')
         super().destroy_node()
 
     def _vehicle_markers(self, truth: State, stamp) -> MarkerArray:
