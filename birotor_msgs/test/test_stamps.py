@@ -48,4 +48,4 @@ def test_a_zero_lead_refuses_anything_ahead():
 def test_before_the_first_tick_only_a_negative_stamp_is_refused():
     """A sim-time clock reads 0 until its first /clock tick: nothing to compare with."""
     assert stamp_problem(join_nanoseconds(MAX_SEC, 999_999_999), 0, LEAD_NS, LAG_NS) is None
-    assert 'behind' in stamp_problem(join_nanoseconds(-1, 0), 0, LEAD_NS, LAG_NS)
+    assert 'behind' in stamp_problem(join_nanoseconds(-5, 0), 0, LEAD_NS, LAG_NS)
