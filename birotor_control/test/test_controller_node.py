@@ -11,13 +11,14 @@ import math
 
 from nav_msgs.msg import Odometry
 import pytest
+from rclpy.time import Time
 from std_msgs.msg import Float64MultiArray
 
 from birotor_control.controller_node import ControllerNode
 from birotor_control.params import ModelParams
 from birotor_msgs.msg import ControllerState, FlightMode, TrajectorySetpoint
 from birotor_msgs_py import topics
-from birotor_msgs_py.conversions import odometry_message, setpoint_message
+from birotor_msgs_py.conversions import odometry_cdr, odometry_message, setpoint_message
 from birotor_msgs_py.executor import PASSIVE_ATTRIBUTE
 from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
 from birotor_msgs_py.testing import NodeProcess, RosTestNode, in_process_node
@@ -254,3 +255,28 @@ def test_stale_odometry_is_held_when_the_sim_time_runs_on():
     assert held.input_status == ControllerState.INPUT_ODOMETRY_STALE
     assert to_nanoseconds(held.header.stamp) == 5 * PERIOD_NS
     assert 'odometry stale: none since t = 0.000 s' in process.stderr()
+
+
+def test_inputs_stamped_far_from_the_clock_are_refused_and_step_nothing():
+    """A mode or setpoint 100 s ahead would prune every real one from the step tables; an
+    odometry 100 s ahead or at sec = 2^31-1 (with NaN too) would run a step: all refused,
+    counted, no command. Inputs the lookahead stamps ahead are taken."""
+    with in_process_node(ControllerNode, use_sim_time=True) as node:
+        node.get_clock().set_ros_time_override(Time(nanoseconds=1000 * PERIOD_NS))
+        zero, unit = (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0)
+        commands = []
+        node._command_pub.publish = commands.append
+        for k in (1000, 1002, 1000 + 10_000):  # now, two periods ahead, 100 s ahead
+            mode = FlightMode(mode=FlightMode.MODE_NOMINAL)
+            mode.header.stamp = from_nanoseconds(k * PERIOD_NS)
+            node._on_mode(mode)
+            node._on_setpoint(setpoint_message(k * PERIOD_NS, HOVER_POINT, zero, zero, zero,
+                                               zero, 0.0, 0, 1))
+        assert sorted(node._modes) == sorted(node._setpoints) == [1000 * PERIOD_NS,
+                                                                  1002 * PERIOD_NS]
+        for stamp_ns, z in ((110 * 10**9, 1.0), ((2**31 - 1) * 10**9, 1.0),
+                            ((2**31 - 1) * 10**9, math.nan)):
+            node._on_odometry(odometry_cdr(stamp_ns, (0.0, 0.0, z), zero, unit, zero))
+        assert node._stamps.refused == 5 and commands == []
+        node._on_odometry(odometry_cdr(1000 * PERIOD_NS, HOVER_POINT, zero, unit, zero))
+        assert len(commands) == 1 and node._last_step_ns == 1000 * PERIOD_NS

@@ -11,6 +11,7 @@ from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 import pytest
+from rclpy.time import Time
 
 from birotor_msgs.msg import FlightMode, TrajectorySetpoint
 from birotor_msgs.srv import PlanLanding
@@ -239,3 +240,22 @@ def test_odometry_wakes_the_planner_only_while_a_plan_waits_for_it():
                                            (1.0, 0.0, 0.0, 0.0), zero))
         assert node._pending_plan_stamp_ns is None, 'planned once the odometry came'
         assert passive()
+
+
+def test_odometry_and_heartbeats_far_from_the_clock_are_refused():
+    """An odometry 100 s ahead would prune every sample kept for the landing plan, and the
+    plan would wait for ever for the odometry of its switch; a heartbeat 100 s ahead would
+    publish a setpoint for it. Both refused; the switch then plans from the real sample."""
+    with in_process_node(PlannerNode, use_sim_time=True) as node:
+        node.get_clock().set_ros_time_override(Time(nanoseconds=500 * PERIOD_NS))
+        setpoints = []
+        node._setpoint_pub.publish = setpoints.append
+        zero = (0.0, 0.0, 0.0)
+        for k in (498, 500 + 10_000):  # the real one, then 100 s ahead
+            node._on_odometry(odometry_message(k * PERIOD_NS, (0.0, 0.0, 1.5), zero,
+                                               (1.0, 0.0, 0.0, 0.0), zero))
+        assert sorted(node._odometry) == [498 * PERIOD_NS]
+        node._on_mode(heartbeat_message((500 + 10_000) * PERIOD_NS, FlightMode.MODE_NOMINAL))
+        assert setpoints == [] and node._stamps.refused == 2
+        node._on_mode(heartbeat_message(500 * PERIOD_NS, FlightMode.MODE_EMERGENCY_LANDING))
+        assert node._pending_plan_stamp_ns is None and len(setpoints) == 1
