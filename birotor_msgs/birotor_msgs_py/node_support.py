@@ -12,6 +12,7 @@ import collections
 from collections.abc import Callable, Iterable, Mapping, Sequence
 import contextlib
 from dataclasses import dataclass
+import difflib
 import enum
 import math
 import os
@@ -161,16 +162,27 @@ def unknown_overrides(node: Node, shared: Iterable[str] = ()) -> list[str]:
                   and not name.startswith(_RCLPY_OWNED_PREFIXES))
 
 
-def refuse_unknown_overrides(node: Node) -> None:
-    """ParameterError naming every override the node did not declare (see unknown_overrides)."""
+def refuse_unknown_overrides(nodes: Sequence[Node]) -> None:
+    """ParameterError naming the first node's overrides that no node of the process declares.
+
+    Nodes composed in one process share the process's `-p name:=value` overrides, so a name
+    one of them declares is not unknown to the others (see unknown_overrides).
+    """
     from birotor_msgs_py.vehicle import VEHICLE_PARAMETER_NAMES
-    unknown = unknown_overrides(node, VEHICLE_PARAMETER_NAMES)
-    if unknown:
-        known = ', '.join(sorted(name for name in node._parameters
-                                 if not name.startswith(_RCLPY_OWNED_PREFIXES)))
-        raise ParameterError(
-            f"unknown parameter(s) for node '{node.get_name()}': "
-            + ', '.join(f"'{name}'" for name in unknown) + f' (known: {known})')
+    declared = {name for node in nodes for name in node._parameters}
+    for node in nodes:
+        unknown = unknown_overrides(node, VEHICLE_PARAMETER_NAMES | declared)
+        if not unknown:
+            continue
+        known = [name for name in node._parameters
+                 if not name.startswith(_RCLPY_OWNED_PREFIXES)]
+        named = []
+        for name in unknown:
+            close = difflib.get_close_matches(name, known, n=2)
+            hint = f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ''
+            named.append(f"'{name}'{hint}")
+        raise ParameterError(f"unknown parameter(s) for node '{node.get_name()}': "
+                             + ', '.join(named) + ' (rclpy would ignore it and use the default)')
 
 
 #: The stamp check's two tolerances, in every table of a node that steps on received stamps.
@@ -288,8 +300,8 @@ def spin_nodes(make_nodes: Sequence[Callable[[], Node]],
         executor = make_executor()
         for make_node in make_nodes:
             nodes.append(make_node())
-            refuse_unknown_overrides(nodes[-1])
             executor.add_node(nodes[-1])
+        refuse_unknown_overrides(nodes)
         with _profiled(nodes):
             executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):

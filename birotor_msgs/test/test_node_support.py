@@ -81,3 +81,39 @@ def test_call_service_check_can_end_the_wait():
         raise RuntimeError('the node died')
     with pytest.raises(RuntimeError, match='the node died'):
         call_service(_FakeClient(ready_after=10**9), 'req', lambda: None, 5.0, check=check)
+
+
+def test_overrides_nobody_declares_are_named_with_a_close_match():
+    """rclpy ignores an override no one declares; the check names it (vehicle file names and
+    rclpy's own are accepted), with the declared name it was probably meant to be."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
+    from birotor_msgs_py.node_support import (
+        ParameterError,
+        refuse_unknown_overrides,
+        unknown_overrides,
+    )
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        node = Node('override_check', context=context, parameter_overrides=[
+            Parameter('touchdown_height_m', value=0.1), Parameter('touchdown_heigth_m', value=0.1),
+            Parameter('vehicle.mass_kg', value=1.0), Parameter('use_sim_time', value=True),
+            Parameter('qos_overrides./odometry.subscription.depth', value=5)])
+        node.declare_parameter('touchdown_height_m', 0.05)
+        assert unknown_overrides(node, {'vehicle.mass_kg'}) == ['touchdown_heigth_m']
+        assert unknown_overrides(node) == ['touchdown_heigth_m', 'vehicle.mass_kg']
+        with pytest.raises(ParameterError, match=(
+                r"node 'override_check': 'touchdown_heigth_m' \(did you mean "
+                r"'touchdown_height_m'\?\)")):
+            refuse_unknown_overrides([node])
+        other = Node('composed_with_it', context=context)
+        other.declare_parameter('touchdown_heigth_m', 0.1)  # a name of another node
+        refuse_unknown_overrides([node, other])
+        other.destroy_node()
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
