@@ -16,8 +16,6 @@ microseconds. Tests check that the message path and the bytes path give the same
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
-import math
 
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -26,72 +24,19 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
 from birotor_msgs.msg import FlightMode, TrajectorySetpoint
+from birotor_msgs_py.samples import (  # noqa: F401 - the samples are read from here too
+    FlightModeSample,
+    InvalidMessageError,
+    OdometrySample,
+    SetpointSample,
+    odometry_body_velocity,
+    odometry_sample_from_fields,
+    rotation_matrix_wxyz,
+    setpoint_sample_from_fields,
+)
 from birotor_msgs_py.stamps import join_nanoseconds, split_nanoseconds, to_nanoseconds
 from birotor_msgs_py.topics import BODY_FRAME, WORLD_FRAME
 from birotor_msgs_py.wire import Codec, WireError
-
-
-class InvalidMessageError(ValueError):
-    """A message with a non-finite number, a wrong length or a wrong frame.
-
-    ``stamp_ns``: the message's header stamp when it could be read (a message with bad
-    values), None when not (bytes that are not the message): a node can then still act on
-    the stamp (a step marked invalid) without reading the message twice.
-    """
-
-    def __init__(self, text: str, stamp_ns: int | None = None) -> None:
-        super().__init__(text)
-        self.stamp_ns = stamp_ns
-
-
-@dataclass(frozen=True)
-class OdometrySample:
-    """A vehicle state from nav_msgs/Odometry: pose in odom, velocity converted to odom.
-
-    stamp_ns: header stamp; position_m, velocity_mps (odom); orientation_wxyz (base_link ->
-    odom); angular_velocity_rad_s (base_link, FLU).
-    """
-
-    stamp_ns: int
-    position_m: np.ndarray
-    velocity_mps: np.ndarray
-    orientation_wxyz: np.ndarray
-    angular_velocity_rad_s: np.ndarray
-
-    @property
-    def time_s(self) -> float:
-        return self.stamp_ns * 1e-9
-
-
-@dataclass(frozen=True)
-class SetpointSample:
-    """A trajectory sample from birotor_msgs/TrajectorySetpoint (odom)."""
-
-    stamp_ns: int
-    position_m: np.ndarray
-    velocity_mps: np.ndarray
-    acceleration_mps2: np.ndarray
-    jerk_mps3: np.ndarray
-    snap_mps4: np.ndarray
-    yaw_rad: float
-    phase: int
-    plan_id: int
-
-
-def rotation_matrix_wxyz(q: Sequence[float]) -> np.ndarray:
-    """Rotation matrix of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-def _require_finite(name: str, values: Sequence[float], stamp_ns: int | None = None) -> None:
-    """math.isfinite per value: a tenth of np.all(np.isfinite()) on these short vectors."""
-    if not all(map(math.isfinite, values)):
-        raise InvalidMessageError(f'{name} has a non-finite value: {list(values)}', stamp_ns)
 
 
 def _decode(codec: Codec, data: bytes, name: str) -> tuple:
@@ -139,7 +84,7 @@ def _odometry_fields(stamp_ns: int, position_m: Sequence[float],
                      twist_variances: Sequence[float] | None) -> tuple:
     """The flat leaves of nav_msgs/Odometry, in wire order."""
     w, x, y, z = (float(c) for c in orientation_wxyz)
-    body_velocity = rotation_matrix_wxyz((w, x, y, z)).T @ np.asarray(velocity_mps, dtype=float)
+    body_velocity = odometry_body_velocity((w, x, y, z), velocity_mps)
     return (*split_nanoseconds(stamp_ns), WORLD_FRAME, BODY_FRAME,
             *(float(v) for v in position_m[:3]), x, y, z, w, *_covariance(pose_variances),
             *(float(v) for v in body_velocity), *(float(v) for v in angular_velocity_rad_s[:3]),
@@ -200,17 +145,7 @@ def odometry_sample(message: Odometry | bytes) -> OdometrySample:
         q = (w, x, y, z)
         body_velocity = f[_OD_LINEAR:_OD_LINEAR + 3]
         angular = f[_OD_ANGULAR:_OD_ANGULAR + 3]
-    _require_finite('odometry', (*position, *q, *body_velocity, *angular), stamp_ns)
-    q = np.array(q, dtype=float)
-    norm = float(np.linalg.norm(q))
-    if abs(norm - 1.0) > 1e-3:
-        raise InvalidMessageError(
-            f'odometry orientation is not a unit quaternion (|q| = {norm})', stamp_ns)
-    q = q / norm
-    return OdometrySample(
-        stamp_ns=stamp_ns, position_m=np.array(position, dtype=float),
-        velocity_mps=rotation_matrix_wxyz(q) @ np.array(body_velocity, dtype=float),
-        orientation_wxyz=q, angular_velocity_rad_s=np.array(angular, dtype=float))
+    return odometry_sample_from_fields(stamp_ns, position, q, body_velocity, angular)
 
 
 # ---- birotor_msgs/TrajectorySetpoint ------------------------------------------------------
@@ -259,26 +194,10 @@ def setpoint_sample(message: TrajectorySetpoint | bytes) -> SetpointSample:
         frame_id = f[_SP_FRAME]
         vectors = [f[i:i + 3] for i in _SP_VECTORS]
         yaw, phase, plan_id = f[_SP_YAW], f[_SP_PHASE], f[_SP_PLAN]
-    if frame_id not in ('', WORLD_FRAME):
-        raise InvalidMessageError(f"setpoint frame '{frame_id}' is not '{WORLD_FRAME}'")
-    _require_finite('setpoint', [c for v in vectors for c in v])
-    if not math.isfinite(yaw):
-        raise InvalidMessageError('setpoint yaw is not finite')
-    return SetpointSample(stamp_ns, *(np.array(v, dtype=float) for v in vectors),
-                          yaw_rad=float(yaw), phase=int(phase), plan_id=int(plan_id))
+    return setpoint_sample_from_fields(stamp_ns, frame_id, vectors, yaw, phase, plan_id)
 
 
 # ---- birotor_msgs/FlightMode (the mode manager's heartbeat) -------------------------------
-@dataclass(frozen=True)
-class FlightModeSample:
-    """What the flight software reads from a FlightMode heartbeat (birotor_msgs/FlightMode)."""
-
-    stamp_ns: int
-    mode: int
-    failed_motor: int  # 1..4, or FlightMode.MOTOR_NONE
-    motors_off: tuple[bool, bool, bool, bool]  # index i = motor i + 1
-
-
 _MODE = Codec(FlightMode)
 _FM_STAMP = _MODE.index('header.stamp.sec')
 _FM_MODE = _MODE.index('mode')

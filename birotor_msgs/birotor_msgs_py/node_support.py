@@ -1,9 +1,9 @@
 """Node plumbing shared by the birotor nodes: parameter tables and the Jazzy main().
 
-Parameters follow the generate_parameter_library pattern (shared/STYLE.md): one table per
-node, each entry with name, default, description, unit and valid range; every parameter is
-declared with a ParameterDescriptor and validated in one place, and a bad value is refused
-with its name and its range.
+Parameters follow the generate_parameter_library pattern: one table per node
+(birotor_msgs_py.parameters, ROS-free), each entry with name, default, description, unit and
+valid range; every parameter is declared with a ParameterDescriptor and validated in one
+place, and a bad value is refused with its name and its range.
 """
 
 from __future__ import annotations
@@ -11,16 +11,12 @@ from __future__ import annotations
 import collections
 from collections.abc import Callable, Iterable, Mapping, Sequence
 import contextlib
-from dataclasses import dataclass
-import enum
-import math
 import os
 import sys
 import threading
 import time
 from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
@@ -29,88 +25,12 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from birotor_msgs_py.executor import make_executor
-
-
-class ParameterError(ValueError):
-    """A parameter value outside its valid range (the message names both)."""
-
-
-@dataclass(frozen=True)
-class ParameterSpec:
-    """One row of a node's parameter table.
-
-    `default` fixes the type (bool, int, float, str, or a list of float/int/str). For lists,
-    `length` fixes the number of elements (None = any) and the range applies to each element.
-    `read_only`: the node reads the value once, at start-up, so a change at run time
-    (`ros2 param set`) is refused by rclpy ("Trying to set a read-only parameter") instead of
-    being accepted and ignored. Only a parameter that its node handles at run time (the
-    simulator's `paused`) sets it to False.
-    """
-
-    name: str
-    default: Any
-    description: str
-    unit: str = ''
-    minimum: float | None = None
-    maximum: float | None = None
-    choices: tuple[str, ...] | None = None
-    length: int | None = None
-    read_only: bool = True
-
-    def range_text(self) -> str:
-        """The valid range in words, for descriptors and error messages."""
-        parts = []
-        if self.choices is not None:
-            parts.append('one of ' + ', '.join(repr(c) for c in self.choices))
-        if self.minimum is not None or self.maximum is not None:
-            low = '-inf' if self.minimum is None else f'{self.minimum:g}'
-            high = 'inf' if self.maximum is None else f'{self.maximum:g}'
-            parts.append(f'in [{low}, {high}]')
-        if self.length is not None:
-            parts.append(f'{self.length} elements')
-        return ', '.join(parts) or 'any value of its type'
-
-    def descriptor(self) -> ParameterDescriptor:
-        unit = f' [{self.unit}]' if self.unit else ''
-        descriptor = ParameterDescriptor(
-            name=self.name, description=f'{self.description}{unit}',
-            additional_constraints=f'valid: {self.range_text()}', read_only=self.read_only)
-        scalar_float = isinstance(self.default, float)
-        scalar_int = isinstance(self.default, int) and not isinstance(self.default, bool)
-        if self.minimum is not None and self.maximum is not None:
-            if scalar_float:
-                descriptor.floating_point_range = [FloatingPointRange(
-                    from_value=float(self.minimum), to_value=float(self.maximum), step=0.0)]
-            elif scalar_int:
-                descriptor.integer_range = [IntegerRange(
-                    from_value=int(self.minimum), to_value=int(self.maximum), step=1)]
-        return descriptor
-
-    def validate(self, value: Any) -> Any:
-        """Return value if it is valid, else raise ParameterError naming the parameter."""
-        values = value if isinstance(value, (list, tuple)) else [value]
-        if isinstance(self.default, (list, tuple)):
-            values = list(value)
-            if self.length is not None and len(values) != self.length:
-                raise ParameterError(
-                    f"parameter '{self.name}' has {len(values)} elements; valid: "
-                    f'{self.range_text()}')
-        for item in values:
-            if isinstance(item, float) and not math.isfinite(item) and (
-                    self.minimum is not None or self.maximum is not None):
-                raise ParameterError(
-                    f"parameter '{self.name}' = {value!r} is not finite; valid: "
-                    f'{self.range_text()}')
-            if self.choices is not None and item not in self.choices:
-                raise ParameterError(
-                    f"parameter '{self.name}' = {value!r}; valid: {self.range_text()}")
-            if isinstance(item, (int, float)) and not isinstance(item, bool):
-                if (self.minimum is not None and item < self.minimum) or (
-                        self.maximum is not None and item > self.maximum):
-                    raise ParameterError(
-                        f"parameter '{self.name}' = {value!r} is out of range; valid: "
-                        f'{self.range_text()}')
-        return value
+from birotor_msgs_py.parameters import (  # noqa: F401 - the nodes import them from here too
+    ParameterError,
+    ParameterSpec,
+    dataclass_parameter_table,
+    section,
+)
 
 
 def declare_parameters(node: Node, table: Iterable[ParameterSpec]) -> dict[str, Any]:
@@ -322,39 +242,6 @@ class FatalNodeError(RuntimeError):
     spin_node() logs it and ends the process with exit code 3, so a launcher watching the
     process sees the failure instead of a hang.
     """
-
-
-def dataclass_parameter_table(prefix: str, defaults: Any,
-                              descriptions: dict[str, tuple[str, str]]
-                              ) -> tuple[ParameterSpec, ...]:
-    """ParameterSpecs '<prefix>.<field>' for every field of a frozen config dataclass.
-
-    descriptions maps fields to (description, unit); a field without one points the reader to
-    the dataclass's docstring, where every field is documented. Defaults come from the
-    dataclass instance (tuples become
-    lists); the ranges are the dataclass's own validation, which the node maps to
-    ParameterError when it builds the dataclass from the values.
-    """
-    from dataclasses import fields
-    table = []
-    for field in fields(defaults):
-        description, unit = descriptions.get(
-            field.name, (f'see the docstring of {type(defaults).__name__}.{field.name}', ''))
-        value = getattr(defaults, field.name)
-        if isinstance(value, enum.Enum):
-            value = value.value
-        if isinstance(value, tuple):
-            value = [float(v) for v in value]
-        table.append(ParameterSpec(f'{prefix}.{field.name}', value, description, unit,
-                                   length=len(value) if isinstance(value, list) else None))
-    return tuple(table)
-
-
-def section(values: dict[str, Any], prefix: str) -> dict[str, Any]:
-    """{field: value} of the '<prefix>.<field>' entries (lists become tuples)."""
-    start = prefix + '.'
-    return {key[len(start):]: tuple(value) if isinstance(value, list) else value
-            for key, value in values.items() if key.startswith(start)}
 
 
 def uses_sim_time(node: Node) -> bool:

@@ -12,6 +12,9 @@ QoS chosen on purpose:
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+# The frames (REP 105) are defined with the samples, which need them without ROS.
+from birotor_msgs_py.samples import BODY_FRAME, WORLD_FRAME  # noqa: F401
+
 CLOCK = '/clock'
 ODOMETRY = 'odometry'
 ODOMETRY_GROUND_TRUTH = 'odometry/ground_truth'
@@ -29,8 +32,6 @@ VEHICLE_TRAIL = 'vehicle/trail'
 INJECT_FAULT_SERVICE = 'inject_fault'
 PLAN_LANDING_SERVICE = 'plan_landing'
 
-WORLD_FRAME = 'odom'
-BODY_FRAME = 'base_link'
 
 QOS_STREAM = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=100,

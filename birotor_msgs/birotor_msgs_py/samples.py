@@ -1,0 +1,145 @@
+"""The samples the flight software reads from the graph's messages, without ROS.
+
+birotor_msgs_py.conversions reads messages (or their CDR bytes) into these samples and writes
+messages from plain values; the numbers that change on the way (the odometry's velocity is
+published in base_link and read back in odom, its quaternion renormalised) are computed here,
+in one place, so that code running the same cores without the middleware (the in-process
+engine) gives the flight software exactly the numbers the graph gives it. Readers check that
+every number is finite and raise InvalidMessageError otherwise, so a node never acts on
+garbage.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+#: The frames of the graph's topics (REP 105; docs/conventions.md).
+WORLD_FRAME = 'odom'
+BODY_FRAME = 'base_link'
+
+
+class InvalidMessageError(ValueError):
+    """A message with a non-finite number, a wrong length or a wrong frame.
+
+    ``stamp_ns``: the message's header stamp when it could be read (a message with bad
+    values), None when not (bytes that are not the message): a node can then still act on
+    the stamp (a step marked invalid) without reading the message twice.
+    """
+
+    def __init__(self, text: str, stamp_ns: int | None = None) -> None:
+        super().__init__(text)
+        self.stamp_ns = stamp_ns
+
+
+@dataclass(frozen=True)
+class OdometrySample:
+    """A vehicle state from nav_msgs/Odometry: pose in odom, velocity converted to odom.
+
+    stamp_ns: header stamp; position_m, velocity_mps (odom); orientation_wxyz (base_link ->
+    odom); angular_velocity_rad_s (base_link, FLU).
+    """
+
+    stamp_ns: int
+    position_m: np.ndarray
+    velocity_mps: np.ndarray
+    orientation_wxyz: np.ndarray
+    angular_velocity_rad_s: np.ndarray
+
+    @property
+    def time_s(self) -> float:
+        return self.stamp_ns * 1e-9
+
+
+@dataclass(frozen=True)
+class SetpointSample:
+    """A trajectory sample from birotor_msgs/TrajectorySetpoint (odom)."""
+
+    stamp_ns: int
+    position_m: np.ndarray
+    velocity_mps: np.ndarray
+    acceleration_mps2: np.ndarray
+    jerk_mps3: np.ndarray
+    snap_mps4: np.ndarray
+    yaw_rad: float
+    phase: int
+    plan_id: int
+
+
+def rotation_matrix_wxyz(q: Sequence[float]) -> np.ndarray:
+    """Rotation matrix of a unit quaternion (w, x, y, z)."""
+    w, x, y, z = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def _require_finite(name: str, values: Sequence[float], stamp_ns: int | None = None) -> None:
+    """math.isfinite per value: a tenth of np.all(np.isfinite()) on these short vectors."""
+    if not all(map(math.isfinite, values)):
+        raise InvalidMessageError(f'{name} has a non-finite value: {list(values)}', stamp_ns)
+
+
+@dataclass(frozen=True)
+class FlightModeSample:
+    """What the flight software reads from a FlightMode heartbeat (birotor_msgs/FlightMode)."""
+
+    stamp_ns: int
+    mode: int
+    failed_motor: int  # 1..4, or FlightMode.MOTOR_NONE
+    motors_off: tuple[bool, bool, bool, bool]  # index i = motor i + 1
+
+
+def odometry_body_velocity(orientation_wxyz: Sequence[float],
+                           velocity_mps: Sequence[float]) -> tuple[float, float, float]:
+    """The twist's linear velocity in base_link of a velocity in odom (what Odometry carries).
+
+    orientation_wxyz: base_link -> odom; velocity_mps: (3,) in odom; returns floats in FLU.
+    """
+    w, x, y, z = (float(c) for c in orientation_wxyz)
+    body = rotation_matrix_wxyz((w, x, y, z)).T @ np.asarray(velocity_mps, dtype=float)
+    return float(body[0]), float(body[1]), float(body[2])
+
+
+def odometry_sample_from_fields(stamp_ns: int, position: Sequence[float],
+                                orientation_wxyz: Sequence[float],
+                                body_velocity: Sequence[float],
+                                angular_velocity: Sequence[float]) -> OdometrySample:
+    """The sample of nav_msgs/Odometry's numbers: the quaternion renormalised, the velocity
+    rotated into odom (REP 105: the twist is in base_link).
+
+    Raises InvalidMessageError (stamp_ns set) for a non-finite number or a quaternion far
+    from unit norm.
+    """
+    q = tuple(orientation_wxyz)
+    _require_finite('odometry', (*position, *q, *body_velocity, *angular_velocity), stamp_ns)
+    q = np.array(q, dtype=float)
+    norm = float(np.linalg.norm(q))
+    if abs(norm - 1.0) > 1e-3:
+        raise InvalidMessageError(
+            f'odometry orientation is not a unit quaternion (|q| = {norm})', stamp_ns)
+    q = q / norm
+    return OdometrySample(
+        stamp_ns=stamp_ns, position_m=np.array(position, dtype=float),
+        velocity_mps=rotation_matrix_wxyz(q) @ np.array(body_velocity, dtype=float),
+        orientation_wxyz=q, angular_velocity_rad_s=np.array(angular_velocity, dtype=float))
+
+
+def setpoint_sample_from_fields(stamp_ns: int, frame_id: str,
+                                vectors: Sequence[Sequence[float]], yaw_rad: float, phase: int,
+                                plan_id: int) -> SetpointSample:
+    """The sample of birotor_msgs/TrajectorySetpoint's numbers: vectors are position,
+    velocity, acceleration, jerk, snap (odom); InvalidMessageError on a wrong frame or a
+    non-finite number."""
+    if frame_id not in ('', WORLD_FRAME):
+        raise InvalidMessageError(f"setpoint frame '{frame_id}' is not '{WORLD_FRAME}'")
+    _require_finite('setpoint', [c for v in vectors for c in v])
+    if not math.isfinite(yaw_rad):
+        raise InvalidMessageError('setpoint yaw is not finite')
+    return SetpointSample(stamp_ns, *(np.array(v, dtype=float) for v in vectors),
+                          yaw_rad=float(yaw_rad), phase=int(phase), plan_id=int(plan_id))
