@@ -24,7 +24,6 @@ Pausing a simulation that has started is refused.
 
 from __future__ import annotations
 
-from dataclasses import asdict
 import math
 import time
 
@@ -51,85 +50,15 @@ from birotor_msgs_py.conversions import (
 )
 from birotor_msgs_py.node_support import (
     FatalNodeError,
-    ParameterError,
-    ParameterSpec,
     declare_parameters,
     log_at_exit,
-    section,
     spin_node,
     timing_samples,
 )
 from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
-from birotor_msgs_py.vehicle import vehicle_parameter_table
-from birotor_sim.simulator import (
-    GyroscopicModel,
-    InitialState,
-    MotorFault,
-    NoiseConfig,
-    SimConfig,
-    Simulator,
-    State,
-    Touchdown,
-)
-from birotor_sim.vehicle import VehicleParams
-
-VEHICLE_PARAMETERS = vehicle_parameter_table(asdict(VehicleParams()))
-
-SIM_PARAMETERS = (
-    ParameterSpec('physics_dt_s', 0.001, 'fixed RK4 step of the physics', 's', 1e-5, 0.01),
-    ParameterSpec('control_period_s', 0.01,
-                  'period of the state output and of the expected commands', 's', 1e-3, 0.1),
-    ParameterSpec('gyroscopic_model', 'paper',
-                  "rotor gyroscopic term: 'paper' = (1b) as printed, 'consistent' = from the "
-                  'spin directions that give (3d) (docs/conventions.md)',
-                  choices=tuple(m.value for m in GyroscopicModel)),
-    ParameterSpec('motor_time_constant_s', 0.0, 'first-order motor lag (0 = off, as the paper)',
-                  's', 0.0, 1.0),
-    ParameterSpec('motor_rate_limit_rad_s2', 0.0,
-                  'rotor acceleration limit (0 = no limit)', 'rad/s^2', 0.0, 1e7),
-    ParameterSpec('ground_enabled', True, 'ground plane on'),
-    ParameterSpec('ground_height_m', 0.0, 'height of the ground plane in odom', 'm', -1e4, 1e4),
-    ParameterSpec('noise.position_variance_m2', 0.0, 'measured position white-noise variance '
-                  '(paper case B: 49e-6)', 'm^2', 0.0, 1.0),
-    ParameterSpec('noise.velocity_variance_m2_s2', 0.0, 'measured velocity noise variance '
-                  '(case B: 25e-4)', 'm^2/s^2', 0.0, 1.0),
-    ParameterSpec('noise.orientation_variance_rad2', 0.0, 'measured orientation noise variance '
-                  'about each body axis (case B: 3e-4)', 'rad^2', 0.0, 1.0),
-    ParameterSpec('noise.angular_velocity_variance_rad2_s2', 0.0, 'measured body-rate noise '
-                  'variance (case B: 2.7e-3)', 'rad^2/s^2', 0.0, 1.0),
-    ParameterSpec('seed', 0, 'seed of the sensor noise', '', 0, 2**31 - 1),
-    ParameterSpec('initial.position_m', [0.0, 0.0, 1.0], 'initial position in odom', 'm',
-                  -1e4, 1e4, length=3),
-    ParameterSpec('initial.velocity_mps', [0.0, 0.0, 0.0], 'initial velocity in odom', 'm/s',
-                  -100.0, 100.0, length=3),
-    ParameterSpec('initial.roll_rad', 0.0, 'initial roll (REP 103)', 'rad', -1.5, 1.5),
-    ParameterSpec('initial.pitch_rad', 0.0, 'initial pitch (REP 103)', 'rad', -1.5, 1.5),
-    ParameterSpec('initial.yaw_rad', 0.0, 'initial yaw (REP 103)', 'rad', -math.pi, math.pi),
-    ParameterSpec('initial.angular_velocity_rad_s', [0.0, 0.0, 0.0],
-                  'initial body rates in base_link (FLU)', 'rad/s', -100.0, 100.0, length=3),
-    ParameterSpec('initial.rotor_speeds_rad_s', [0.0, 0.0, 0.0, 0.0],
-                  'initial rotor speeds, motor 1..4', 'rad/s', 0.0, 1e5, length=4),
-    ParameterSpec('lockstep', False, 'advance only when the command for the step arrived'),
-    ParameterSpec('lockstep_timeout_s', 5.0,
-                  'wall time to wait for a step command before failing', 's', 0.01, 3600.0),
-    ParameterSpec('real_time_factor', 1.0, 'speed of the real-time mode (1 = real time)', '',
-                  0.01, 100.0),
-    ParameterSpec('wait_for_subscribers', 0,
-                  'start only once this many subscriptions match on odometry', '', 0, 100),
-    ParameterSpec('startup_settle_s', 0.5,
-                  'wall time to wait after the subscribers matched, so that every reader has '
-                  'matched this writer too before the first state', 's', 0.0, 10.0),
-    ParameterSpec('paused', False,
-                  'hold the first step until this is set to false at run time (start-up '
-                  'only: pausing a running simulation is refused)', read_only=False),
-    ParameterSpec('end_time_s', 0.0, 'stop advancing at this sim time (0 = never)', 's', 0.0,
-                  1e6),
-    ParameterSpec('visualization_rate_hz', 10.0,
-                  'sim-time rate of the transform and markers for Foxglove', 'Hz', 0.1, 1000.0),
-    ParameterSpec('trail_length', 2000, 'poses kept in the flown trail', '', 2, 100000),
-    ParameterSpec('trail_rate_hz', 1.0, 'sim-time rate at which the flown trail is published',
-                  'Hz', 0.01, 100.0),
-)
+from birotor_sim.sim_parameters import PARAMETERS, simulation_from_parameters
+from birotor_sim.simulator import Simulator, State, Touchdown
+from birotor_sim.stepping import ControlPeriodStepper, StepOutput
 
 _MOTOR_COLOURS = {
     'running': ColorRGBA(r=0.1, g=0.8, b=0.2, a=0.9),
@@ -138,52 +67,21 @@ _MOTOR_COLOURS = {
 }
 
 
-def vehicle_from_parameters(values: dict) -> VehicleParams:
-    """The core's VehicleParams from the 'vehicle.*' parameters."""
-    try:
-        return VehicleParams.from_mapping(section(values, 'vehicle'))
-    except ValueError as error:
-        raise ParameterError(str(error)) from None
-
-
 class SimulatorNode(Node):
     """The simulator node; all physics is in birotor_sim.simulator.Simulator."""
 
     def __init__(self, **node_options) -> None:
         """node_options go to rclpy's Node (context, parameter_overrides, ...)."""
         super().__init__('simulator', **node_options)
-        values = declare_parameters(self, VEHICLE_PARAMETERS + SIM_PARAMETERS)
-        self._vehicle = vehicle_from_parameters(values)
-        self._period_s = values['control_period_s']
-        steps = self._period_s / values['physics_dt_s']
-        if abs(steps - round(steps)) > 1e-9:
-            raise ParameterError(
-                f"parameter 'control_period_s' = {self._period_s} must be a whole number of "
-                f"'physics_dt_s' = {values['physics_dt_s']}")
-        self._period_ns = round(self._period_s * 1e9)
-        noise = NoiseConfig(
-            position_variance_m2=values['noise.position_variance_m2'],
-            velocity_variance_m2_s2=values['noise.velocity_variance_m2_s2'],
-            orientation_variance_rad2=values['noise.orientation_variance_rad2'],
-            angular_velocity_variance_rad2_s2=values['noise.angular_velocity_variance_rad2_s2'])
-        try:
-            config = SimConfig(
-                physics_dt_s=values['physics_dt_s'],
-                gyroscopic_model=GyroscopicModel(values['gyroscopic_model']),
-                motor_time_constant_s=values['motor_time_constant_s'],
-                motor_rate_limit_rad_s2=values['motor_rate_limit_rad_s2'] or math.inf,
-                ground_enabled=values['ground_enabled'],
-                ground_height_m=values['ground_height_m'], noise=noise, seed=values['seed'])
-            initial = InitialState(
-                position_m=tuple(values['initial.position_m']),
-                velocity_mps=tuple(values['initial.velocity_mps']),
-                roll_rad=values['initial.roll_rad'], pitch_rad=values['initial.pitch_rad'],
-                yaw_rad=values['initial.yaw_rad'],
-                angular_velocity_rad_s=tuple(values['initial.angular_velocity_rad_s']),
-                rotor_speeds_rad_s=tuple(values['initial.rotor_speeds_rad_s']))
-        except ValueError as error:
-            raise ParameterError(str(error)) from None
-        self._sim = Simulator(self._vehicle, config, initial)
+        values = declare_parameters(self, PARAMETERS)
+        setup = simulation_from_parameters(values)
+        self._vehicle = setup.vehicle
+        self._period_s = setup.period_s
+        self._period_ns = setup.period_ns
+        config, initial, noise = setup.config, setup.initial, setup.config.noise
+        self._stepper = ControlPeriodStepper(Simulator(self._vehicle, config, initial),
+                                             self._period_s, values['end_time_s'])
+        self._sim = self._stepper.simulator
         self._noise = noise
         self._lockstep = values['lockstep']
         self._lockstep_timeout_s = values['lockstep_timeout_s']
@@ -191,7 +89,6 @@ class SimulatorNode(Node):
         self._settle_s = values['startup_settle_s']
         self._paused = values['paused']
         self._matched_at: float | None = None
-        self._end_ns = round(values['end_time_s'] * 1e9)
         self._visualization_every = max(1, round(
             1.0 / (values['visualization_rate_hz'] * self._period_s)))
         self._trail_length = values['trail_length']
@@ -278,18 +175,18 @@ class SimulatorNode(Node):
         self._startup.cancel()
         self._waiting_since = time.monotonic()
         self.get_logger().info('simulation started')
-        self._publish_state()
+        self._publish_state(self._stepper.start())
 
     def _advance_one_period(self) -> None:
-        touchdowns = self._sim.advance(self._period_s)
-        self._step += 1
-        self._time_ns = self._step * self._period_ns
-        for touchdown in touchdowns:
+        output = self._stepper.advance()
+        self._step = output.step
+        self._time_ns = output.time_ns
+        for touchdown in output.touchdowns:
             self._publish_touchdown(touchdown)
-        if self._end_ns and self._time_ns >= self._end_ns:
+        if output.finished:
             self._finished = True
-            self.get_logger().info(f'end time {self._end_ns * 1e-9:g} s reached; holding')
-        self._publish_state()
+            self.get_logger().info(f'end time {self._time_ns * 1e-9:g} s reached; holding')
+        self._publish_state(output)
         self._waiting_since = time.monotonic()
 
     def _on_real_time_tick(self) -> None:
@@ -309,7 +206,7 @@ class SimulatorNode(Node):
     def _on_command(self, message: Float64MultiArray | bytes) -> None:
         try:
             speeds = rotor_speeds(message)
-            self._sim.set_rotor_command(speeds)
+            self._stepper.set_command(speeds)
         except (InvalidMessageError, ValueError) as error:
             self.rejected_commands += 1
             self.get_logger().error(
@@ -326,10 +223,7 @@ class SimulatorNode(Node):
     def _on_fault(self, message: MotorFaultMessage) -> None:
         onset_s = to_nanoseconds(message.onset) * 1e-9
         try:
-            fault = MotorFault(motor=int(message.motor),
-                               effectiveness=float(message.effectiveness),
-                               onset_time_s=max(onset_s, self._sim.time_s))
-            self._sim.add_fault(fault)
+            fault = self._stepper.add_fault(message.motor, message.effectiveness, onset_s)
         except ValueError as error:
             self.get_logger().error(f'motor fault rejected: {error}')
             return
@@ -344,15 +238,14 @@ class SimulatorNode(Node):
             f't = {fault.onset_time_s:.3f} s')
 
     # ---- outputs --------------------------------------------------------------------------
-    def _publish_state(self) -> None:
+    def _publish_state(self, output: StepOutput) -> None:
         """Measured odometry first (it starts the controller's step), then the rest.
 
         The per-step messages are published as CDR bytes (conversions.*_cdr): the same
         messages, without rclpy's conversion of message objects.
         """
         stamp = from_nanoseconds(self._time_ns)
-        truth = self._sim.truth()
-        measured = self._sim.measure()
+        truth, measured = output.truth, output.measured
         noise = self._noise
         self._odom_pub.publish(odometry_cdr(
             self._time_ns, measured.position_m, measured.velocity_mps,

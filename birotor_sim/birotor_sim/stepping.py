@@ -1,0 +1,77 @@
+"""The simulator's control-period stepping, as the simulator node runs it (no ROS).
+
+One implementation of what the node does each control period, for the node and for the
+in-process engine: the state at t_k is read (ground truth, then the measurement, which draws
+the sensor noise from the seeded generator), the command for t_k is applied, the physics
+advances one period, and the touchdowns of that period are reported. The node publishes what
+a step returns; the engine hands it to the flight software's cores directly.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from birotor_sim.simulator import MotorFault, Simulator, State, Touchdown
+
+
+@dataclass(frozen=True)
+class StepOutput:
+    """The state published at time_ns (the start, or the end of a period) [ns]."""
+
+    step: int                           # control periods since the start
+    time_ns: int
+    truth: State
+    measured: State                     # truth plus the sensor noise (Simulator.measure)
+    touchdowns: tuple[Touchdown, ...]   # touchdowns during the period that ended here
+    finished: bool                      # the end time is reached: the simulator holds
+
+
+class ControlPeriodStepper:
+    """Steps a Simulator one control period at a time, up to an optional end time."""
+
+    def __init__(self, simulator: Simulator, period_s: float, end_time_s: float = 0.0) -> None:
+        """period_s: control period [s], a whole number of physics steps; end_time_s: stop
+        advancing there (0 = never)."""
+        self.simulator = simulator
+        self._period_s = period_s
+        self._period_ns = round(period_s * 1e9)
+        self._end_ns = round(end_time_s * 1e9)
+        self._step = 0
+
+    @property
+    def time_ns(self) -> int:
+        return self._step * self._period_ns
+
+    @property
+    def finished(self) -> bool:
+        return bool(self._end_ns) and self.time_ns >= self._end_ns
+
+    def start(self) -> StepOutput:
+        """The initial state (t = 0), measured once."""
+        return self._output(())
+
+    def set_command(self, speeds_rad_s: Sequence[float]) -> None:
+        """The rotor command for the coming period (Simulator.set_rotor_command: ValueError
+        on a bad one, the last valid command kept)."""
+        self.simulator.set_rotor_command(speeds_rad_s)
+
+    def advance(self) -> StepOutput:
+        """Advance one control period with the current command; the state at its end."""
+        touchdowns = self.simulator.advance(self._period_s)
+        self._step += 1
+        return self._output(tuple(touchdowns))
+
+    def add_fault(self, motor: int, effectiveness: float, onset_s: float) -> MotorFault:
+        """Schedule a motor fault; an onset already past acts from now (ValueError on a bad
+        fault). The fault as scheduled."""
+        fault = MotorFault(motor=int(motor), effectiveness=float(effectiveness),
+                           onset_time_s=max(onset_s, self.simulator.time_s))
+        self.simulator.add_fault(fault)
+        return fault
+
+    def _output(self, touchdowns: tuple[Touchdown, ...]) -> StepOutput:
+        truth = self.simulator.truth()
+        measured = self.simulator.measure()
+        return StepOutput(self._step, self.time_ns, truth, measured, touchdowns,
+                          self.finished)
