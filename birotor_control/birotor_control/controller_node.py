@@ -18,8 +18,6 @@ notices stale odometry (no message for `odometry_timeout_periods`) and does the 
 
 from __future__ import annotations
 
-from dataclasses import asdict
-import math
 import time
 
 from nav_msgs.msg import Odometry
@@ -28,22 +26,9 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
-from birotor_control.birotor_law import BirotorController
-from birotor_control.frames import (
-    paper_reference_from_rep103,
-    paper_state_from_rep103,
-    yaw_paper_from_odom,
-)
-from birotor_control.mode_manager import FlightModeId
-from birotor_control.momentum_law import LqrWeights, MomentumAwareController
-from birotor_control.params import BirotorGains, ModelParams, NominalGains
-from birotor_control.supervisor import (
-    FlightControlSupervisor,
-    InputStatus,
-    LawId,
-    ModeInput,
-    StepResult,
-)
+from birotor_control.controller_core import ControllerCore, controller_state_fields
+from birotor_control.controller_parameters import PARAMETERS, supervisor_from_parameters
+from birotor_control.supervisor import InputStatus, StepResult
 from birotor_msgs.msg import ControllerState, FlightMode, TrajectorySetpoint
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import (
@@ -58,95 +43,13 @@ from birotor_msgs_py.conversions import (
 )
 from birotor_msgs_py.executor import set_passive
 from birotor_msgs_py.node_support import (
-    ParameterError,
-    ParameterSpec,
-    dataclass_parameter_table,
     declare_parameters,
     log_at_exit,
-    section,
     spin_node,
     timing_samples,
     uses_sim_time,
 )
-from birotor_msgs_py.stamps import split_nanoseconds
-from birotor_msgs_py.vehicle import vehicle_parameter_table
 from birotor_msgs_py.wire import Codec
-
-_BIROTOR_DESCRIPTIONS = {
-    'k_pz': ('altitude proportional gain (8)', '1/s^2'),
-    'k_dz': ('altitude derivative gain (8)', '1/s'),
-    'k_iz': ('altitude integral gain (paper Sec. IV-A: 0.01)', '1/s^3'),
-    'k_b': ('backstepping gain (13), (16)', '1/s'),
-    'k_v': ('planar virtual-velocity gain (14)', '1/s'),
-    'k_ptheta': ('controlled-angle proportional gain (19)', '1/s^2'),
-    'k_dtheta': ('controlled-angle derivative gain (19), on the error rate', '1/s'),
-    'k_itheta': ('controlled-angle integral gain (paper Sec. IV-A: 100)', '1/s^3'),
-    'control_period_s': ('sample time of the law', 's'),
-    'filter_cutoff_rad_s': ('desired-angle second-order filter: natural frequency (not in '
-                            'the paper)', 'rad/s'),
-    'filter_damping': ('desired-angle filter: damping ratio', ''),
-    'max_tilt_rad': ('bound on the desired angle', 'rad'),
-    'min_vertical_accel_mps2': ('least upward acceleration demand kept in (7)', 'm/s^2'),
-    'roll_aware_thrust': ('thrust from the controllable components with the measured roll '
-                          "(True) or the paper's (7a) (False)", ''),
-    'exact_xi_derivative': ('keep the psi_dot term of d(xi)/dt that (16) neglects', ''),
-    'integral_limit': ('clamp of each integrator state', ''),
-}
-_NOMINAL_DESCRIPTIONS = {
-    'position_gain': ('nominal law: position gain per unit mass', '1/s^2'),
-    'velocity_gain': ('nominal law: velocity gain per unit mass', '1/s'),
-    'position_integral_gain': ('nominal law: position integral gain', '1/s^3'),
-    'integral_limit_m_s': ('nominal law: integrator clamp', 'm s'),
-    'attitude_gain': ('nominal law: attitude gains per unit inertia (x, y, z)', '1/s^2'),
-    'angular_rate_gain': ('nominal law: rate gains per unit inertia (x, y, z)', '1/s'),
-    'max_tilt_rad': ('nominal law: tilt bound', 'rad'),
-    'control_period_s': ('nominal law: sample time', 's'),
-}
-
-NODE_PARAMETERS = (
-    ParameterSpec('control_period_s', 0.01, 'control period', 's', 1e-3, 0.1),
-    ParameterSpec('emergency_law', 'paper',
-                  "birotor law: 'paper' (backstepping, Lippiello et al.) or 'momentum' "
-                  '(momentum-aware reduced-attitude LQR)', choices=('paper', 'momentum')),
-    ParameterSpec('input_sync', 'latest',
-                  "'exact': wait for the setpoint and mode of each step (lock-step); "
-                  "'latest': use the latest ones", choices=('exact', 'latest')),
-    ParameterSpec('input_sync_timeout_s', 1.0,
-                  "'exact' sync: wall time to wait before using the latest inputs", 's', 1e-3,
-                  60.0),
-    ParameterSpec('odometry_timeout_periods', 5,
-                  'odometry is stale after this many periods without a message', '', 1, 1000),
-    ParameterSpec('hold_last_command_s', 0.1,
-                  'without valid odometry, hold the last command this long, then descend '
-                  'blind', 's', 0.0, 10.0),
-    ParameterSpec('max_position_jump_m', 0.5,
-                  'odometry whose position jumps more than this per period is rejected', 'm',
-                  1e-3, 100.0),
-)
-
-
-_MOMENTUM_DESCRIPTIONS = {
-    'rate_max_rad_s': ('momentum law: LQR weight, acceptable tilting body rate', 'rad/s'),
-    'direction_max': ('momentum law: LQR weight, acceptable thrust-direction error', ''),
-    'torque_max_n_m': ('momentum law: LQR weight, acceptable controlled torque', 'N m'),
-    'k_p_xy': ('momentum law: planar position gain', '1/s^2'),
-    'k_d_xy': ('momentum law: planar velocity gain', '1/s'),
-    'yaw_friction_n_m_s': ('momentum law design model: F_o,z (sets the spin rate)', 'N m s'),
-    'tilt_friction_n_m_s': ('momentum law design model: F_o,x, F_o,y', 'N m s'),
-    'gyroscopic_setting': ("momentum law design model: rotor-momentum sign ('consistent' "
-                           "for a real vehicle, 'paper' to match the paper's simulation)", ''),
-}
-
-
-def _law_factory(name: str, momentum: dict):
-    """(law id, constructor with BirotorController's signature) of an emergency law."""
-    if name == 'paper':
-        return LawId.BIROTOR_PAPER, BirotorController
-    weights = LqrWeights.from_mapping(momentum)
-
-    def make(model: ModelParams, gains: BirotorGains, failed_motor: int):
-        return MomentumAwareController(model, gains, failed_motor, weights)
-    return LawId.BIROTOR_LQR, make
 
 
 class ControllerNode(Node):
@@ -155,32 +58,18 @@ class ControllerNode(Node):
     def __init__(self, **node_options) -> None:
         """node_options go to rclpy's Node (context, parameter_overrides, ...)."""
         super().__init__('controller', **node_options)
-        table = (vehicle_parameter_table(asdict(ModelParams()))
-                 + dataclass_parameter_table('birotor', BirotorGains(), _BIROTOR_DESCRIPTIONS)
-                 + dataclass_parameter_table('nominal', NominalGains(), _NOMINAL_DESCRIPTIONS)
-                 + dataclass_parameter_table('momentum', LqrWeights(), _MOMENTUM_DESCRIPTIONS)
-                 + NODE_PARAMETERS)
-        values = declare_parameters(self, table)
-        try:
-            self._model = ModelParams.from_mapping(section(values, 'vehicle'))
-            birotor_gains = BirotorGains.from_mapping(section(values, 'birotor'))
-            nominal_gains = NominalGains(**section(values, 'nominal'))
-            law_id, factory = _law_factory(values['emergency_law'], section(values, 'momentum'))
-            self._supervisor = FlightControlSupervisor(
-                self._model, birotor_gains, nominal_gains, law_id, factory,
-                hold_last_command_s=values['hold_last_command_s'])
-        except (ValueError, TypeError) as error:
-            raise ParameterError(str(error)) from None
+        values = declare_parameters(self, PARAMETERS)
+        self._model, supervisor = supervisor_from_parameters(values)
+        self._core = ControllerCore(supervisor, values['control_period_s'],
+                                    values['max_position_jump_m'])
         self._period_ns = round(values['control_period_s'] * 1e9)
         self._exact = values['input_sync'] == 'exact'
         self._sync_timeout_s = values['input_sync_timeout_s']
         self._stale_ns = values['odometry_timeout_periods'] * self._period_ns
-        self._max_jump_m = values['max_position_jump_m']
         self._setpoints: dict[int, SetpointSample] = {}
         self._modes: dict[int, FlightModeSample] = {}
         self._pending: OdometrySample | None = None
         self._pending_since = 0.0
-        self._last_valid: OdometrySample | None = None
         self._last_step_ns: int | None = None
         self.sync_fallbacks = 0
         self.rejected_odometry = 0
@@ -237,13 +126,9 @@ class ControllerNode(Node):
     def _on_odometry(self, message: Odometry | bytes) -> None:
         try:
             sample = odometry_sample(message)
-            if self._last_valid is not None:
-                periods = max(1, (sample.stamp_ns - self._last_valid.stamp_ns)
-                              // self._period_ns)
-                jump = float(np.linalg.norm(sample.position_m - self._last_valid.position_m))
-                if jump > self._max_jump_m * periods:
-                    raise InvalidMessageError(
-                        f'position jumped {jump:.3f} m in {periods} period(s)', sample.stamp_ns)
+            problem = self._core.check_odometry(sample)
+            if problem is not None:
+                raise InvalidMessageError(problem, sample.stamp_ns)
         except InvalidMessageError as error:
             self.rejected_odometry += 1
             self.get_logger().error(f'odometry rejected ({self.rejected_odometry} so far): '
@@ -252,7 +137,6 @@ class ControllerNode(Node):
                 return  # not even a stamp: no step for it (the stale watchdog holds if none come)
             self._run_step(error.stamp_ns, None, InputStatus.ODOMETRY_INVALID)
             return
-        self._last_valid = sample
         self._pending = sample
         self._pending_since = time.monotonic()
         self._try_pending()
@@ -304,28 +188,11 @@ class ControllerNode(Node):
                   status: InputStatus) -> None:
         setpoint = self._latest(self._setpoints, stamp_ns)
         mode_message = self._latest(self._modes, stamp_ns)
-        mode = _mode_input(mode_message)
-        state = reference = None
-        if sample is not None and setpoint is not None:
-            state = paper_state_from_rep103(sample.position_m, sample.velocity_mps,
-                                            sample.orientation_wxyz,
-                                            sample.angular_velocity_rad_s)
-            reference = paper_reference_from_rep103(setpoint.position_m, setpoint.velocity_mps,
-                                                    setpoint.acceleration_mps2,
-                                                    setpoint.jerk_mps3)
-        elif sample is not None:
-            status = InputStatus.SETPOINT_STALE
-        started = time.perf_counter()
-        try:
-            yaw_reference = yaw_paper_from_odom(setpoint.yaw_rad) if setpoint else 0.0
-            result = self._supervisor.step(stamp_ns * 1e-9, state, reference, yaw_reference,
-                                           mode, status)
-        except ValueError as error:
-            self.get_logger().error(f'law refused the step: {error}; holding',
+        step = self._core.step(stamp_ns, sample, setpoint, mode_message, status)
+        if step.refusal is not None:
+            self.get_logger().error(f'law refused the step: {step.refusal}; holding',
                                     throttle_duration_sec=1.0)
-            result = self._supervisor.step(stamp_ns * 1e-9, None, None, 0.0, mode,
-                                           InputStatus.ODOMETRY_INVALID)
-        compute_s = time.perf_counter() - started
+        result, compute_s = step.result, step.compute_s
         self.compute_times_s.append(compute_s)
         if sample is not None:
             self._last_step_ns = stamp_ns
@@ -354,38 +221,12 @@ def _prune(table: dict, older_than: int) -> None:
         del table[stamp]
 
 
-def _mode_input(sample: FlightModeSample | None) -> ModeInput:
-    """The supervisor's view of FlightMode; without one yet, nothing flies (DISARMED)."""
-    if sample is None:
-        return ModeInput(FlightModeId.DISARMED)
-    return ModeInput(FlightModeId(sample.mode), sample.failed_motor, sample.motors_off)
-
-
 _STATE = Codec(ControllerState)
 
 
 def _state_cdr(stamp_ns: int, result: StepResult, compute_s: float) -> bytes:
     """birotor_msgs/ControllerState of a step, serialized (CDR), fields by name."""
-    sec, nanosec = split_nanoseconds(stamp_ns)
-    error = [float(v) for v in result.position_error_m]
-    speeds = [float(v) for v in result.rotor_speeds_rad_s]
-    saturated = [bool(s) for s in result.saturated]
-    fields = {
-        'header.stamp.sec': sec, 'header.stamp.nanosec': nanosec,
-        'header.frame_id': topics.WORLD_FRAME, 'law': int(result.law),
-        'controlled_axis': int(result.controlled_axis),
-        'position_error.x': error[0], 'position_error.y': error[1],
-        'position_error.z': error[2],
-        'position_error_norm': float(np.linalg.norm(result.position_error_m)),
-        'desired_angle': float(result.desired_angle_rad),
-        'angle_error': float(result.angle_error_rad), 'roll': float(result.roll_rad),
-        'pitch': float(result.pitch_rad), 'yaw_rate': float(result.yaw_rate_rad_s),
-        'thrust': float(result.thrust_n), 'alpha': float(result.alpha_mps2),
-        'lyapunov_derivative': float(result.lyapunov_derivative),
-        **{f'rotor_speed_command[{i}]': v for i, v in enumerate(speeds)},
-        **{f'saturated[{i}]': v for i, v in enumerate(saturated)},
-        'any_saturated': any(saturated), 'input_status': int(result.input_status),
-        'compute_time': float(compute_s) if math.isfinite(compute_s) else 0.0}
+    fields = controller_state_fields(stamp_ns, result, compute_s)
     return _STATE.encode([fields[name] for name in _STATE.fields])
 
 

@@ -1,0 +1,132 @@
+"""The controller node's step, without ROS: samples in, command and ControllerState out.
+
+One implementation for the node (controller_node.py, which adds the message plumbing and the
+input synchronisation) and for the in-process engine. A step takes the odometry sample of t_k
+(or None), the setpoint and the flight-mode heartbeat for t_k (birotor_msgs_py.samples),
+converts state and reference into the paper's frame (frames.py, the one conversion), runs
+`FlightControlSupervisor.step` and returns the rotor speeds with the fields of
+birotor_msgs/ControllerState. Odometry whose position jumps implausibly from the last valid
+sample is refused before it reaches the law (`check_odometry`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from birotor_control.frames import (
+    paper_reference_from_rep103,
+    paper_state_from_rep103,
+    yaw_paper_from_odom,
+)
+from birotor_control.mode_manager import FlightModeId
+from birotor_control.supervisor import (
+    FlightControlSupervisor,
+    InputStatus,
+    ModeInput,
+    StepResult,
+)
+from birotor_msgs_py.samples import (
+    WORLD_FRAME,
+    FlightModeSample,
+    OdometrySample,
+    SetpointSample,
+)
+from birotor_msgs_py.stamps import split_nanoseconds
+
+
+@dataclass(frozen=True)
+class ControllerStep:
+    """One control period's outcome: the supervisor's result, the law's compute time [s],
+    and why the law refused the state, if it did (the step then holds)."""
+
+    result: StepResult
+    compute_s: float
+    refusal: str | None = None
+
+
+class ControllerCore:
+    """The controller's per-period logic around FlightControlSupervisor (module docstring)."""
+
+    def __init__(self, supervisor: FlightControlSupervisor, control_period_s: float,
+                 max_position_jump_m: float) -> None:
+        self.supervisor = supervisor
+        self._period_ns = round(control_period_s * 1e9)
+        self._max_jump_m = max_position_jump_m
+        self._last_valid: OdometrySample | None = None
+
+    def check_odometry(self, sample: OdometrySample) -> str | None:
+        """None and the sample kept as the last valid one, or why it is refused: a position
+        jump from the last valid sample above max_position_jump_m per elapsed period."""
+        if self._last_valid is not None:
+            periods = max(1, (sample.stamp_ns - self._last_valid.stamp_ns) // self._period_ns)
+            jump = math.dist(sample.position_m, self._last_valid.position_m)
+            if jump > self._max_jump_m * periods:
+                return f'position jumped {jump:.3f} m in {periods} period(s)'
+        self._last_valid = sample
+        return None
+
+    def step(self, stamp_ns: int, sample: OdometrySample | None,
+             setpoint: SetpointSample | None, mode: FlightModeSample | None,
+             status: InputStatus) -> ControllerStep:
+        """The step for t = stamp_ns: sample None = no valid odometry this period (status says
+        why); setpoint / mode None = none received yet (the step then holds / DISARMED)."""
+        state = reference = None
+        if sample is not None and setpoint is not None:
+            state = paper_state_from_rep103(sample.position_m, sample.velocity_mps,
+                                            sample.orientation_wxyz,
+                                            sample.angular_velocity_rad_s)
+            reference = paper_reference_from_rep103(setpoint.position_m, setpoint.velocity_mps,
+                                                    setpoint.acceleration_mps2,
+                                                    setpoint.jerk_mps3)
+        elif sample is not None:
+            status = InputStatus.SETPOINT_STALE
+        mode_input = mode_input_of(mode)
+        refusal = None
+        started = time.perf_counter()
+        try:
+            yaw_reference = yaw_paper_from_odom(setpoint.yaw_rad) if setpoint else 0.0
+            result = self.supervisor.step(stamp_ns * 1e-9, state, reference, yaw_reference,
+                                          mode_input, status)
+        except ValueError as error:
+            refusal = str(error)
+            result = self.supervisor.step(stamp_ns * 1e-9, None, None, 0.0, mode_input,
+                                          InputStatus.ODOMETRY_INVALID)
+        return ControllerStep(result, time.perf_counter() - started, refusal)
+
+
+def mode_input_of(sample: FlightModeSample | None) -> ModeInput:
+    """The supervisor's view of FlightMode; without one yet, nothing flies (DISARMED)."""
+    if sample is None:
+        return ModeInput(FlightModeId.DISARMED)
+    return ModeInput(FlightModeId(sample.mode), sample.failed_motor, sample.motors_off)
+
+
+def controller_state_fields(stamp_ns: int, result: StepResult,
+                            compute_s: float) -> dict[str, Any]:
+    """birotor_msgs/ControllerState of a step as {field path: value} (the node serialises
+    them, the engine keeps them)."""
+    sec, nanosec = split_nanoseconds(stamp_ns)
+    error = [float(v) for v in result.position_error_m]
+    speeds = [float(v) for v in result.rotor_speeds_rad_s]
+    saturated = [bool(s) for s in result.saturated]
+    return {
+        'header.stamp.sec': sec, 'header.stamp.nanosec': nanosec,
+        'header.frame_id': WORLD_FRAME, 'law': int(result.law),
+        'controlled_axis': int(result.controlled_axis),
+        'position_error.x': error[0], 'position_error.y': error[1],
+        'position_error.z': error[2],
+        'position_error_norm': float(np.linalg.norm(result.position_error_m)),
+        'desired_angle': float(result.desired_angle_rad),
+        'angle_error': float(result.angle_error_rad), 'roll': float(result.roll_rad),
+        'pitch': float(result.pitch_rad), 'yaw_rate': float(result.yaw_rate_rad_s),
+        'thrust': float(result.thrust_n), 'alpha': float(result.alpha_mps2),
+        'lyapunov_derivative': float(result.lyapunov_derivative),
+        **{f'rotor_speed_command[{i}]': v for i, v in enumerate(speeds)},
+        **{f'saturated[{i}]': v for i, v in enumerate(saturated)},
+        'any_saturated': any(saturated), 'input_status': int(result.input_status),
+        'compute_time': float(compute_s) if math.isfinite(compute_s) else 0.0}
