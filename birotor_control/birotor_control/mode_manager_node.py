@@ -20,19 +20,18 @@ failsafe fires.
 
 from __future__ import annotations
 
-import math
-
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from birotor_control.mode_manager import (
-    FlightModeId,
-    ModeManager,
-    ModeManagerConfig,
-    OdometrySample,
-    scheduled_faults_from_lists,
+from birotor_control.mode_heartbeat import (
+    Heartbeat,
+    HeartbeatSchedule,
+    invalid_odometry,
+    mode_manager_odometry,
 )
+from birotor_control.mode_manager import ModeManager
+from birotor_control.mode_manager_parameters import PARAMETERS, config_from_parameters
 from birotor_msgs.msg import FlightMode, MotorFault, Touchdown
 from birotor_msgs.srv import InjectFault
 from birotor_msgs_py import topics
@@ -41,96 +40,8 @@ from birotor_msgs_py.conversions import (
     flight_mode_cdr,
     odometry_sample,
 )
-from birotor_msgs_py.node_support import (
-    ParameterError,
-    ParameterSpec,
-    declare_parameters,
-    spin_node,
-    uses_sim_time,
-)
-from birotor_msgs_py.stamps import NS_PER_S, from_nanoseconds, from_seconds
-
-_DEFAULTS = ModeManagerConfig()
-
-PARAMETERS = (
-    ParameterSpec('control_period_s', _DEFAULTS.control_period_s, 'control period', 's',
-                  1e-3, 0.1),
-    ParameterSpec('detection_latency_s', _DEFAULTS.detection_latency_s,
-                  'time from a fault onset to its detection (the modelled detector)', 's',
-                  0.0, 10.0),
-    ParameterSpec('failure_effectiveness_threshold',
-                  _DEFAULTS.failure_effectiveness_threshold,
-                  'effectiveness below which a fault is a failure (birotor); above it is a '
-                  'partial loss the nominal law tolerates', '', 1e-6, 1.0),
-    ParameterSpec('faults.motors', [0], 'scheduled faults: motor of each (1..4; [0] = none)',
-                  '', 0, 4),
-    ParameterSpec('faults.effectiveness', [0.0], 'scheduled faults: effectiveness of each',
-                  '', 0.0, 1.0),
-    ParameterSpec('faults.onset_time_s', [0.0], 'scheduled faults: onset time of each', 's',
-                  0.0, 1e6),
-    ParameterSpec('start_mode', 'nominal',
-                  "'nominal', or 'emergency_landing' for the paper's case studies",
-                  choices=('nominal', 'emergency_landing')),
-    ParameterSpec('initial_failed_motor', 0,
-                  'failed motor when starting in emergency_landing (1..4)', '', 0, 4),
-    ParameterSpec('touchdown_height_m', _DEFAULTS.touchdown_height_m,
-                  'touchdown from the state: height above ground below this', 'm', 1e-4, 10.0),
-    ParameterSpec('touchdown_speed_mps', _DEFAULTS.touchdown_speed_mps,
-                  'touchdown from the state: speed below this', 'm/s', 1e-4, 10.0),
-    ParameterSpec('touchdown_dwell_s', _DEFAULTS.touchdown_dwell_s,
-                  'touchdown from the state: for this long', 's', 0.0, 10.0),
-    ParameterSpec('ground_height_m', _DEFAULTS.ground_height_m, 'ground height in odom', 'm',
-                  -1e4, 1e4),
-    ParameterSpec('disarm_delay_s', _DEFAULTS.disarm_delay_s, 'LANDED -> DISARMED after',
-                  's', 0.0, 60.0),
-    ParameterSpec('odometry_timeout_periods', _DEFAULTS.odometry_timeout_periods,
-                  'odometry is stale after this many periods without a sample', '', 1, 1000),
-    ParameterSpec('max_position_jump_m', _DEFAULTS.max_position_jump_m,
-                  'implausible position jump per period', 'm', 1e-3, 100.0),
-    ParameterSpec('max_velocity_jump_mps', _DEFAULTS.max_velocity_jump_mps,
-                  'implausible velocity jump per period', 'm/s', 1e-3, 100.0),
-    ParameterSpec('lookahead_periods', 2,
-                  'the mode decided on the odometry of step k applies from step k + this; the '
-                  'planner must use the same value', '', 1, 10),
-    ParameterSpec('failsafe_disarm_s', _DEFAULTS.failsafe_disarm_s,
-                  'in flight without valid odometry this long -> DISARMED (0 = never)', 's',
-                  0.0, 1e6),
-)
-
-
-def config_from_parameters(values: dict) -> ModeManagerConfig:
-    """ModeManagerConfig from the declared parameters (ParameterError on a bad value)."""
-    motors = values['faults.motors']
-    lists = ('faults.motors', 'faults.effectiveness', 'faults.onset_time_s')
-    if motors != [0] and len({len(values[name]) for name in lists}) != 1:
-        raise ParameterError(
-            'parameters ' + ', '.join(f"'{name}'" for name in lists) + ' must have the same '
-            'length (one entry per fault), got ' + ', '.join(str(len(values[name]))
-                                                             for name in lists))
-    try:
-        if motors == [0]:
-            faults = ()
-        else:
-            faults = scheduled_faults_from_lists(
-                motors, values['faults.effectiveness'], values['faults.onset_time_s'])
-        return ModeManagerConfig(
-            control_period_s=values['control_period_s'],
-            detection_latency_s=values['detection_latency_s'],
-            failure_effectiveness_threshold=values['failure_effectiveness_threshold'],
-            scheduled_faults=tuple(faults),
-            start_mode=FlightModeId[values['start_mode'].upper()],
-            initial_failed_motor=values['initial_failed_motor'],
-            touchdown_height_m=values['touchdown_height_m'],
-            touchdown_speed_mps=values['touchdown_speed_mps'],
-            touchdown_dwell_s=values['touchdown_dwell_s'],
-            ground_height_m=values['ground_height_m'],
-            disarm_delay_s=values['disarm_delay_s'],
-            odometry_timeout_periods=values['odometry_timeout_periods'],
-            max_position_jump_m=values['max_position_jump_m'],
-            max_velocity_jump_mps=values['max_velocity_jump_mps'],
-            failsafe_disarm_s=values['failsafe_disarm_s'] or math.inf)
-    except ValueError as error:
-        raise ParameterError(str(error)) from None
+from birotor_msgs_py.node_support import declare_parameters, spin_node, uses_sim_time
+from birotor_msgs_py.stamps import from_nanoseconds, from_seconds
 
 
 class ModeManagerNode(Node):
@@ -144,9 +55,8 @@ class ModeManagerNode(Node):
         self._core = ModeManager(self._config)
         self._period_ns = round(self._config.control_period_s * 1e9)
         self._lookahead = values['lookahead_periods']
-        self._last_stamp_ns: int | None = None
-        self.skipped_heartbeats = 0  # heartbeats stepped without their odometry
-        self._touchdown_reported = False
+        self._heartbeats = HeartbeatSchedule(self._core, self._config.control_period_s,
+                                             self._lookahead)
         self._mode_pub = self.create_publisher(FlightMode, topics.FLIGHT_MODE,
                                                topics.QOS_LATCHED_STREAM)
         self._fault_pub = self.create_publisher(MotorFault, topics.FAULT_INJECTED,
@@ -169,14 +79,14 @@ class ModeManagerNode(Node):
             f'{faults}, detection latency {self._config.detection_latency_s * 1e3:g} ms')
 
     def _on_touchdown(self, _message: Touchdown) -> None:
-        self._touchdown_reported = True
+        self._heartbeats.touchdown_reported = True
 
     def _on_odometry(self, message: Odometry | bytes) -> None:
         try:
             sample = odometry_sample(message)
             stamp_ns = sample.stamp_ns
-            odometry = OdometrySample(sample.time_s, tuple(sample.position_m),
-                                      tuple(sample.velocity_mps))
+            odometry = mode_manager_odometry(sample.time_s, sample.position_m,
+                                             sample.velocity_mps)
         except InvalidMessageError as error:
             if error.stamp_ns is None:
                 # no stamp to step on: the stale-odometry failsafe covers a stream of these
@@ -185,26 +95,24 @@ class ModeManagerNode(Node):
                 return
             self.get_logger().warning(f'invalid odometry: {error}', throttle_duration_sec=1.0)
             stamp_ns = error.stamp_ns
-            nan = (math.nan,) * 3
-            odometry = OdometrySample(stamp_ns * 1e-9, nan, nan)
-        target_ns = stamp_ns + self._lookahead * self._period_ns
-        if self._last_stamp_ns is None:  # the first odometry: heartbeats from its stamp on
-            for ahead in range(self._lookahead + 1):
-                self._step_and_publish(stamp_ns + ahead * self._period_ns, odometry)
-            return
-        # Every period gets its heartbeat: stamps this odometry skipped over (the odometry
-        # they were owed on never came) are stepped without odometry, as a lost sample, and
-        # said. Without them the controller would wait for a heartbeat that never comes.
-        missing_ns = self._last_stamp_ns + (1 - self._lookahead) * self._period_ns
-        missing_s = missing_ns * 1e-9
-        skipped = self._step_without_odometry(target_ns)
+            odometry = invalid_odometry(stamp_ns)
+        heartbeats, skipped = self._heartbeats.on_odometry(stamp_ns, odometry)
         if skipped:
-            self.skipped_heartbeats += skipped
+            # Every period gets its heartbeat: stamps this odometry skipped over (the odometry
+            # they were owed on never came) were stepped without odometry, and said. Without
+            # them the controller would wait for a heartbeat that never comes.
+            missing_s = (heartbeats[0].stamp_ns - self._heartbeats.lookahead_ns) * 1e-9
             self.get_logger().warning(
                 f'odometry for t = {missing_s:.3f} s never came before t = '
                 f'{stamp_ns * 1e-9:.3f} s: {skipped} heartbeat(s) stepped without it '
                 f'({self.skipped_heartbeats} so far)')
-        self._step_and_publish(target_ns, odometry)
+        for heartbeat in heartbeats:
+            self._publish(heartbeat)
+
+    @property
+    def skipped_heartbeats(self) -> int:
+        """Heartbeats stepped without their odometry so far."""
+        return self._heartbeats.skipped_heartbeats
 
     def _on_timer(self) -> None:
         """In real time, keep stepping when odometry stops (stale-odometry failsafe).
@@ -218,29 +126,17 @@ class ModeManagerNode(Node):
         waited 3 s for it and fell back (seen once on a loaded CI run). Every owed stamp is
         stepped, without odometry.
         """
-        if self._last_stamp_ns is None:
+        last_ns = self._heartbeats.last_stamp_ns
+        if last_ns is None:
             return
         now_ns = self.get_clock().now().nanoseconds
-        if now_ns - self._last_stamp_ns >= 2 * self._period_ns:
+        if now_ns - last_ns >= 2 * self._period_ns:
             due_ns = (now_ns // self._period_ns + 1) * self._period_ns
-            self._step_without_odometry(due_ns + self._period_ns)
+            for heartbeat in self._heartbeats.step_without_odometry(due_ns + self._period_ns):
+                self._publish(heartbeat)
 
-    def _step_without_odometry(self, until_ns: int) -> int:
-        """Step every stamp after the last heartbeat and before until_ns without odometry.
-
-        The one way a heartbeat is published for a period whose odometry did not come (the
-        real-time timer and an odometry that skipped stamps); the number of stamps stepped.
-        """
-        owed = range(self._last_stamp_ns + self._period_ns, until_ns, self._period_ns)
-        for stamp_ns in owed:
-            self._step_and_publish(stamp_ns, None)
-        return len(owed)
-
-    def _step_and_publish(self, stamp_ns: int, odometry: OdometrySample | None) -> None:
-        if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
-            return
-        status = self._core.step(stamp_ns * 1e-9, odometry, self._touchdown_reported)
-        self._last_stamp_ns = stamp_ns
+    def _publish(self, heartbeat: Heartbeat) -> None:
+        stamp_ns, status = heartbeat.stamp_ns, heartbeat.status
         for fault in status.faults_to_inject:
             message = MotorFault(motor=fault.motor, effectiveness=float(fault.effectiveness),
                                  onset=from_seconds(fault.onset_time_s))
@@ -254,17 +150,15 @@ class ModeManagerNode(Node):
                 f't = {transition.time_s:.3f} s: '
                 f"{transition.from_mode.name if transition.from_mode is not None else '-'} -> "
                 f'{transition.to_mode.name} ({transition.reason.name}): {transition.detail}')
-        transition_ns = round(max(0.0, status.transition_time_s) * NS_PER_S) \
-            if math.isfinite(status.transition_time_s) else None
         self._mode_pub.publish(flight_mode_cdr(
             stamp_ns, status.mode, status.failed_motor, status.motors_off, status.reason,
-            status.detail, transition_ns))
+            status.detail, heartbeat.transition_ns))
 
     def _on_inject(self, request: InjectFault.Request,
                    response: InjectFault.Response) -> InjectFault.Response:
         # "Now" in the graph's time: the step the last heartbeat was stamped for (the wall
         # clock would be wrong without use_sim_time).
-        now_s = (self._last_stamp_ns or 0) * 1e-9
+        now_s = (self._heartbeats.last_stamp_ns or 0) * 1e-9
         accepted, text = self._core.inject(int(request.motor), float(request.effectiveness),
                                            now_s, float(request.delay))
         response.accepted = bool(accepted)

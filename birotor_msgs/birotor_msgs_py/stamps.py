@@ -1,6 +1,15 @@
-"""Conversions between ROS time messages and seconds, exact on the nanosecond grid."""
+"""Conversions between ROS time messages and seconds, exact on the nanosecond grid.
 
-from builtin_interfaces.msg import Time
+The arithmetic needs no ROS: builtin_interfaces is imported only where a Time message is
+built, so that ROS-free code (the cores, the in-process engine) can use the rest.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from builtin_interfaces.msg import Time
 
 NS_PER_S = 1_000_000_000
 
@@ -28,6 +37,7 @@ def to_seconds(stamp: Time) -> float:
 
 def from_nanoseconds(nanoseconds: int) -> Time:
     """builtin_interfaces/Time of a nanosecond count (>= 0)."""
+    from builtin_interfaces.msg import Time
     sec, nanosec = split_nanoseconds(nanoseconds)
     return Time(sec=sec, nanosec=nanosec)
 
