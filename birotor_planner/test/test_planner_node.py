@@ -237,5 +237,5 @@ def test_odometry_wakes_the_planner_only_while_a_plan_waits_for_it():
         zero = (0.0, 0.0, 0.0)
         node._on_odometry(odometry_message((6 - LOOKAHEAD) * PERIOD_NS, (0.0, 0.0, 1.5), zero,
                                            (1.0, 0.0, 0.0, 0.0), zero))
-        assert node._pending_plan_stamp_ns is None, 'planned once the odometry came'
+        assert not node._core.waiting_for_odometry, 'planned once the odometry came'
         assert passive()
