@@ -15,6 +15,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from birotor_msgs_py.samples import OdometrySample
 from birotor_planner.planner_parameters import PlannerSetup
 from birotor_planner.schedule import PlanReport, ReferenceSchedule, ScheduledPoint
@@ -91,6 +93,13 @@ class PlannerCore:
     def setpoint(self, stamp_ns: int) -> ScheduledPoint:
         """The setpoint for the step stamped stamp_ns (odom)."""
         return self.schedule.sample(stamp_ns * 1e-9)
+
+    def path(self) -> tuple[float, np.ndarray, np.ndarray]:
+        """The active trajectory as a path: its start time [s], the times of path_samples
+        poses from the start [s] and their positions (N, 3) in odom."""
+        trajectory = self.schedule.trajectory
+        times = np.linspace(0.0, max(trajectory.duration_s, 0.0), self.setup.path_samples)
+        return self.schedule.start_time_s, times, trajectory.sample_many(times).position
 
     def _start_landing(self, stamp_ns: int) -> PlannerReaction:
         """Start the landing at the step stamped stamp_ns, or wait for its odometry."""

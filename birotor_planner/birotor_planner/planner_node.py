@@ -50,7 +50,6 @@ class PlannerNode(Node):
         self._yaw = setup.yaw_rad
         self._landing_point = setup.landing_point_m
         self._landing_kind = setup.landing_kind
-        self._path_samples = setup.path_samples
         self._core = PlannerCore(setup, self._read_odometry)
         self._schedule = self._core.schedule
         # Odometry is kept as received (raw CDR), by stamp: read only when a plan needs it.
@@ -169,14 +168,11 @@ class PlannerNode(Node):
             int(scheduled.phase), scheduled.plan_id))
 
     def _publish_path(self) -> None:
-        trajectory = self._schedule.trajectory
-        start_s = self._schedule.start_time_s
+        start_s, times, positions = self._core.path()
         path = Path()
         path.header.frame_id = topics.WORLD_FRAME
         path.header.stamp = from_nanoseconds(round(start_s * 1e9))
-        times = np.linspace(0.0, max(trajectory.duration_s, 0.0), self._path_samples)
-        samples = trajectory.sample_many(times)
-        for t, position in zip(times, samples.position, strict=True):
+        for t, position in zip(times, positions, strict=True):
             pose = PoseStamped()
             pose.header.frame_id = topics.WORLD_FRAME
             pose.header.stamp = from_nanoseconds(round((start_s + t) * 1e9))

@@ -657,9 +657,8 @@ def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
         'cpu_latency': cpu_latency,
         'log_warnings': count_log_warnings(run_dir / 'logs'),
     })
-    landed = bool(summary.get('landed')) and summary.get('landing_error_m') is not None \
-        and summary['landing_error_m'] <= scenario.landing_tolerance_m \
-        and (summary.get('touchdown_speed_mps') or 0.0) <= scenario.max_touchdown_speed_mps
+    landed = metrics.landed_within_tolerance(summary, scenario.landing_tolerance_m,
+                                             scenario.max_touchdown_speed_mps)
     summary['landed_within_tolerance'] = landed
     (run_dir / 'summary.json').write_text(json.dumps(summary, indent=2, sort_keys=True) + '\n')
     if make_report:
@@ -704,6 +703,9 @@ def main(argv: list[str] | None = None) -> int:
                              '(/dev/cpu_dma_latency, needs root) while the run lasts, so that '
                              'idle CPUs poll instead of halting (docs/performance.md); none: '
                              'do not ask')
+    parser.add_argument('--in-process', action='store_true',
+                        help="fly the flight software's cores in this process, without DDS "
+                             '(birotor_tools.engine): summary.json (and the report), no bag')
     args = parser.parse_args(argv)
     root = repo_root()
     try:
@@ -716,6 +718,9 @@ def main(argv: list[str] | None = None) -> int:
         scenario.node_parameters['simulator']['lockstep'] = False
         scenario.node_parameters['controller']['input_sync'] = 'latest'
     bags = Path(args.bags) if args.bags else root / 'bags'
+    if args.in_process:
+        from birotor_tools.engine import run_and_write
+        return run_and_write(scenario, bags, not args.no_report)
     STOP_REQUESTED.clear()
     for signal_number in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signal_number, _on_stop_signal)

@@ -112,12 +112,7 @@ def load_run(bag_dir: str) -> RunData:
     odom_topic = TOPIC_ODOM_TRUTH if TOPIC_ODOM_TRUTH in topics else TOPIC_ODOM
     wanted = [TOPIC_CONTROLLER, odom_topic, TOPIC_SETPOINT, TOPIC_PATH, TOPIC_MODE,
               TOPIC_TOUCHDOWN, TOPIC_FAULT]
-    ctrl: dict[str, list] = {k: [] for k in (
-        't', 'position_error_norm', 'angle_error', 'desired_angle', 'yaw_rate', 'roll', 'pitch',
-        'thrust', 'alpha', 'lyapunov_derivative', 'rotor_speed_command', 'any_saturated', 'law',
-        'controlled_axis', 'position_error')}
-    odom: dict[str, list] = {'t': [], 'position': [], 'quaternion': []}
-    setp: dict[str, list] = {'t': [], 'position': [], 'phase': [], 'plan_id': []}
+    ctrl, odom, setp = empty_records()
     path = None
     modes_raw: list[tuple[int, int, int, str]] = []
     touchdown = None
@@ -127,8 +122,7 @@ def load_run(bag_dir: str) -> RunData:
         t = _stamp_ns(msg, log_time)
         if topic == TOPIC_CONTROLLER:
             ctrl['t'].append(t)
-            for k in ('position_error_norm', 'angle_error', 'desired_angle', 'yaw_rate', 'roll',
-                      'pitch', 'thrust', 'alpha', 'lyapunov_derivative'):
+            for k in CONTROLLER_FIELDS:
                 ctrl[k].append(float(getattr(msg, k)))
             ctrl['rotor_speed_command'].append([float(v) for v in msg.rotor_speed_command])
             ctrl['any_saturated'].append(bool(msg.any_saturated))
@@ -164,6 +158,36 @@ def load_run(bag_dir: str) -> RunData:
             fault = {'t_ns': onset if onset > 0 else t, 'motor': int(msg.motor),
                      'effectiveness': float(msg.effectiveness)}
 
+    return run_data_from_records(
+        str(bag_dir), ctrl, odom, odom_topic, setp, path, modes_raw, touchdown, fault,
+        {k: v.message_count for k, v in topics.items()}, reader.truncated)
+
+
+#: The controller/state fields a run keeps (RunData.controller's keys besides 't').
+CONTROLLER_FIELDS = ('position_error_norm', 'angle_error', 'desired_angle', 'yaw_rate', 'roll',
+                     'pitch', 'thrust', 'alpha', 'lyapunov_derivative')
+
+
+def empty_records() -> tuple[dict[str, list], dict[str, list], dict[str, list]]:
+    """The per-message lists run_data_from_records takes: controller/state, odometry and
+    setpoint fields, each with 't' [ns]."""
+    ctrl: dict[str, list] = {k: [] for k in (
+        't', *CONTROLLER_FIELDS, 'rotor_speed_command', 'any_saturated', 'law',
+        'controlled_axis', 'position_error')}
+    odom: dict[str, list] = {'t': [], 'position': [], 'quaternion': []}
+    setp: dict[str, list] = {'t': [], 'position': [], 'phase': [], 'plan_id': []}
+    return ctrl, odom, setp
+
+
+def run_data_from_records(bag: str, ctrl: dict[str, list], odom: dict[str, list],
+                          odom_topic: str, setp: dict[str, list], path: list | None,
+                          modes_raw: list[tuple[int, int, int, str, int]],
+                          touchdown: dict | None, fault: dict | None,
+                          topic_counts: dict[str, int], truncated: bool = False) -> RunData:
+    """A RunData from the messages of a run, however they were obtained (a bag, or the
+    in-process engine's histories): times [ns] as stamped; modes_raw holds every heartbeat
+    as (stamp, mode, reason, detail, transition stamp), touchdown and fault the first of
+    each (with 't_ns')."""
     firsts = [min(v) for v in (ctrl['t'], odom['t'], setp['t'], [m[0] for m in modes_raw])
               if v]
     t0 = min(firsts) if firsts else 0
@@ -175,9 +199,8 @@ def load_run(bag_dir: str) -> RunData:
     def rel(values):
         return (np.asarray(values, dtype=np.int64) - t0) / 1e9 if values else np.zeros(0)
 
-    run = RunData(bag=str(bag_dir), t0_ns=t0, odom_topic=odom_topic,
-                  topic_counts={k: v.message_count for k, v in topics.items()},
-                  truncated=reader.truncated)
+    run = RunData(bag=bag, t0_ns=t0, odom_topic=odom_topic, topic_counts=topic_counts,
+                  truncated=truncated)
     if ctrl['t']:
         order = np.argsort(np.asarray(ctrl['t']), kind='stable')
         run.controller = {k: (rel(v) if k == 't' else np.asarray(v))[order]
@@ -373,3 +396,12 @@ def compute_summary(run: RunData) -> dict:
             summary['rms_tracking_error_m'] = _rms(err[window])
             summary['max_tracking_error_m'] = _max(err[window])
     return summary
+
+
+def landed_within_tolerance(summary: dict, landing_tolerance_m: float,
+                            max_touchdown_speed_mps: float) -> bool:
+    """The verdict of a run: landed, with a landing error [m] within the tolerance and a
+    touchdown speed [m/s] within its limit (a scenario's `success` section)."""
+    return bool(summary.get('landed')) and summary.get('landing_error_m') is not None \
+        and summary['landing_error_m'] <= landing_tolerance_m \
+        and (summary.get('touchdown_speed_mps') or 0.0) <= max_touchdown_speed_mps

@@ -241,14 +241,20 @@ def summary_markdown(summary: dict, title: str) -> str:
 
 def make_report(bag: str, out_dir: str, title: str | None = None) -> dict:
     """Load the run, write the figures and summaries to ``out_dir``; returns the summary."""
+    run = metrics.load_run(bag)
+    return write_report(run, out_dir, title or os.path.basename(os.path.normpath(bag)),
+                        os.path.abspath(bag))
+
+
+def write_report(run: metrics.RunData, out_dir: str, title: str, bag: str = '') -> dict:
+    """The figures and summaries of a run (from a bag, or flown in-process) in ``out_dir``;
+    returns the summary."""
     import matplotlib
 
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    run = metrics.load_run(bag)
     summary = metrics.compute_summary(run)
-    title = title or os.path.basename(os.path.normpath(bag))
     os.makedirs(out_dir, exist_ok=True)
 
     fig = plt.figure(figsize=(14, 16), constrained_layout=True)
@@ -269,7 +275,7 @@ def make_report(bag: str, out_dir: str, title: str | None = None) -> dict:
         plt.close(fig)
         files.append(path)
 
-    summary['bag'] = os.path.abspath(bag)
+    summary['bag'] = bag
     summary['figures'] = [os.path.basename(f) for f in files]
     with open(os.path.join(out_dir, 'summary.json'), 'w', encoding='utf-8') as f:
         json.dump(summary, f, indent=2, default=_json_default)

@@ -1,0 +1,376 @@
+"""The in-process engine: a scenario flown by the flight software's own cores, without DDS.
+
+``run_scenario(scenario) -> EngineRun`` builds every node's core from the parameters the
+launcher gives that node (``Scenario.node_parameters`` and the vehicle file, resolved with the
+node's own table and builders) and steps them in the order and with the timing of the
+lock-step graph, one control period T at a time:
+
+1. the simulator's state at t_k (ground truth, then the measurement with its noise draws) is
+   read by the flight software as the graph's Odometry carries it (birotor_msgs_py.samples:
+   velocity through base_link, quaternion renormalised); touchdowns of the period that ended
+   at t_k reach the mode manager first;
+2. the planner keeps the odometry; the mode manager steps t_k + lookahead T (on the first
+   odometry every stamp from t_k on), its faults go to the simulator, and the planner answers
+   each heartbeat with its setpoint (planning a landing from the odometry the switch was
+   decided on);
+3. the controller steps t_k with that odometry and the setpoint and mode stamped t_k;
+4. the simulator applies the command and advances one period.
+
+The run ends where the launcher ends it: 1 s of sim time after the first DISARMED heartbeat,
+or at the scenario's duration. Its histories are the messages the recorder would have kept
+(ground-truth odometry, controller/state, setpoints, heartbeats with their transition
+stamps, the planned path, the first touchdown and fault), turned into a ``metrics.RunData``
+by the same function that reads a bag, so the summary is ``metrics.compute_summary`` of the
+same numbers. Nothing here imports rclpy or a message package.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import datetime as dt
+import json
+from pathlib import Path
+import time
+from typing import Any
+
+from birotor_control.controller_core import ControllerCore, controller_state_fields
+from birotor_control.controller_parameters import PARAMETERS as CONTROLLER_PARAMETERS
+from birotor_control.controller_parameters import supervisor_from_parameters
+from birotor_control.mode_heartbeat import (
+    Heartbeat,
+    HeartbeatSchedule,
+    invalid_odometry,
+    mode_manager_odometry,
+)
+from birotor_control.mode_manager import FlightModeId, ModeManager
+from birotor_control.mode_manager_parameters import PARAMETERS as MODE_MANAGER_PARAMETERS
+from birotor_control.mode_manager_parameters import config_from_parameters
+from birotor_control.supervisor import InputStatus
+from birotor_msgs_py.parameters import ParameterError, resolve_parameters
+from birotor_msgs_py.samples import (
+    WORLD_FRAME,
+    FlightModeSample,
+    InvalidMessageError,
+    OdometrySample,
+    SetpointSample,
+    odometry_body_velocity,
+    odometry_sample_from_fields,
+    setpoint_sample_from_fields,
+)
+from birotor_planner.planner_core import PlannerCore, PlannerReaction
+from birotor_planner.planner_parameters import PARAMETERS as PLANNER_PARAMETERS
+from birotor_planner.planner_parameters import planner_setup_from_parameters
+from birotor_sim.sim_parameters import PARAMETERS as SIMULATOR_PARAMETERS
+from birotor_sim.sim_parameters import simulation_from_parameters
+from birotor_sim.simulator import Simulator, State
+from birotor_sim.stepping import ControlPeriodStepper, StepOutput
+from birotor_tools import metrics
+from birotor_tools.scenario import Scenario, resolve_hover, vehicle_parameters
+
+#: Each node's parameter table, by the launcher's node name.
+TABLES = {'simulator': SIMULATOR_PARAMETERS, 'mode_manager': MODE_MANAGER_PARAMETERS,
+          'planner': PLANNER_PARAMETERS, 'controller': CONTROLLER_PARAMETERS}
+#: The nodes that get the vehicle file besides their own parameters (as the launcher does).
+VEHICLE_NODES = ('simulator', 'controller')
+#: The launcher ends a run this long after the first DISARMED heartbeat [ns].
+END_AFTER_DISARMED_NS = 1_000_000_000
+
+
+class EngineError(RuntimeError):
+    """The run could not be carried out (where the graph would stop: a refused command)."""
+
+
+@dataclass
+class EngineRun:
+    """One scenario flown in-process: its summary (metrics.compute_summary plus the verdict),
+    the run's data when asked for, the wall time [s] of the flight and its sim time [s]."""
+
+    summary: dict
+    run_data: metrics.RunData | None
+    wall_time_s: float
+    sim_time_s: float
+
+
+def node_values(scenario: Scenario) -> dict[str, dict[str, Any]]:
+    """Every node's resolved parameters: what it would read from the launcher's parameters
+    files (its own, after the vehicle file's `vehicle.*` entries it declares)."""
+    resolve_hover(scenario)
+    vehicle = {f'vehicle.{key}': value
+               for key, value in vehicle_parameters(scenario.vehicle_file).items()}
+    values = {}
+    for node, table in TABLES.items():
+        given = dict(scenario.node_parameters[node])
+        if node in VEHICLE_NODES:
+            names = {spec.name for spec in table}
+            given = {**{k: v for k, v in vehicle.items() if k in names}, **given}
+        try:
+            values[node] = resolve_parameters(table, given)
+        except ParameterError as error:
+            raise ParameterError(f'{node}: {error}') from None
+    return values
+
+
+class _Recorder:
+    """The messages a recorder would keep of a run, as metrics.run_data_from_records takes
+    them, for the topics the scenario records."""
+
+    def __init__(self, topics: tuple[str, ...]) -> None:
+        self.ctrl, self.odom, self.setp = metrics.empty_records()
+        self.path: list | None = None
+        self.modes_raw: list[tuple[int, int, int, str, int]] = []
+        self.touchdown: dict | None = None
+        self.fault: dict | None = None
+        self.counts: dict[str, int] = {}
+        self.topics = set(topics)
+        self.truth = not topics or metrics.TOPIC_ODOM_TRUTH in topics
+
+    def wants(self, topic: str) -> bool:
+        return not self.topics or topic in self.topics
+
+    def run_data(self) -> metrics.RunData:
+        self.counts = {metrics.TOPIC_CONTROLLER: len(self.ctrl['t']),
+                       (metrics.TOPIC_ODOM_TRUTH if self.truth else metrics.TOPIC_ODOM):
+                       len(self.odom['t']), metrics.TOPIC_SETPOINT: len(self.setp['t']),
+                       metrics.TOPIC_MODE: len(self.modes_raw)}
+        keep = {name: self.wants(topic) for name, topic in (
+            ('ctrl', metrics.TOPIC_CONTROLLER), ('setp', metrics.TOPIC_SETPOINT),
+            ('modes', metrics.TOPIC_MODE), ('path', metrics.TOPIC_PATH),
+            ('touchdown', metrics.TOPIC_TOUCHDOWN), ('fault', metrics.TOPIC_FAULT))}
+        empty_ctrl, empty_odom, empty_setp = metrics.empty_records()
+        odom_topic = metrics.TOPIC_ODOM_TRUTH if self.truth else metrics.TOPIC_ODOM
+        odom = self.odom if self.truth or self.wants(metrics.TOPIC_ODOM) else empty_odom
+        return metrics.run_data_from_records(
+            '', self.ctrl if keep['ctrl'] else empty_ctrl, odom, odom_topic,
+            self.setp if keep['setp'] else empty_setp, self.path if keep['path'] else None,
+            self.modes_raw if keep['modes'] else [],
+            dict(self.touchdown) if keep['touchdown'] and self.touchdown else None,
+            dict(self.fault) if keep['fault'] and self.fault else None, self.counts)
+
+
+class _Run:
+    """One scenario's cores and the lock-step order between them (module docstring)."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        values = node_values(scenario)
+        sim = values['simulator']
+        setup = simulation_from_parameters(sim)
+        self.period_ns = setup.period_ns
+        self.stepper = ControlPeriodStepper(
+            Simulator(setup.vehicle, setup.config, setup.initial), setup.period_s,
+            sim['end_time_s'])
+        mode_manager = values['mode_manager']
+        config = config_from_parameters(mode_manager)
+        self.heartbeats = HeartbeatSchedule(ModeManager(config), config.control_period_s,
+                                            mode_manager['lookahead_periods'])
+        self.planner = PlannerCore(planner_setup_from_parameters(values['planner']))
+        self.yaw_rad = self.planner.setup.yaw_rad
+        controller = values['controller']
+        _model, supervisor = supervisor_from_parameters(controller)
+        self.controller = ControllerCore(supervisor, controller['control_period_s'],
+                                         controller['max_position_jump_m'])
+        self.setpoints: dict[int, SetpointSample] = {}
+        self.modes: dict[int, FlightModeSample] = {}
+        self.disarmed_ns: int | None = None
+        self.record = _Recorder(scenario.record_topics)
+        self.record.path = self.planner.path()[2].tolist()
+
+    # ---- one control period ---------------------------------------------------------------
+    def period(self, output: StepOutput) -> None:
+        """The flight software's work on the state published at output.time_ns."""
+        stamp_ns = output.time_ns
+        self._record_state(output)
+        for touchdown in output.touchdowns:
+            self._record_touchdown(touchdown)
+            self.heartbeats.touchdown_reported = True
+        sample = _read_odometry(stamp_ns, output.measured)
+        self._react(self.planner.add_odometry(stamp_ns, sample))
+        odometry = invalid_odometry(stamp_ns) if sample is None else mode_manager_odometry(
+            sample.time_s, sample.position_m, sample.velocity_mps)
+        beats, _skipped = self.heartbeats.on_odometry(stamp_ns, odometry)
+        for beat in beats:
+            self._heartbeat(beat)
+        self._control(stamp_ns, sample)
+
+    def _heartbeat(self, beat: Heartbeat) -> None:
+        status = beat.status
+        for fault in status.faults_to_inject:
+            # the onset as MotorFault carries it: builtin_interfaces/Time, whole nanoseconds
+            onset_ns = round(fault.onset_time_s * 1e9)
+            self.stepper.add_fault(fault.motor, fault.effectiveness, onset_ns * 1e-9)
+            if self.record.fault is None:
+                self.record.fault = {'t_ns': onset_ns if onset_ns > 0 else beat.stamp_ns,
+                                     'motor': int(fault.motor),
+                                     'effectiveness': float(fault.effectiveness)}
+        mode = int(status.mode)
+        self.modes[beat.stamp_ns] = FlightModeSample(beat.stamp_ns, mode,
+                                                     int(status.failed_motor),
+                                                     tuple(bool(o) for o in status.motors_off))
+        self.record.modes_raw.append((beat.stamp_ns, mode, int(status.reason),
+                                      str(status.detail), beat.transition_ns or 0))
+        if mode == FlightModeId.DISARMED and self.disarmed_ns is None:
+            self.disarmed_ns = beat.stamp_ns
+        self._react(self.planner.on_heartbeat(beat.stamp_ns, mode))
+
+    def _react(self, reaction: PlannerReaction) -> None:
+        if reaction.landing is not None:
+            _start, _times, positions = self.planner.path()
+            self.record.path = positions.tolist()
+        for stamp_ns in reaction.setpoint_stamps_ns:
+            scheduled = self.planner.setpoint(stamp_ns)
+            p = scheduled.point
+            vectors = [[float(v) for v in vector] for vector in (
+                p.position, p.velocity, p.acceleration, p.jerk, p.snap)]
+            try:
+                setpoint = setpoint_sample_from_fields(
+                    stamp_ns, WORLD_FRAME, vectors, float(self.yaw_rad), int(scheduled.phase),
+                    int(scheduled.plan_id))
+            except InvalidMessageError:
+                continue  # the controller rejects it (and holds or uses the latest)
+            self.setpoints[stamp_ns] = setpoint
+            setp = self.record.setp
+            setp['t'].append(stamp_ns)
+            setp['position'].append(vectors[0])
+            setp['phase'].append(int(scheduled.phase))
+            setp['plan_id'].append(int(scheduled.plan_id))
+
+    def _control(self, stamp_ns: int, sample: OdometrySample | None) -> None:
+        status = InputStatus.OK
+        if sample is None:
+            status = InputStatus.ODOMETRY_INVALID
+        elif self.controller.check_odometry(sample) is not None:
+            sample, status = None, InputStatus.ODOMETRY_INVALID
+        step = self.controller.step(stamp_ns, sample, _latest(self.setpoints, stamp_ns),
+                                    _latest(self.modes, stamp_ns), status)
+        _prune(self.setpoints, stamp_ns - 100 * self.period_ns)
+        _prune(self.modes, stamp_ns - 100 * self.period_ns)
+        self._record_controller(stamp_ns, step.result, step.compute_s)
+        try:
+            self.stepper.set_command(step.result.rotor_speeds_rad_s)
+        except ValueError as error:
+            raise EngineError(f'the simulator refused the command for t = '
+                              f'{stamp_ns * 1e-9:.3f} s ({error}): in lock-step the graph '
+                              'stops here') from None
+
+    # ---- the recorder's view --------------------------------------------------------------
+    def _record_state(self, output: StepOutput) -> None:
+        state = output.truth if self.record.truth else output.measured
+        odom = self.record.odom
+        odom['t'].append(output.time_ns)
+        odom['position'].append([float(v) for v in state.position_m])
+        w, x, y, z = (float(v) for v in state.orientation_wxyz)
+        odom['quaternion'].append([x, y, z, w])
+
+    def _record_touchdown(self, touchdown) -> None:
+        if self.record.touchdown is None:
+            self.record.touchdown = {
+                't_ns': round(touchdown.time_s * 1e9),
+                'position': [float(v) for v in touchdown.position_m],
+                'vertical_speed': float(touchdown.vertical_speed_mps),
+                'horizontal_speed': float(touchdown.horizontal_speed_mps),
+                'tilt': float(touchdown.tilt_rad), 'spin_rate': float(touchdown.spin_rate_rad_s)}
+
+    def _record_controller(self, stamp_ns: int, result, compute_s: float) -> None:
+        fields = controller_state_fields(stamp_ns, result, compute_s)
+        ctrl = self.record.ctrl
+        ctrl['t'].append(stamp_ns)
+        for key in metrics.CONTROLLER_FIELDS:
+            ctrl[key].append(fields[key])
+        ctrl['rotor_speed_command'].append([fields[f'rotor_speed_command[{i}]']
+                                            for i in range(4)])
+        ctrl['any_saturated'].append(fields['any_saturated'])
+        ctrl['law'].append(fields['law'])
+        ctrl['controlled_axis'].append(fields['controlled_axis'])
+        ctrl['position_error'].append([fields['position_error.x'], fields['position_error.y'],
+                                       fields['position_error.z']])
+
+    def ended(self, output: StepOutput) -> bool:
+        """Where the launcher ends the run: at the duration, or 1 s after DISARMED."""
+        return output.finished or (self.disarmed_ns is not None and output.time_ns
+                                   >= self.disarmed_ns + END_AFTER_DISARMED_NS)
+
+
+def _read_odometry(stamp_ns: int, measured: State) -> OdometrySample | None:
+    """The flight software's sample of the measured state as Odometry carries it; None for one
+    it would reject (non-finite values)."""
+    q = measured.orientation_wxyz
+    try:
+        return odometry_sample_from_fields(
+            stamp_ns, [float(v) for v in measured.position_m], [float(v) for v in q],
+            odometry_body_velocity(q, measured.velocity_mps),
+            [float(v) for v in measured.angular_velocity_rad_s])
+    except InvalidMessageError:
+        return None
+
+
+def _latest(table: dict, stamp_ns: int):
+    """The entry stamped stamp_ns, else the latest older one (the controller's fallback)."""
+    if stamp_ns in table:
+        return table[stamp_ns]
+    older = [s for s in table if s <= stamp_ns]
+    return table[max(older)] if older else None
+
+
+def _prune(table: dict, older_than: int) -> None:
+    if table and next(iter(table)) < older_than:
+        for stamp in [s for s in table if s < older_than]:
+            del table[stamp]
+
+
+def run_scenario(scenario: Scenario, *, keep_run_data: bool = False) -> EngineRun:
+    """Fly one scenario in-process (module docstring); ParameterError names a bad node
+    parameter, EngineError says where the graph would have stopped."""
+    run = _Run(scenario)
+    started = time.perf_counter()
+    output = run.stepper.start()
+    while True:
+        run.period(output)
+        if run.ended(output):
+            break
+        output = run.stepper.advance()
+    wall_s = time.perf_counter() - started
+    data = run.record.run_data()
+    summary = metrics.compute_summary(data)
+    summary['landed_within_tolerance'] = metrics.landed_within_tolerance(
+        summary, scenario.landing_tolerance_m, scenario.max_touchdown_speed_mps)
+    sim_s = output.time_ns * 1e-9
+    summary.update({'scenario': scenario.name, 'engine': 'in_process',
+                    'landing_tolerance_m': scenario.landing_tolerance_m,
+                    'wall_time_s': round(wall_s, 3),
+                    'real_time_factor': round(sim_s / wall_s, 3) if wall_s > 0 else None})
+    return EngineRun(summary, data if keep_run_data else None, wall_s, sim_s)
+
+
+def run_and_write(scenario: Scenario, bags_dir: Path, make_report: bool) -> int:
+    """The launcher's --in-process: fly, write <bags>/<scenario>-<time>/summary.json (and the
+    report), print the verdict; the exit code is the launcher's (0 landed within tolerance,
+    1 not, 2 the run could not be carried out)."""
+    try:
+        result = run_scenario(scenario, keep_run_data=make_report)
+    except (ParameterError, EngineError) as error:
+        print(f'launcher: FAILED (in-process): {error}')
+        return 2
+    stamp = dt.datetime.now().strftime('%Y%m%d-%H%M%S')
+    run_dir = bags_dir / f'{scenario.name}-{stamp}-in-process'
+    suffix = 1
+    while run_dir.exists():
+        run_dir = bags_dir / f'{scenario.name}-{stamp}-in-process-{suffix}'
+        suffix += 1
+    run_dir.mkdir(parents=True)
+    summary = result.summary
+    (run_dir / 'summary.json').write_text(json.dumps(summary, indent=2, sort_keys=True) + '\n')
+    print(f"launcher: scenario '{scenario.name}' flown in-process (no DDS): "
+          f'{result.sim_time_s:.2f} s of sim time in {result.wall_time_s:.2f} s '
+          f'({summary["real_time_factor"]}x real time)')
+    if make_report:
+        from birotor_tools import report
+        report.write_report(result.run_data, str(run_dir / 'report'), scenario.name)
+        print(f'launcher: report  {run_dir / "report"}')
+    print(f'launcher: summary {run_dir / "summary.json"}')
+    for key in ('landed', 'landing_error_m', 'touchdown_speed_mps', 'max_tilt_deg',
+                'rms_tracking_error_m', 'max_tracking_error_m', 'saturation_fraction',
+                'sim_time_s'):
+        print(f'  {key:22} {summary.get(key)}')
+    landed = summary['landed_within_tolerance']
+    verdict = 'LANDED within tolerance' if landed else 'NOT landed within tolerance'
+    print(f'launcher: {verdict} ({scenario.landing_tolerance_m:g} m)')
+    return 0 if landed else 1
