@@ -12,11 +12,12 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>birotor_msgs</exec_depend>
+  <!-- the in-process engine (engine.py) runs their cores -->
+  <exec_depend>birotor_sim</exec_depend>
+  <exec_depend>birotor_control</exec_depend>
+  <exec_depend>birotor_planner</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <test_depend>birotor_sim</test_depend>
-  <test_depend>birotor_control</test_depend>
-  <test_depend>birotor_planner</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>
