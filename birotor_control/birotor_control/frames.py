@@ -41,6 +41,27 @@ def _frozen(array: np.ndarray) -> np.ndarray:
     return array
 
 
+def _floats3(name: str, value) -> tuple[float, float, float]:
+    """A finite 3-vector as Python floats (ValueError naming it otherwise): the conversions
+    run every control period, where float arithmetic is several times cheaper than numpy's
+    on 3-vectors."""
+    try:
+        x, y, z = (value.tolist() if isinstance(value, np.ndarray) else value)
+        x, y, z = float(x), float(y), float(z)
+    except (TypeError, ValueError):
+        _vector3(name, value)  # raises with the shape
+        raise
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        raise ValueError(f'{name} must be finite, got {np.array([x, y, z])}')
+    return x, y, z
+
+
+def _frozen_floats(*values: float) -> np.ndarray:
+    array = np.array(values)
+    array.flags.writeable = False
+    return array
+
+
 def vector_rep103_to_paper(vector) -> np.ndarray:
     """A vector in odom (or base_link FLU) -> paper world (or body FRD): (x, -y, -z)."""
     return np.asarray(vector, dtype=float) * _FLIP
@@ -164,6 +185,17 @@ class PaperState:
             object.__setattr__(self, name, _frozen(np.asarray(getattr(self, name), float)))
         object.__setattr__(self, 'R', _frozen(np.asarray(self.R, float).reshape(3, 3)))
 
+    @classmethod
+    def _of_frozen(cls, p: np.ndarray, p_dot: np.ndarray, eta: np.ndarray,
+                   eta_dot: np.ndarray, omega_body: np.ndarray, R: np.ndarray) -> 'PaperState':
+        """A PaperState of arrays already float, shaped and read-only (no copies): the
+        per-period conversion below builds them so."""
+        state = object.__new__(cls)
+        for name, value in (('p', p), ('p_dot', p_dot), ('eta', eta), ('eta_dot', eta_dot),
+                            ('omega_body', omega_body), ('R', R)):
+            object.__setattr__(state, name, value)
+        return state
+
     def is_finite(self) -> bool:
         """True when every entry is finite."""
         return bool(all(np.isfinite(getattr(self, name)).all()
@@ -187,6 +219,15 @@ class PaperReference:
         for name in ('p_d', 'v_d', 'a_d', 'j_d'):
             object.__setattr__(self, name, _frozen(np.asarray(getattr(self, name), float)))
 
+    @classmethod
+    def _of_frozen(cls, p_d: np.ndarray, v_d: np.ndarray, a_d: np.ndarray,
+                   j_d: np.ndarray) -> 'PaperReference':
+        """A PaperReference of read-only float (3,) arrays, without copies."""
+        reference = object.__new__(cls)
+        for name, value in (('p_d', p_d), ('v_d', v_d), ('a_d', a_d), ('j_d', j_d)):
+            object.__setattr__(reference, name, value)
+        return reference
+
     def is_finite(self) -> bool:
         """True when every entry is finite."""
         return bool(all(np.isfinite(getattr(self, name)).all()
@@ -201,15 +242,42 @@ def paper_state_from_rep103(position_m, velocity_mps_odom, orientation_wxyz,
     position_m, velocity_mps_odom: in odom (z up); orientation_wxyz: base_link in odom;
     angular_velocity_flu_rad_s: in base_link (FLU). Raises ValueError on non-finite input.
     """
-    position = _vector3('position_m', position_m)
-    velocity = _vector3('velocity_mps_odom', velocity_mps_odom)
-    omega_flu = _vector3('angular_velocity_flu_rad_s', angular_velocity_flu_rad_s)
-    R = rotation_paper_from_odom(rotation_from_quaternion_wxyz(orientation_wxyz))
-    eta = euler_zyx_from_rotation(R)
-    omega_body = omega_flu * _FLIP
-    eta_dot = euler_rate_matrix_inverse(eta) @ omega_body
-    return PaperState(p=position * _FLIP, p_dot=velocity * _FLIP, eta=eta, eta_dot=eta_dot,
-                      omega_body=omega_body, R=R)
+    px, py, pz = _floats3('position_m', position_m)
+    vx, vy, vz = _floats3('velocity_mps_odom', velocity_mps_odom)
+    ox, oy, oz = _floats3('angular_velocity_flu_rad_s', angular_velocity_flu_rad_s)
+    try:
+        w, x, y, z = (orientation_wxyz.tolist() if isinstance(orientation_wxyz, np.ndarray)
+                      else orientation_wxyz)
+        w, x, y, z = float(w), float(x), float(y), float(z)
+    except (TypeError, ValueError):
+        w = x = y = z = math.nan
+    if not all(map(math.isfinite, (w, x, y, z))):
+        rotation_from_quaternion_wxyz(orientation_wxyz)  # raises with the message
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    if norm < 1e-9:
+        raise ValueError('orientation_wxyz has zero norm')
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
+    # R_paper = Rx(pi) R_odom Rx(pi): the entries of R_odom with rows and columns 2, 3 negated
+    r00, r01, r02 = 1 - 2 * (y * y + z * z), -(2 * (x * y - w * z)), -(2 * (x * z + w * y))
+    r10, r11, r12 = -(2 * (x * y + w * z)), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    r20, r21, r22 = -(2 * (x * z - w * y)), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    phi = math.atan2(r21, r22)
+    theta = -math.asin(max(-1.0, min(1.0, r20)))
+    psi = math.atan2(r10, r00)
+    # omega_body (FRD) and eta_dot = Q(eta)^-1 omega_body
+    wx, wy, wz = ox, -oy, -oz
+    c_phi, s_phi = math.cos(phi), math.sin(phi)
+    c_th, s_th = math.cos(theta), math.sin(theta)
+    if abs(c_th) < 1e-9:
+        raise ValueError("theta = +-pi/2: Q(eta) is singular (outside the paper's Q)")
+    t_th = s_th / c_th
+    eta_dot = _frozen_floats(wx + s_phi * t_th * wy + c_phi * t_th * wz,
+                             c_phi * wy - s_phi * wz, s_phi / c_th * wy + c_phi / c_th * wz)
+    R = np.array(((r00, r01, r02), (r10, r11, r12), (r20, r21, r22)))
+    R.flags.writeable = False
+    return PaperState._of_frozen(
+        _frozen_floats(px, -py, -pz), _frozen_floats(vx, -vy, -vz),
+        _frozen_floats(phi, theta, psi), eta_dot, _frozen_floats(wx, wy, wz), R)
 
 
 def rep103_from_paper_state(state: PaperState) -> tuple[np.ndarray, np.ndarray, np.ndarray,
@@ -230,10 +298,12 @@ def paper_state_from_euler(p, p_dot, eta, eta_dot) -> PaperState:
 
 def paper_reference_from_rep103(position, velocity, acceleration, jerk) -> PaperReference:
     """A reference (position, velocity, acceleration, jerk) in odom -> paper world."""
-    return PaperReference(p_d=_vector3('position', position) * _FLIP,
-                          v_d=_vector3('velocity', velocity) * _FLIP,
-                          a_d=_vector3('acceleration', acceleration) * _FLIP,
-                          j_d=_vector3('jerk', jerk) * _FLIP)
+    flipped = []
+    for name, vector in (('position', position), ('velocity', velocity),
+                         ('acceleration', acceleration), ('jerk', jerk)):
+        x, y, z = _floats3(name, vector)
+        flipped.append(_frozen_floats(x, -y, -z))
+    return PaperReference._of_frozen(*flipped)
 
 
 def hold_reference_paper(position_paper) -> PaperReference:

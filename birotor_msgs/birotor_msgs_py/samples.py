@@ -95,15 +95,31 @@ class FlightModeSample:
     motors_off: tuple[bool, bool, bool, bool]  # index i = motor i + 1
 
 
+def _rotate(q: Sequence[float], v: Sequence[float], transpose: bool) -> tuple[float, ...]:
+    """R(q) v, or R(q)^T v, for a unit quaternion (w, x, y, z): rotation_matrix_wxyz's
+    entries in float arithmetic (a few times cheaper than numpy's on 3-vectors)."""
+    w, x, y, z = q
+    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    r10, r11, r12 = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    r20, r21, r22 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    a, b, c = v
+    if transpose:
+        return (r00 * a + r10 * b + r20 * c, r01 * a + r11 * b + r21 * c,
+                r02 * a + r12 * b + r22 * c)
+    return r00 * a + r01 * b + r02 * c, r10 * a + r11 * b + r12 * c, r20 * a + r21 * b + r22 * c
+
+
+def _floats(values: Sequence[float]) -> list[float]:
+    return [float(v) for v in (values.tolist() if isinstance(values, np.ndarray) else values)]
+
+
 def odometry_body_velocity(orientation_wxyz: Sequence[float],
                            velocity_mps: Sequence[float]) -> tuple[float, float, float]:
     """The twist's linear velocity in base_link of a velocity in odom (what Odometry carries).
 
     orientation_wxyz: base_link -> odom; velocity_mps: (3,) in odom; returns floats in FLU.
     """
-    w, x, y, z = (float(c) for c in orientation_wxyz)
-    body = rotation_matrix_wxyz((w, x, y, z)).T @ np.asarray(velocity_mps, dtype=float)
-    return float(body[0]), float(body[1]), float(body[2])
+    return _rotate(_floats(orientation_wxyz), _floats(velocity_mps), transpose=True)
 
 
 def odometry_sample_from_fields(stamp_ns: int, position: Sequence[float],
@@ -116,18 +132,19 @@ def odometry_sample_from_fields(stamp_ns: int, position: Sequence[float],
     Raises InvalidMessageError (stamp_ns set) for a non-finite number or a quaternion far
     from unit norm.
     """
-    q = tuple(orientation_wxyz)
+    position, q = _floats(position), _floats(orientation_wxyz)
+    body_velocity, angular_velocity = _floats(body_velocity), _floats(angular_velocity)
     _require_finite('odometry', (*position, *q, *body_velocity, *angular_velocity), stamp_ns)
-    q = np.array(q, dtype=float)
-    norm = float(np.linalg.norm(q))
+    w, x, y, z = q
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
     if abs(norm - 1.0) > 1e-3:
         raise InvalidMessageError(
             f'odometry orientation is not a unit quaternion (|q| = {norm})', stamp_ns)
-    q = q / norm
+    q = [w / norm, x / norm, y / norm, z / norm]
     return OdometrySample(
-        stamp_ns=stamp_ns, position_m=np.array(position, dtype=float),
-        velocity_mps=rotation_matrix_wxyz(q) @ np.array(body_velocity, dtype=float),
-        orientation_wxyz=q, angular_velocity_rad_s=np.array(angular_velocity, dtype=float))
+        stamp_ns=stamp_ns, position_m=np.array(position),
+        velocity_mps=np.array(_rotate(q, body_velocity, transpose=False)),
+        orientation_wxyz=np.array(q), angular_velocity_rad_s=np.array(angular_velocity))
 
 
 def setpoint_sample_from_fields(stamp_ns: int, frame_id: str,
