@@ -187,17 +187,22 @@ class PaperState:
 
     @classmethod
     def _of_frozen(cls, p: np.ndarray, p_dot: np.ndarray, eta: np.ndarray,
-                   eta_dot: np.ndarray, omega_body: np.ndarray, R: np.ndarray) -> 'PaperState':
+                   eta_dot: np.ndarray, omega_body: np.ndarray, R: np.ndarray,
+                   finite: bool) -> 'PaperState':
         """A PaperState of arrays already float, shaped and read-only (no copies): the
-        per-period conversion below builds them so."""
+        per-period conversion below builds them so, and knows whether they are finite."""
         state = object.__new__(cls)
         for name, value in (('p', p), ('p_dot', p_dot), ('eta', eta), ('eta_dot', eta_dot),
                             ('omega_body', omega_body), ('R', R)):
             object.__setattr__(state, name, value)
+        if finite:
+            object.__setattr__(state, '_finite', True)
         return state
 
     def is_finite(self) -> bool:
         """True when every entry is finite."""
+        if self.__dict__.get('_finite'):
+            return True
         return bool(all(np.isfinite(getattr(self, name)).all()
                         for name in ('p', 'p_dot', 'eta', 'eta_dot', 'omega_body', 'R')))
 
@@ -226,10 +231,13 @@ class PaperReference:
         reference = object.__new__(cls)
         for name, value in (('p_d', p_d), ('v_d', v_d), ('a_d', a_d), ('j_d', j_d)):
             object.__setattr__(reference, name, value)
+        object.__setattr__(reference, '_finite', True)  # from checked floats, negated
         return reference
 
     def is_finite(self) -> bool:
         """True when every entry is finite."""
+        if self.__dict__.get('_finite'):
+            return True
         return bool(all(np.isfinite(getattr(self, name)).all()
                         for name in ('p_d', 'v_d', 'a_d', 'j_d')))
 
@@ -271,13 +279,15 @@ def paper_state_from_rep103(position_m, velocity_mps_odom, orientation_wxyz,
     if abs(c_th) < 1e-9:
         raise ValueError("theta = +-pi/2: Q(eta) is singular (outside the paper's Q)")
     t_th = s_th / c_th
-    eta_dot = _frozen_floats(wx + s_phi * t_th * wy + c_phi * t_th * wz,
-                             c_phi * wy - s_phi * wz, s_phi / c_th * wy + c_phi / c_th * wz)
+    rates = (wx + s_phi * t_th * wy + c_phi * t_th * wz, c_phi * wy - s_phi * wz,
+             s_phi / c_th * wy + c_phi / c_th * wz)
+    eta_dot = _frozen_floats(*rates)
     R = np.array(((r00, r01, r02), (r10, r11, r12), (r20, r21, r22)))
     R.flags.writeable = False
     return PaperState._of_frozen(
         _frozen_floats(px, -py, -pz), _frozen_floats(vx, -vy, -vz),
-        _frozen_floats(phi, theta, psi), eta_dot, _frozen_floats(wx, wy, wz), R)
+        _frozen_floats(phi, theta, psi), eta_dot, _frozen_floats(wx, wy, wz), R,
+        finite=all(map(math.isfinite, rates)))
 
 
 def rep103_from_paper_state(state: PaperState) -> tuple[np.ndarray, np.ndarray, np.ndarray,

@@ -129,7 +129,17 @@ class Polynomial7:
 
     def evaluate(self, times_s: ArrayLike) -> np.ndarray:
         """Derivatives 0..4 with respect to t at ``times_s`` (flattened to (N,)): (5, N, d)."""
-        tau = (np.array(times_s, dtype=float).reshape(-1) / self._duration_s)[None, :, None]
+        times = np.array(times_s, dtype=float).reshape(-1)
+        if times.shape[0] == 1:
+            # One time (the planner's setpoint, every control period): the same Horner pass
+            # on the (order, power, d) table without the broadcast over times.
+            tau = float(times[0]) / self._duration_s
+            value = self._table[:, 7].copy()
+            for power in range(6, -1, -1):
+                value *= tau
+                value += self._table[:, power]
+            return (value / self._time_scale[:, None])[:, None, :]
+        tau = (times / self._duration_s)[None, :, None]
         table = self._table[:, :, None, :]  # (order, power, 1, d)
         value = np.broadcast_to(table[:, 7], (N_ORDERS, tau.shape[1], self.dimension)).copy()
         for power in range(6, -1, -1):
