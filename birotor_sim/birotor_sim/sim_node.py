@@ -80,7 +80,8 @@ class SimulatorNode(Node):
         self._period_ns = setup.period_ns
         config, initial, noise = setup.config, setup.initial, setup.config.noise
         self._stepper = ControlPeriodStepper(Simulator(self._vehicle, config, initial),
-                                             self._period_s, values['end_time_s'])
+                                             self._period_s, values['end_time_s'],
+                                             values['command_delay_periods'])
         self._sim = self._stepper.simulator
         self._noise = noise
         self._lockstep = values['lockstep']

@@ -28,6 +28,9 @@ SIM_PARAMETERS = (
                   's', 0.0, 1.0),
     ParameterSpec('motor_rate_limit_rad_s2', 0.0,
                   'rotor acceleration limit (0 = no limit)', 'rad/s^2', 0.0, 1e7),
+    ParameterSpec('command_delay_periods', 0,
+                  'transport delay of the rotor commands (0 = applied at once, as the paper)',
+                  'control periods', 0, 100),
     ParameterSpec('ground_enabled', True, 'ground plane on'),
     ParameterSpec('ground_height_m', 0.0, 'height of the ground plane in odom', 'm', -1e4, 1e4),
     ParameterSpec('noise.position_variance_m2', 0.0, 'measured position white-noise variance '

@@ -4,13 +4,18 @@ One implementation of what the node does each control period, for the node and f
 in-process engine: the state at t_k is read (ground truth, then the measurement, which draws
 the sensor noise from the seeded generator), the command for t_k is applied, the physics
 advances one period, and the touchdowns of that period are reported. The node publishes what
-a step returns; the engine hands it to the flight software's cores directly.
+a step returns; the engine hands it to the flight software's cores directly. An optional
+transport delay of n control periods applies each command n periods after it came (the
+first n periods fly the initial rotor speeds).
 """
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
+
+import numpy as np
 
 from birotor_sim.simulator import MotorFault, Simulator, State, Touchdown
 
@@ -30,10 +35,15 @@ class StepOutput:
 class ControlPeriodStepper:
     """Steps a Simulator one control period at a time, up to an optional end time."""
 
-    def __init__(self, simulator: Simulator, period_s: float, end_time_s: float = 0.0) -> None:
+    def __init__(self, simulator: Simulator, period_s: float, end_time_s: float = 0.0,
+                 command_delay_periods: int = 0) -> None:
         """period_s: control period [s], a whole number of physics steps; end_time_s: stop
-        advancing there (0 = never)."""
+        advancing there (0 = never); command_delay_periods: transport delay of the commands
+        [periods], 0 = none."""
+        if command_delay_periods < 0:
+            raise ValueError(f'command_delay_periods must be >= 0, got {command_delay_periods}')
         self.simulator = simulator
+        self._delayed = deque([simulator.rotor_command] * command_delay_periods)
         self._period_s = period_s
         self._period_ns = round(period_s * 1e9)
         self._end_ns = round(end_time_s * 1e9)
@@ -54,6 +64,12 @@ class ControlPeriodStepper:
     def set_command(self, speeds_rad_s: Sequence[float]) -> None:
         """The rotor command for the coming period (Simulator.set_rotor_command: ValueError
         on a bad one, the last valid command kept)."""
+        if self._delayed:
+            speeds = np.array(speeds_rad_s, dtype=float)  # kept now, applied when due
+            self.simulator.set_rotor_command(self._delayed[0])
+            self._delayed.popleft()
+            self._delayed.append(speeds)
+            return
         self.simulator.set_rotor_command(speeds_rad_s)
 
     def advance(self) -> StepOutput:

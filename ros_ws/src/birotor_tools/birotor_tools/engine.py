@@ -33,6 +33,8 @@ from pathlib import Path
 import time
 from typing import Any
 
+import numpy as np
+
 from birotor_control.controller_core import ControllerCore, controller_state_fields
 from birotor_control.controller_parameters import PARAMETERS as CONTROLLER_PARAMETERS
 from birotor_control.controller_parameters import supervisor_from_parameters
@@ -83,12 +85,19 @@ class EngineError(RuntimeError):
 @dataclass
 class EngineRun:
     """One scenario flown in-process: its summary (metrics.compute_summary plus the verdict),
-    the run's data when asked for, the wall time [s] of the flight and its sim time [s]."""
+    the run's data when asked for, the wall time [s] of the flight and its sim time [s].
+
+    trace (with the run data): what no topic of the bag carries, per published state:
+    't' [s], the ground truth 'angular_velocity_rad_s' (N, 3, base_link FLU) and applied
+    'rotor_speeds_rad_s' (N, 4); per controller step 'compute_s'; and 'law_refusals', the
+    (t [s], reason) of every step whose state the law refused (the controller then holds).
+    """
 
     summary: dict
     run_data: metrics.RunData | None
     wall_time_s: float
     sim_time_s: float
+    trace: dict | None = None
 
 
 def node_values(scenario: Scenario) -> dict[str, dict[str, Any]]:
@@ -114,8 +123,11 @@ class _Recorder:
     """The messages a recorder would keep of a run, as metrics.run_data_from_records takes
     them, for the topics the scenario records."""
 
-    def __init__(self, topics: tuple[str, ...]) -> None:
+    def __init__(self, topics: tuple[str, ...], trace: bool) -> None:
         self.ctrl, self.odom, self.setp = metrics.empty_records()
+        self.trace: dict[str, list] | None = {
+            't': [], 'angular_velocity_rad_s': [], 'rotor_speeds_rad_s': [], 'compute_s': [],
+            'law_refusals': []} if trace else None
         self.path: list | None = None
         self.modes_raw: list[tuple[int, int, int, str, int]] = []
         self.touchdown: dict | None = None
@@ -150,14 +162,14 @@ class _Recorder:
 class _Run:
     """One scenario's cores and the lock-step order between them (module docstring)."""
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, trace: bool = False) -> None:
         values = node_values(scenario)
         sim = values['simulator']
         setup = simulation_from_parameters(sim)
         self.period_ns = setup.period_ns
         self.stepper = ControlPeriodStepper(
             Simulator(setup.vehicle, setup.config, setup.initial), setup.period_s,
-            sim['end_time_s'])
+            sim['end_time_s'], sim['command_delay_periods'])
         mode_manager = values['mode_manager']
         config = config_from_parameters(mode_manager)
         self.heartbeats = HeartbeatSchedule(ModeManager(config), config.control_period_s,
@@ -171,7 +183,7 @@ class _Run:
         self.setpoints: dict[int, SetpointSample] = {}
         self.modes: dict[int, FlightModeSample] = {}
         self.disarmed_ns: int | None = None
-        self.record = _Recorder(scenario.record_topics)
+        self.record = _Recorder(scenario.record_topics, trace)
         self.record.path = self.planner.path()[2].tolist()
 
     # ---- one control period ---------------------------------------------------------------
@@ -244,6 +256,11 @@ class _Run:
         _prune(self.setpoints, stamp_ns - 100 * self.period_ns)
         _prune(self.modes, stamp_ns - 100 * self.period_ns)
         self._record_controller(stamp_ns, step.result, step.compute_s)
+        trace = self.record.trace
+        if trace is not None:
+            trace['compute_s'].append(step.compute_s)
+            if step.refusal is not None:
+                trace['law_refusals'].append((stamp_ns * 1e-9, step.refusal))
         try:
             self.stepper.set_command(step.result.rotor_speeds_rad_s)
         except ValueError as error:
@@ -259,6 +276,11 @@ class _Run:
         odom['position'].append([float(v) for v in state.position_m])
         w, x, y, z = (float(v) for v in state.orientation_wxyz)
         odom['quaternion'].append([x, y, z, w])
+        trace = self.record.trace
+        if trace is not None:
+            trace['t'].append(output.time_ns * 1e-9)
+            trace['angular_velocity_rad_s'].append(output.truth.angular_velocity_rad_s)
+            trace['rotor_speeds_rad_s'].append(output.truth.rotor_speeds_rad_s)
 
     def _record_touchdown(self, touchdown) -> None:
         if self.record.touchdown is None:
@@ -319,7 +341,7 @@ def _prune(table: dict, older_than: int) -> None:
 def run_scenario(scenario: Scenario, *, keep_run_data: bool = False) -> EngineRun:
     """Fly one scenario in-process (module docstring); ParameterError names a bad node
     parameter, EngineError says where the graph would have stopped."""
-    run = _Run(scenario)
+    run = _Run(scenario, trace=keep_run_data)
     started = time.perf_counter()
     output = run.stepper.start()
     while True:
@@ -337,7 +359,11 @@ def run_scenario(scenario: Scenario, *, keep_run_data: bool = False) -> EngineRu
                     'landing_tolerance_m': scenario.landing_tolerance_m,
                     'wall_time_s': round(wall_s, 3),
                     'real_time_factor': round(sim_s / wall_s, 3) if wall_s > 0 else None})
-    return EngineRun(summary, data if keep_run_data else None, wall_s, sim_s)
+    trace = None
+    if run.record.trace is not None:
+        trace = {key: value if key == 'law_refusals' else np.asarray(value)
+                 for key, value in run.record.trace.items()}
+    return EngineRun(summary, data if keep_run_data else None, wall_s, sim_s, trace)
 
 
 def run_and_write(scenario: Scenario, bags_dir: Path, make_report: bool) -> int:

@@ -18,7 +18,8 @@ Top-level keys (units in the names; see ros_ws/scenarios/*.yaml for commented ex
   seed                      -- sensor-noise seed
   physics                   -- physics_dt_s, control_period_s, gyroscopic_model (paper |
                                consistent), motor_time_constant_s, motor_rate_limit_rad_s2,
-                               ground_enabled, ground_height_m
+                               ground_enabled, ground_height_m, command_delay_periods
+                               (transport delay of the rotor commands, control periods)
   noise                     -- 'none', 'paper_case_b', or a mapping of the four variances
   initial                   -- position_m, velocity_mps, roll_rad, pitch_rad, yaw_rad,
                                angular_velocity_rad_s, rotor_speeds_rad_s (or 'hover')
@@ -72,6 +73,7 @@ SCHEMA: dict[str, Any] = {
         'physics_dt_s': _NUMBER, 'control_period_s': _NUMBER,
         'gyroscopic_model': {'paper', 'consistent'}, 'motor_time_constant_s': _NUMBER,
         'motor_rate_limit_rad_s2': _NUMBER, 'ground_enabled': bool, 'ground_height_m': _NUMBER,
+        'command_delay_periods': int,
     },
     'noise': _ANY,
     'initial': {
@@ -116,6 +118,8 @@ NOISE_PRESETS = {
 }
 
 NODES = ('mode_manager', 'planner', 'controller', 'simulator')
+# physics keys whose simulator parameter is an integer
+_INTEGER_PHYSICS = frozenset({'command_delay_periods'})
 
 
 @dataclass(frozen=True)
@@ -212,7 +216,8 @@ def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
     sim: dict[str, Any] = {'lockstep': lockstep, 'end_time_s': duration, 'seed': seed,
                            'real_time_factor': float(data.get('real_time_factor', 1.0))}
     for key, value in physics.items():
-        sim[key] = value if isinstance(value, (bool, str)) else float(value)
+        sim[key] = value if isinstance(value, (bool, str)) or key in _INTEGER_PHYSICS \
+            else float(value)
     noise = data.get('noise', 'none')
     if isinstance(noise, str):
         if noise not in NOISE_PRESETS:

@@ -1,8 +1,8 @@
 """
-Closed loop with the simulator and planner cores (no ROS): the paper's cases, the roll
-variant, a failure from four-rotor hover, the nominal hover.
+Closed loop through the in-process engine (the flight software's own cores, no ROS): the
+paper's cases, the roll variant, a failure from four-rotor hover, the nominal hover.
 
-Findings pinned here (see also benchmark/cases_table.py):
+Findings pinned here (see also birotor_control/benchmark/cases_table.py):
 * On the 'consistent' gyroscopic setting (rotor momentum opposite to the body's spin, as
   physics has it) the paper's law diverges: the uncontrolled roll grows monotonically
   (no oscillation) until the law leaves its configuration space, at ~1.4 s in case A.
@@ -14,19 +14,17 @@ Findings pinned here (see also benchmark/cases_table.py):
 
 import math
 
-from closed_loop import birotor_hover_speeds, paper_case, run, run_paper_case
 from design_model import run_design_model
 import numpy as np
 import pytest
 
-sim = pytest.importorskip('birotor_sim.simulator')
-cases = pytest.importorskip('birotor_planner.cases')
-trajectory_mod = pytest.importorskip('birotor_planner.trajectory')
-vehicle_mod = pytest.importorskip('birotor_sim.vehicle')
+from birotor_planner import cases
+from birotor_sim.vehicle import VehicleParams
+from birotor_tools.paper_cases import fly, hover_failure, nominal_hover, paper_case
 
 
 def test_case_a_reaches_the_origin_without_saturation():
-    result = run_paper_case(paper_case('A', 'paper'))
+    result = fly(paper_case('A', 'paper'))
     m = result.metrics()
     assert not m.diverged
     assert m.max_error_trajectory_m < 0.02 and m.max_error_hold_m < 0.02
@@ -39,15 +37,15 @@ def test_case_a_reaches_the_origin_without_saturation():
 
 
 def test_case_b_with_noise_and_case_c_stay_bounded():
-    b = run_paper_case(paper_case('B', 'paper', seed=1)).metrics()
+    b = fly(paper_case('B', 'paper', seed=1)).metrics()
     assert not b.diverged and b.max_error_trajectory_m < 0.2 and b.final_error_m < 0.1
     assert b.max_uncontrolled_angle_rad < math.radians(10.0)
-    c = run_paper_case(paper_case('C', 'paper')).metrics()
+    c = fly(paper_case('C', 'paper')).metrics()
     assert not c.diverged and c.max_error_trajectory_m < 0.02 and c.saturation_fraction == 0.0
 
 
 def test_consistent_setting_diverges_by_a_monotonic_roll_growth():
-    result = run_paper_case(paper_case('A', 'consistent'))
+    result = fly(paper_case('A', 'consistent'))
     m = result.metrics()
     assert m.diverged and 1.0 < m.divergence_time_s < 2.0
     roll = np.abs(result.rpy_rad[:, 0])
@@ -61,7 +59,7 @@ def test_consistent_setting_diverges_by_a_monotonic_roll_growth():
 def test_design_model_reproduces_the_simulator_on_case_a():
     # The test's own rigid-body model with the paper's g_a gives case A as birotor_sim does.
     ours = run_design_model(2, +1.0, cases.case_a_trajectory(), 30.0, (1.0, -1.0, -1.0), 3.0)
-    theirs = run_paper_case(paper_case('A', 'paper'))
+    theirs = fly(paper_case('A', 'paper'))
     assert ours['error_m'].max() == pytest.approx(theirs.error_m.max(), rel=1e-3)
 
 
@@ -80,26 +78,21 @@ def test_motor_1_failure_lands_with_the_roll_variant_on_the_mirrored_model():
                    'of the 2-4 pair turns with that birotor: its paper g_a is the consistent '
                    'case there, where the paper law diverges (module docstring)')
 def test_motor_1_failure_lands_with_the_roll_variant_on_birotor_sim():
-    m = run_paper_case(paper_case('A', 'paper', failed_motor=1)).metrics()
+    m = fly(paper_case('A', 'paper', failed_motor=1)).metrics()
     assert not m.diverged and m.max_error_trajectory_m < 0.02
 
 
 @pytest.mark.parametrize('failed_motor', [2, 4])
 def test_failure_from_four_rotor_hover_lands(failed_motor):
-    vehicle = vehicle_mod.VehicleParams()
     hover = (0.5, -0.5, 1.5)
-    initial = sim.InitialState(position_m=hover,
-                               rotor_speeds_rad_s=(vehicle.hover_rotor_speed_rad_s(4),) * 4)
-    config = sim.SimConfig(gyroscopic_model=sim.GyroscopicModel.PAPER)
-    result = run(config, initial, trajectory_mod.HoldTrajectory(hover, 0.0), failed_motor, 20.0,
-                 fault_onset_s=2.0)
+    result = fly(hover_failure(failed_motor, hover, fault_onset_s=2.0, duration_s=20.0))
     m = result.metrics()
     assert not m.diverged
     assert result.switch_time_s == pytest.approx(2.01)  # one control period after the loss
     td = result.touchdown
-    assert td is not None and td.time_s < result.trajectory_end_s + 2.0
+    assert td is not None and td['t'] < result.trajectory_end_s + 2.0
     assert m.final_error_m < 0.05  # horizontal distance to the landing point
-    assert td.vertical_speed_mps < 0.2 and td.tilt_rad < math.radians(5.0)
+    assert td['vertical_speed'] < 0.2 and td['tilt'] < math.radians(5.0)
     assert m.saturation_fraction == 0.0
     assert m.max_error_trajectory_m < 0.3
 
@@ -107,14 +100,9 @@ def test_failure_from_four_rotor_hover_lands(failed_motor):
 def test_nominal_hover():
     # From an offset, tilted, turning start the nominal law settles on the hover point and the
     # yaw reference; the last 3 s stay within 1 cm.
-    vehicle = vehicle_mod.VehicleParams()
-    target = (0.0, 0.0, 1.0)
-    initial = sim.InitialState(position_m=(0.3, -0.2, 1.2), roll_rad=0.1, pitch_rad=-0.05,
-                               yaw_rad=0.5, angular_velocity_rad_s=(0.2, 0.0, 0.3),
-                               rotor_speeds_rad_s=(vehicle.hover_rotor_speed_rad_s(4),) * 4)
-    config = sim.SimConfig(ground_enabled=False)
-    result = run(config, initial, trajectory_mod.HoldTrajectory(target, 0.0), None, 10.0,
-                 yaw_ref_odom_rad=0.2)
+    result = fly(nominal_hover((0.0, 0.0, 1.0), (0.3, -0.2, 1.2), 10.0, roll_rad=0.1,
+                               pitch_rad=-0.05, yaw_rad=0.5,
+                               angular_velocity_rad_s=(0.2, 0.0, 0.3), yaw_reference_rad=0.2))
     assert not result.diverged
     last = result.time_s > 7.0
     assert result.error_m[last].max() < 0.01
@@ -123,10 +111,14 @@ def test_nominal_hover():
 
 
 def test_latency_is_applied():
-    # One control period of command delay still lands case A within 2 cm (robustness check of
-    # the loop helper's latency option).
-    case = paper_case('A', 'paper')
-    speeds = birotor_hover_speeds(vehicle_mod.VehicleParams(), 2)
-    assert case.initial_state.rotor_speeds_rad_s == speeds
-    m = run_paper_case(case, latency_steps=1).metrics()
+    # One control period of command delay (physics.command_delay_periods) still lands case A
+    # within 2 cm; the delayed first period flies the initial birotor hover speeds.
+    from birotor_tools.engine import node_values
+    case = paper_case('A', 'paper', latency_steps=1)
+    w = VehicleParams().hover_rotor_speed_rad_s(2)
+    assert node_values(case)['simulator']['initial.rotor_speeds_rad_s'] == [w, 0.0, w, 0.0]
+    delayed = fly(case)
+    m = delayed.metrics()
     assert not m.diverged and m.max_error_trajectory_m < 0.05
+    on_time = fly(paper_case('A', 'paper'))
+    assert not np.array_equal(delayed.error_m, on_time.error_m)  # the delay is applied
