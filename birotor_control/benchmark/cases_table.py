@@ -1,9 +1,11 @@
 """
 Print the table of the paper's case studies A, B, C on both gyroscopic settings.
 
-Usage (from the repository root):
-  PYTHONPATH=birotor_control:birotor_sim:birotor_planner .venv/bin/python \
-      birotor_control/benchmark/cases_table.py [--seed N] [--latency STEPS]
+Usage (from the repository root, after ``source ros_ws/env.sh``):
+  python birotor_control/benchmark/cases_table.py [--seed N] [--latency STEPS]
+
+Each case is flown by the in-process engine (birotor_tools.paper_cases: the flight
+software's own cores, no ROS).
 
 Columns: RMS / max position error during the trajectory and during the final hold [cm],
 final error [cm] (distance to the landing point at the end), max |uncontrolled angle| [deg]
@@ -14,12 +16,9 @@ run diverged, when and how.
 
 import argparse
 import math
-from pathlib import Path
 import sys
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
-
-from closed_loop import paper_case, run_paper_case  # noqa: E402
+from birotor_tools.paper_cases import fly, paper_case
 
 CASES = ('A', 'B', 'C')
 SETTINGS = ('paper', 'consistent')
@@ -43,8 +42,8 @@ def main(argv: list[str] | None = None) -> int:
     print('-' * len(header))
     for case in CASES:
         for setting in SETTINGS:
-            result = run_paper_case(paper_case(case, setting, seed=args.seed),
-                                    latency_steps=args.latency)
+            result = fly(paper_case(case, setting, seed=args.seed,
+                                    latency_steps=args.latency))
             m = result.metrics()
             if m.diverged:
                 outcome = f'DIVERGED at {m.divergence_time_s:.2f} s: {m.divergence_reason}'

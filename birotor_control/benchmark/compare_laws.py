@@ -1,11 +1,10 @@
 """
 Compare the paper's law and the momentum-aware LQR on both gyroscopic settings.
 
-Usage (from the repository root):
-  PYTHONPATH=birotor_control:birotor_sim:birotor_planner .venv/bin/python \
-      birotor_control/benchmark/compare_laws.py [--seed N] [--directions 1|2|4] [--no-sweep]
+Usage (from the repository root, after ``source ros_ws/env.sh``):
+  python birotor_control/benchmark/compare_laws.py [--seed N] [--directions 1|2|4] [--no-sweep]
 
-Table 1: laws x settings x the paper's cases A, B, C (closed_loop.paper_case: already in
+Table 1: laws x settings x the paper's cases A, B, C (paper_cases.paper_case: already in
 emergency mode, no ground, motor 2 failed). The LQR is designed for the setting it flies on;
 two extra rows fly it with the design for the other sign. Columns: RMS / max position error
 during the trajectory [cm], landing error (distance to the landing point at the end) [cm],
@@ -22,28 +21,17 @@ z = 0 without crossing it: the 3-D distance at the end), DIV = the law gave up o
 passed 5 m, '!' = touchdown tilt > 10 deg. A cell fails when DIV, '!' or >= 10 cm. Last
 column: the smallest tilt that fails at that rate.
 
-closed_loop.run takes the law's factory (emergency_law); this script passes the paper's or
-momentum_law's.
+Every run is flown by the in-process engine (birotor_tools.paper_cases: the flight
+software's own cores, the law chosen as the controller node chooses it from the scenario).
 """
 
 import argparse
 import math
-from pathlib import Path
 import sys
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from closed_loop import paper_case, run, run_paper_case  # noqa: E402
-from stability_analysis import lqr_weights_for  # noqa: E402
-
-from birotor_control.birotor_law import BirotorController  # noqa: E402
-from birotor_control.momentum_law import EmergencyLaw, emergency_controller_factory  # noqa: E402
-from birotor_planner.trajectory import HoldTrajectory  # noqa: E402
-from birotor_sim.simulator import GyroscopicModel, InitialState, SimConfig  # noqa: E402
-from birotor_sim.vehicle import VehicleParams  # noqa: E402
+from birotor_tools.paper_cases import fly, hover_failure, paper_case
 
 CASES = ('A', 'B', 'C')
 SETTINGS = ('paper', 'consistent')
@@ -55,11 +43,8 @@ SWEEP_OK_ERROR_M = 0.10
 SWEEP_OK_TILT_RAD = math.radians(10.0)
 
 
-def emergency_law(law: str, design: str | None = None):
-    """closed_loop.run's emergency_law for `law` (the LQR designed for `design`)."""
-    if law == EmergencyLaw.MOMENTUM_LQR.value:
-        return emergency_controller_factory(law, lqr_weights_for(design, VehicleParams()))
-    return BirotorController
+#: The table's law names -> the scenario's controller.emergency_law.
+EMERGENCY_LAWS = {'backstepping': 'paper', 'momentum_lqr': 'momentum'}
 
 
 def _max_tilt_deg(result) -> float:
@@ -86,8 +71,8 @@ def print_cases(seed: int) -> None:
     print('-' * len(header))
     for law, setting, design in rows:
         for case in CASES:
-            result = run_paper_case(paper_case(case, setting, seed=seed),
-                                    emergency_law=emergency_law(law, design))
+            result = fly(paper_case(case, setting, seed=seed, law=EMERGENCY_LAWS[law],
+                                    lqr_design=design))
             m = result.metrics()
             outcome = (f'DIVERGED at {m.divergence_time_s:.2f} s' if m.diverged else 'ok')
             print(f'{law:12s}  {setting:10s}  {design or "-":10s}  {case:4s} | '
@@ -98,24 +83,20 @@ def print_cases(seed: int) -> None:
 
 
 def sweep_cell(setting: str, rate: float, tilt_deg: float, direction: tuple[float, float],
-               law=BirotorController) -> tuple[float, str, bool]:
+               law: str = 'backstepping') -> tuple[float, str, bool]:
     """One failure from hover: (badness: error [m] or inf, cell text, ok)."""
-    vehicle = VehicleParams()
-    w4 = vehicle.hover_rotor_speed_rad_s(4)
     t = math.radians(tilt_deg) / math.sqrt(2.0)
     d = np.asarray(direction) / math.sqrt(2.0)
-    initial = InitialState(position_m=SWEEP_START_M, roll_rad=t, pitch_rad=t,
-                           angular_velocity_rad_s=(rate * d[0], rate * d[1], 0.0),
-                           rotor_speeds_rad_s=(w4,) * 4)
-    config = SimConfig(gyroscopic_model=GyroscopicModel(setting), ground_enabled=True)
-    result = run(config, initial, HoldTrajectory(SWEEP_START_M, 1.0), 2, 30.0,
-                 fault_onset_s=0.0, emergency_law=law)
+    result = fly(hover_failure(2, SWEEP_START_M, fault_onset_s=0.0, duration_s=30.0,
+                               gyroscopic_model=setting, law=EMERGENCY_LAWS[law],
+                               roll_rad=t, pitch_rad=t,
+                               angular_velocity_rad_s=(rate * d[0], rate * d[1], 0.0)))
     m = result.metrics()
     if m.diverged:
         return math.inf, '  DIV ', False
     # no contact: the plan ends at rest on the ground and a law that tracks it exactly
     # approaches z = 0 without crossing it; final_error_m is then the 3-D distance at the end
-    hard = result.touchdown is not None and result.touchdown.tilt_rad > SWEEP_OK_TILT_RAD
+    hard = result.touchdown is not None and result.touchdown['tilt'] > SWEEP_OK_TILT_RAD
     ok = m.final_error_m < SWEEP_OK_ERROR_M and not hard
     mark = '!' if hard else ('*' if result.touchdown is None else ' ')
     badness = m.final_error_m + (1e3 if not ok else 0.0)
@@ -130,11 +111,10 @@ def print_sweep(directions: int) -> None:
               'directions)')
         print('  |w| [rad/s] \\ tilt [deg]: '
               + ' '.join(f'{t:6.0f}' for t in SWEEP_TILTS_DEG) + '   first failing tilt')
-        factory = emergency_law(law, setting)
         for rate in SWEEP_RATES_RAD_S:
             cells, first_fail = [], None
             for tilt in SWEEP_TILTS_DEG:
-                runs = [sweep_cell(setting, rate, tilt, direction, factory)
+                runs = [sweep_cell(setting, rate, tilt, direction, law)
                         for direction in RATE_DIRECTIONS[:directions if rate > 0.0 else 1]]
                 _, text, ok = max(runs, key=lambda run_: run_[0])
                 cells.append(text)

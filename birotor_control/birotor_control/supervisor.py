@@ -18,7 +18,7 @@ Plain Python (no ROS): the controller node converts messages and calls
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 import enum
 import math
 
@@ -137,21 +137,22 @@ class FlightControlSupervisor:
             return self._without_state(t_s, mode, input_status)
         self._last_valid_time_s = t_s
         if mode.mode == FlightModeId.NOMINAL:
-            result = self._nominal_step(state, reference, yaw_reference_paper_rad, input_status)
+            result = self._nominal_step(state, reference, yaw_reference_paper_rad, mode,
+                                        input_status)
         else:
             result = self._birotor_step(state, reference, mode, input_status)
-        speeds = _apply_motors_off(result.rotor_speeds_rad_s, mode.motors_off)
-        self._last_command = speeds
-        return replace(result, rotor_speeds_rad_s=speeds)
+        self._last_command = result.rotor_speeds_rad_s
+        return result
 
     # ---- laws ---------------------------------------------------------------------------
     def _nominal_step(self, state: PaperState, reference: PaperReference, yaw_ref: float,
-                      input_status: InputStatus) -> StepResult:
+                      mode: ModeInput, input_status: InputStatus) -> StepResult:
         if self._active != LawId.NOMINAL:
             self._active = LawId.NOMINAL
         out = self._nominal.update(state, reference, yaw_ref)
         return StepResult(
-            np.asarray(out.rotor_speeds_rad_s, float), LawId.NOMINAL, 0, input_status,
+            _apply_motors_off(out.rotor_speeds_rad_s, mode.motors_off), LawId.NOMINAL, 0,
+            input_status,
             vector_paper_to_rep103(reference.p_d - state.p),
             roll_rad=float(state.eta[0]), pitch_rad=float(state.eta[1]),
             yaw_rate_rad_s=float(state.eta_dot[2]), thrust_n=float(out.thrust_n),
@@ -169,7 +170,7 @@ class FlightControlSupervisor:
             self._active = self._emergency_law
         out = self._birotor.update(state, reference)
         return StepResult(
-            np.asarray(out.rotor_speeds_rad_s, float), self._active,
+            _apply_motors_off(out.rotor_speeds_rad_s, mode.motors_off), self._active,
             _AXIS_NUMBER[out.controlled_axis], input_status,
             vector_paper_to_rep103(out.position_error_m),
             desired_angle_rad=float(out.desired_angle_rad),
@@ -204,8 +205,10 @@ class FlightControlSupervisor:
 
 
 def _apply_motors_off(speeds: np.ndarray, motors_off: Sequence[bool]) -> np.ndarray:
+    """A copy of the law's speeds with every motor the mode manager switched off at zero."""
     out = np.array(speeds, dtype=float)
-    out[np.asarray(motors_off, dtype=bool)] = 0.0
+    if any(motors_off):
+        out[np.asarray(motors_off, dtype=bool)] = 0.0
     return out
 
 

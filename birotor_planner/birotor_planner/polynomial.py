@@ -111,6 +111,10 @@ class Polynomial7:
         for order, table in enumerate(derivative_coeffs):
             self._table[order, :table.shape[0]] = table
         self._time_scale = np.array([self._duration_s**order for order in range(N_ORDERS)])
+        # The table as floats, per order and dimension with the highest power first.
+        self._rows = [[self._table[order, ::-1, d].tolist() for d in range(coeffs.shape[1])]
+                      for order in range(N_ORDERS)]
+        self._scales = self._time_scale.tolist()
 
     @property
     def duration_s(self) -> float:
@@ -131,14 +135,20 @@ class Polynomial7:
         """Derivatives 0..4 with respect to t at ``times_s`` (flattened to (N,)): (5, N, d)."""
         times = np.array(times_s, dtype=float).reshape(-1)
         if times.shape[0] == 1:
-            # One time (the planner's setpoint, every control period): the same Horner pass
-            # on the (order, power, d) table without the broadcast over times.
+            # One time (the planner's setpoint, every control period): the same Horner pass,
+            # in float arithmetic (the same operations, so the same values), without numpy's
+            # cost per call on these (5, 8, d) numbers.
             tau = float(times[0]) / self._duration_s
-            value = self._table[:, 7].copy()
-            for power in range(6, -1, -1):
-                value *= tau
-                value += self._table[:, power]
-            return (value / self._time_scale[:, None])[:, None, :]
+            rows = []
+            for order, scale in zip(self._rows, self._scales, strict=True):
+                row = []
+                for coefficients in order:  # one dimension, c_7 first
+                    value = coefficients[0]
+                    for c in coefficients[1:]:
+                        value = value * tau + c
+                    row.append(value / scale)
+                rows.append([row])
+            return np.array(rows)
         tau = (times / self._duration_s)[None, :, None]
         table = self._table[:, :, None, :]  # (order, power, 1, d)
         value = np.broadcast_to(table[:, 7], (N_ORDERS, tau.shape[1], self.dimension)).copy()

@@ -458,13 +458,11 @@ class Simulator:
     # ------------------------------------------------------------------------ outputs
     def truth(self) -> State:
         """The ground-truth state now."""
-        x = self._x
-        return State(time_s=self.time_s, position_m=_read_only(x[0:3].copy()),
-                     velocity_mps=_read_only(x[3:6].copy()),
-                     orientation_wxyz=_read_only(x[6:10].copy()),
-                     angular_velocity_rad_s=_read_only(x[10:13].copy()),
-                     rotor_speeds_rad_s=_read_only(x[13:17].copy()),
-                     on_ground=bool(x[dynamics.IDX_ON_GROUND] > 0.5))
+        x = _read_only(self._x[0:17].copy())  # one copy; the fields are views of it
+        return State(time_s=self.time_s, position_m=x[0:3], velocity_mps=x[3:6],
+                     orientation_wxyz=x[6:10], angular_velocity_rad_s=x[10:13],
+                     rotor_speeds_rad_s=x[13:17],
+                     on_ground=bool(self._x[dynamics.IDX_ON_GROUND] > 0.5))
 
     def measure(self) -> State:
         """
@@ -478,8 +476,14 @@ class Simulator:
         n = self._rng.standard_normal(12) * self._sigma
         q = quat_multiply(x[6:10], quat_from_rotation_vector(n[6:9]))
         q /= np.linalg.norm(q)
-        return State(time_s=self.time_s, position_m=_read_only(x[0:3] + n[0:3]),
-                     velocity_mps=_read_only(x[3:6] + n[3:6]), orientation_wxyz=_read_only(q),
-                     angular_velocity_rad_s=_read_only(x[10:13] + n[9:12]),
-                     rotor_speeds_rad_s=_read_only(x[13:17].copy()),
+        # one array holding every field (they are views of it): position, velocity,
+        # orientation, angular velocity, rotor speeds, as in the state vector
+        y = x[0:17].copy()
+        y[0:6] += n[0:6]
+        y[6:10] = q
+        y[10:13] += n[9:12]
+        _read_only(y)
+        return State(time_s=self.time_s, position_m=y[0:3], velocity_mps=y[3:6],
+                     orientation_wxyz=y[6:10], angular_velocity_rad_s=y[10:13],
+                     rotor_speeds_rad_s=y[13:17],
                      on_ground=bool(x[dynamics.IDX_ON_GROUND] > 0.5))
