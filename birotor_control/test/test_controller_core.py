@@ -1,0 +1,66 @@
+"""The controller node's step (controller_core.py), without ROS."""
+
+import numpy as np
+import pytest
+
+from birotor_control.controller_core import ControllerCore, controller_state_fields
+from birotor_control.controller_parameters import PARAMETERS, supervisor_from_parameters
+from birotor_control.supervisor import InputStatus, LawId
+from birotor_msgs_py.parameters import ParameterError, resolve_parameters
+from birotor_msgs_py.samples import (
+    FlightModeSample,
+    odometry_sample_from_fields,
+    setpoint_sample_from_fields,
+)
+
+PERIOD_NS = 10_000_000
+ZERO = (0.0, 0.0, 0.0)
+
+
+def _core(**overrides) -> ControllerCore:
+    values = resolve_parameters(PARAMETERS, overrides)
+    _model, supervisor = supervisor_from_parameters(values)
+    return ControllerCore(supervisor, values['control_period_s'], values['max_position_jump_m'])
+
+
+def _odometry(stamp_ns: int, position=(0.0, 0.0, 1.0)):
+    return odometry_sample_from_fields(stamp_ns, position, (1.0, 0.0, 0.0, 0.0), ZERO, ZERO)
+
+
+def _setpoint(stamp_ns: int, position=(0.0, 0.0, 1.0)):
+    return setpoint_sample_from_fields(stamp_ns, 'odom', [position, ZERO, ZERO, ZERO, ZERO],
+                                       0.0, 0, 0)
+
+
+def test_a_nominal_step_hovers_and_fills_the_controller_state():
+    core = _core()
+    mode = FlightModeSample(0, 0, 0, (False,) * 4)
+    step = core.step(0, _odometry(0), _setpoint(0, (0.0, 0.0, 1.1)), mode, InputStatus.OK)
+    assert step.refusal is None and step.result.law == LawId.NOMINAL
+    assert np.all(step.result.rotor_speeds_rad_s > 300.0)
+    fields = controller_state_fields(0, step.result, step.compute_s)
+    assert fields['position_error.z'] == pytest.approx(0.1)
+    assert fields['position_error_norm'] == pytest.approx(0.1)
+    assert fields['law'] == int(LawId.NOMINAL) and fields['header.frame_id'] == 'odom'
+
+
+def test_without_a_mode_nothing_flies_and_without_a_setpoint_the_step_holds():
+    core = _core()
+    assert not core.step(0, _odometry(0), _setpoint(0), None, InputStatus.OK).result \
+        .rotor_speeds_rad_s.any()
+    mode = FlightModeSample(0, 0, 0, (False,) * 4)
+    held = core.step(0, _odometry(0), None, mode, InputStatus.OK).result
+    assert held.input_status == InputStatus.SETPOINT_STALE and held.holding
+
+
+def test_an_odometry_jump_is_refused_and_the_limit_grows_with_the_gap():
+    core = _core()
+    assert core.check_odometry(_odometry(0)) is None
+    assert 'position jumped 0.600 m in 1 period(s)' in core.check_odometry(
+        _odometry(PERIOD_NS, (0.6, 0.0, 1.0)))
+    assert core.check_odometry(_odometry(2 * PERIOD_NS, (0.6, 0.0, 1.0))) is None
+
+
+def test_a_bad_gain_is_refused_naming_it():
+    with pytest.raises(ParameterError, match='emergency_law'):
+        _core(emergency_law='pid')
