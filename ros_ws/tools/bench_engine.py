@@ -3,13 +3,13 @@
     python ros_ws/tools/bench_engine.py [SCENARIO ...] [--repeat N] [--profile [N]]
 
 For each scenario (default: the main demo, ros_ws/scenarios/demo_inflight_failure.yaml) it
-flies the scenario N times in this process and prints the sim time, the set-up time (cores
-built from the parameters: the momentum law solves its Riccati equations there), and the
-flight's wall and CPU time with their real-time factors (best and median of the repeats;
-the CPU time is this process's, less disturbed by other load on the machine than the wall
-time). --profile adds a cProfile of one flight: the functions with the most own time, and
-the share of the flight software's parts (laws, frame conversions, simulator, mode manager,
-planner, engine).
+flies the scenario N times in this process and prints the sim time, the set-up and summary
+time (cores built from the parameters, where the momentum law solves its Riccati equations,
+and the summary computed), and the flight's wall and CPU time with their real-time factors
+(best and median of the repeats; the CPU time is this process's, less disturbed by other
+load on the machine than the wall time). --profile adds a cProfile of one flight: the
+functions with the most own time, and the share of the flight software's parts (laws, frame
+conversions, simulator, mode manager, planner, engine).
 """
 
 from __future__ import annotations
@@ -50,18 +50,9 @@ def fly(path: Path) -> tuple[float, float, float, float]:
     """(set-up wall [s], flight wall [s], flight CPU [s], sim time [s]) of one flight."""
     scenario = load_scenario(path, ROOT)
     started = time.perf_counter()
-    run = engine._Run(scenario)
-    setup_s = time.perf_counter() - started
-    wall0, cpu0 = time.perf_counter(), time.process_time()
-    output = run.stepper.start()
-    while True:
-        run.period(output)
-        if run.ended(output):
-            break
-        output = run.stepper.advance()
-    engine.metrics.compute_summary(run.record.run_data())
-    return (setup_s, time.perf_counter() - wall0, time.process_time() - cpu0,
-            output.time_ns * 1e-9)
+    run = engine.run_scenario(scenario)
+    total_s = time.perf_counter() - started
+    return total_s - run.wall_time_s, run.wall_time_s, run.cpu_time_s, run.sim_time_s
 
 
 def profile(path: Path, top: int) -> None:
@@ -99,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
         setup = [r[0] for r in runs]
         walls, cpus, sim_s = [r[1] for r in runs], [r[2] for r in runs], runs[0][3]
         print(f'{path.stem}: {sim_s:.2f} s of sim time, {args.repeat} flights; set-up '
-              f'{min(setup) * 1e3:.0f} ms (best)')
+              f'and summary {min(setup) * 1e3:.0f} ms (best)')
         print(f'  wall: best {min(walls):.3f} s ({sim_s / min(walls):6.1f}x), median '
               f'{statistics.median(walls):.3f} s ({sim_s / statistics.median(walls):6.1f}x)')
         print(f'  CPU:  best {min(cpus):.3f} s ({sim_s / min(cpus):6.1f}x), median '

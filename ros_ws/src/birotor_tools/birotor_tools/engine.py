@@ -85,7 +85,8 @@ class EngineError(RuntimeError):
 @dataclass
 class EngineRun:
     """One scenario flown in-process: its summary (metrics.compute_summary plus the verdict),
-    the run's data when asked for, the wall time [s] of the flight and its sim time [s].
+    the run's data when asked for, the wall time [s] of the flight (the cores' set-up
+    excluded), its sim time [s] and this process's CPU time [s] for the flight.
 
     trace (with the run data): what no topic of the bag carries, per published state:
     't' [s], the ground truth 'angular_velocity_rad_s' (N, 3, base_link FLU) and applied
@@ -98,6 +99,7 @@ class EngineRun:
     wall_time_s: float
     sim_time_s: float
     trace: dict | None = None
+    cpu_time_s: float = 0.0
 
 
 def node_values(scenario: Scenario) -> dict[str, dict[str, Any]]:
@@ -342,14 +344,14 @@ def run_scenario(scenario: Scenario, *, keep_run_data: bool = False) -> EngineRu
     """Fly one scenario in-process (module docstring); ParameterError names a bad node
     parameter, EngineError says where the graph would have stopped."""
     run = _Run(scenario, trace=keep_run_data)
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     output = run.stepper.start()
     while True:
         run.period(output)
         if run.ended(output):
             break
         output = run.stepper.advance()
-    wall_s = time.perf_counter() - started
+    wall_s, cpu_s = time.perf_counter() - started, time.process_time() - cpu_started
     data = run.record.run_data()
     summary = metrics.compute_summary(data)
     summary['landed_within_tolerance'] = metrics.landed_within_tolerance(
@@ -363,7 +365,7 @@ def run_scenario(scenario: Scenario, *, keep_run_data: bool = False) -> EngineRu
     if run.record.trace is not None:
         trace = {key: value if key == 'law_refusals' else np.asarray(value)
                  for key, value in run.record.trace.items()}
-    return EngineRun(summary, data if keep_run_data else None, wall_s, sim_s, trace)
+    return EngineRun(summary, data if keep_run_data else None, wall_s, sim_s, trace, cpu_s)
 
 
 def run_and_write(scenario: Scenario, bags_dir: Path, make_report: bool) -> int:
