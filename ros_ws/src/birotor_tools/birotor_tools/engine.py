@@ -218,7 +218,7 @@ class _Run:
         mode = int(status.mode)
         self.modes[beat.stamp_ns] = FlightModeSample(beat.stamp_ns, mode,
                                                      int(status.failed_motor),
-                                                     tuple(bool(o) for o in status.motors_off))
+                                                     status.motors_off)
         self.record.modes_raw.append((beat.stamp_ns, mode, int(status.reason),
                                       str(status.detail), beat.transition_ns or 0))
         if mode == FlightModeId.DISARMED and self.disarmed_ns is None:
@@ -232,8 +232,8 @@ class _Run:
         for stamp_ns in reaction.setpoint_stamps_ns:
             scheduled = self.planner.setpoint(stamp_ns)
             p = scheduled.point
-            vectors = [[float(v) for v in vector] for vector in (
-                p.position, p.velocity, p.acceleration, p.jerk, p.snap)]
+            vectors = [p.position.tolist(), p.velocity.tolist(), p.acceleration.tolist(),
+                       p.jerk.tolist(), p.snap.tolist()]
             try:
                 setpoint = setpoint_sample_from_fields(
                     stamp_ns, WORLD_FRAME, vectors, float(self.yaw_rad), int(scheduled.phase),
@@ -275,8 +275,8 @@ class _Run:
         state = output.truth if self.record.truth else output.measured
         odom = self.record.odom
         odom['t'].append(output.time_ns)
-        odom['position'].append([float(v) for v in state.position_m])
-        w, x, y, z = (float(v) for v in state.orientation_wxyz)
+        odom['position'].append(state.position_m.tolist())
+        w, x, y, z = state.orientation_wxyz.tolist()
         odom['quaternion'].append([x, y, z, w])
         trace = self.record.trace
         if trace is not None:
@@ -316,12 +316,12 @@ class _Run:
 def _read_odometry(stamp_ns: int, measured: State) -> OdometrySample | None:
     """The flight software's sample of the measured state as Odometry carries it; None for one
     it would reject (non-finite values)."""
-    q = measured.orientation_wxyz
+    q = measured.orientation_wxyz.tolist()
     try:
         return odometry_sample_from_fields(
-            stamp_ns, [float(v) for v in measured.position_m], [float(v) for v in q],
-            odometry_body_velocity(q, measured.velocity_mps),
-            [float(v) for v in measured.angular_velocity_rad_s])
+            stamp_ns, measured.position_m.tolist(), q,
+            odometry_body_velocity(q, measured.velocity_mps.tolist()),
+            measured.angular_velocity_rad_s.tolist())
     except InvalidMessageError:
         return None
 
