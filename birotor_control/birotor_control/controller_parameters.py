@@ -105,9 +105,10 @@ PARAMETERS = (vehicle_parameter_table(asdict(ModelParams()))
               + NODE_PARAMETERS)
 
 
-def supervisor_from_parameters(values: dict) -> tuple[ModelParams, FlightControlSupervisor]:
+def supervisor_from_parameters(values: dict, prebuild_laws: bool = True
+                               ) -> tuple[ModelParams, FlightControlSupervisor]:
     """The design model and the supervisor from the declared parameters (ParameterError on a
-    bad value)."""
+    bad value); prebuild_laws: FlightControlSupervisor's."""
     try:
         model = ModelParams.from_mapping(section(values, 'vehicle'))
         birotor_gains = BirotorGains.from_mapping(section(values, 'birotor'))
@@ -115,7 +116,7 @@ def supervisor_from_parameters(values: dict) -> tuple[ModelParams, FlightControl
         law_id, factory = _law_factory(values['emergency_law'], section(values, 'momentum'))
         supervisor = FlightControlSupervisor(
             model, birotor_gains, nominal_gains, law_id, factory,
-            hold_last_command_s=values['hold_last_command_s'])
+            hold_last_command_s=values['hold_last_command_s'], prebuild_laws=prebuild_laws)
     except (ValueError, TypeError) as error:
         raise ParameterError(str(error)) from None
     return model, supervisor

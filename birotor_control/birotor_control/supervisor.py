@@ -96,7 +96,11 @@ class FlightControlSupervisor:
                  nominal_gains: NominalGains, emergency_law: LawId = LawId.BIROTOR_PAPER,
                  birotor_law_factory: BirotorLawFactory | None = None,
                  hold_last_command_s: float = 0.1,
-                 blind_descent_thrust_fraction: float = 0.9) -> None:
+                 blind_descent_thrust_fraction: float = 0.9,
+                 prebuild_laws: bool = True) -> None:
+        """prebuild_laws: build the emergency law of every motor now (a node in real time),
+        else each at its first switch (a run in-process, where a switch may take the time:
+        the same law either way)."""
         if not (math.isfinite(hold_last_command_s) and hold_last_command_s >= 0.0):
             raise ValueError(f'hold_last_command_s must be >= 0, got {hold_last_command_s}')
         if not 0.0 <= blind_descent_thrust_fraction <= 1.2:
@@ -113,7 +117,7 @@ class FlightControlSupervisor:
         # law solves its Riccati equation) takes tens of ms, which in real time would stall
         # the loop at the worst moment, the switch. A switch only resets the law.
         self._birotor_laws = {motor: self._factory(model, birotor_gains, motor)
-                              for motor in (1, 2, 3, 4)}
+                              for motor in ((1, 2, 3, 4) if prebuild_laws else ())}
         self._birotor: BirotorController | None = None
         self._birotor_motor = 0
         self._active = LawId.NONE
@@ -164,6 +168,9 @@ class FlightControlSupervisor:
             raise ValueError(f'birotor mode {mode.mode.name} without a failed motor (1..4)')
         if self._birotor is None or self._birotor_motor != mode.failed_motor \
                 or self._active not in (LawId.BIROTOR_PAPER, LawId.BIROTOR_LQR):
+            if mode.failed_motor not in self._birotor_laws:
+                self._birotor_laws[mode.failed_motor] = self._factory(
+                    self._model, self._birotor_gains, mode.failed_motor)
             self._birotor = self._birotor_laws[mode.failed_motor]
             self._birotor.reset()
             self._birotor_motor = mode.failed_motor

@@ -179,7 +179,10 @@ class _Run:
         self.planner = PlannerCore(planner_setup_from_parameters(values['planner']))
         self.yaw_rad = self.planner.setup.yaw_rad
         controller = values['controller']
-        _model, supervisor = supervisor_from_parameters(controller)
+        # The emergency law of a motor is built at its first switch (the node builds all four
+        # up front, for the real-time loop): the same law, and a flight without that failure
+        # does not pay for its Riccati equation.
+        _model, supervisor = supervisor_from_parameters(controller, prebuild_laws=False)
         self.controller = ControllerCore(supervisor, controller['control_period_s'],
                                          controller['max_position_jump_m'])
         self.setpoints: dict[int, SetpointSample] = {}
