@@ -106,27 +106,58 @@ def mode_input_of(sample: FlightModeSample | None) -> ModeInput:
     return ModeInput(FlightModeId(sample.mode), sample.failed_motor, sample.motors_off)
 
 
+@dataclass(slots=True)
+class ControllerStateNumbers:
+    """The numbers of birotor_msgs/ControllerState a step fills (angles in the paper's
+    convention, position_error in odom), as Python values."""
+
+    law: int
+    controlled_axis: int
+    position_error: list[float]
+    position_error_norm: float
+    desired_angle: float
+    angle_error: float
+    roll: float
+    pitch: float
+    yaw_rate: float
+    thrust: float
+    alpha: float
+    lyapunov_derivative: float
+    rotor_speed_command: list[float]
+    saturated: list[bool]
+    input_status: int
+
+
+def controller_state_numbers(result: StepResult) -> ControllerStateNumbers:
+    """The ControllerState numbers of a step's result."""
+    return ControllerStateNumbers(
+        law=int(result.law), controlled_axis=int(result.controlled_axis),
+        position_error=[float(v) for v in result.position_error_m],
+        position_error_norm=float(np.linalg.norm(result.position_error_m)),
+        desired_angle=float(result.desired_angle_rad), angle_error=float(result.angle_error_rad),
+        roll=float(result.roll_rad), pitch=float(result.pitch_rad),
+        yaw_rate=float(result.yaw_rate_rad_s), thrust=float(result.thrust_n),
+        alpha=float(result.alpha_mps2), lyapunov_derivative=float(result.lyapunov_derivative),
+        rotor_speed_command=[float(v) for v in result.rotor_speeds_rad_s],
+        saturated=[bool(v) for v in result.saturated], input_status=int(result.input_status))
+
+
 def controller_state_fields(stamp_ns: int, result: StepResult,
                             compute_s: float) -> dict[str, Any]:
-    """birotor_msgs/ControllerState of a step as {field path: value} (the node serialises
-    them, the engine keeps them)."""
+    """birotor_msgs/ControllerState of a step as {field path: value} (what the node
+    serialises)."""
     sec, nanosec = split_nanoseconds(stamp_ns)
-    error = [float(v) for v in result.position_error_m]
-    speeds = [float(v) for v in result.rotor_speeds_rad_s]
-    saturated = [bool(s) for s in result.saturated]
+    n = controller_state_numbers(result)
+    error, speeds, saturated = n.position_error, n.rotor_speed_command, n.saturated
     return {
         'header.stamp.sec': sec, 'header.stamp.nanosec': nanosec,
-        'header.frame_id': WORLD_FRAME, 'law': int(result.law),
-        'controlled_axis': int(result.controlled_axis),
+        'header.frame_id': WORLD_FRAME, 'law': n.law, 'controlled_axis': n.controlled_axis,
         'position_error.x': error[0], 'position_error.y': error[1],
-        'position_error.z': error[2],
-        'position_error_norm': float(np.linalg.norm(result.position_error_m)),
-        'desired_angle': float(result.desired_angle_rad),
-        'angle_error': float(result.angle_error_rad), 'roll': float(result.roll_rad),
-        'pitch': float(result.pitch_rad), 'yaw_rate': float(result.yaw_rate_rad_s),
-        'thrust': float(result.thrust_n), 'alpha': float(result.alpha_mps2),
-        'lyapunov_derivative': float(result.lyapunov_derivative),
+        'position_error.z': error[2], 'position_error_norm': n.position_error_norm,
+        'desired_angle': n.desired_angle, 'angle_error': n.angle_error, 'roll': n.roll,
+        'pitch': n.pitch, 'yaw_rate': n.yaw_rate, 'thrust': n.thrust, 'alpha': n.alpha,
+        'lyapunov_derivative': n.lyapunov_derivative,
         **{f'rotor_speed_command[{i}]': v for i, v in enumerate(speeds)},
         **{f'saturated[{i}]': v for i, v in enumerate(saturated)},
-        'any_saturated': any(saturated), 'input_status': int(result.input_status),
+        'any_saturated': any(saturated), 'input_status': n.input_status,
         'compute_time': float(compute_s) if math.isfinite(compute_s) else 0.0}

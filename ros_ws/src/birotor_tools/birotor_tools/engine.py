@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from birotor_control.controller_core import ControllerCore, controller_state_fields
+from birotor_control.controller_core import ControllerCore, controller_state_numbers
 from birotor_control.controller_parameters import PARAMETERS as CONTROLLER_PARAMETERS
 from birotor_control.controller_parameters import supervisor_from_parameters
 from birotor_control.mode_heartbeat import (
@@ -260,7 +260,7 @@ class _Run:
                                     _latest(self.modes, stamp_ns), status)
         _prune(self.setpoints, stamp_ns - 100 * self.period_ns)
         _prune(self.modes, stamp_ns - 100 * self.period_ns)
-        self._record_controller(stamp_ns, step.result, step.compute_s)
+        self._record_controller(stamp_ns, step.result)
         trace = self.record.trace
         if trace is not None:
             trace['compute_s'].append(step.compute_s)
@@ -296,19 +296,17 @@ class _Run:
                 'horizontal_speed': float(touchdown.horizontal_speed_mps),
                 'tilt': float(touchdown.tilt_rad), 'spin_rate': float(touchdown.spin_rate_rad_s)}
 
-    def _record_controller(self, stamp_ns: int, result, compute_s: float) -> None:
-        fields = controller_state_fields(stamp_ns, result, compute_s)
+    def _record_controller(self, stamp_ns: int, result) -> None:
+        numbers = controller_state_numbers(result)
         ctrl = self.record.ctrl
         ctrl['t'].append(stamp_ns)
         for key in metrics.CONTROLLER_FIELDS:
-            ctrl[key].append(fields[key])
-        ctrl['rotor_speed_command'].append([fields[f'rotor_speed_command[{i}]']
-                                            for i in range(4)])
-        ctrl['any_saturated'].append(fields['any_saturated'])
-        ctrl['law'].append(fields['law'])
-        ctrl['controlled_axis'].append(fields['controlled_axis'])
-        ctrl['position_error'].append([fields['position_error.x'], fields['position_error.y'],
-                                       fields['position_error.z']])
+            ctrl[key].append(getattr(numbers, key))
+        ctrl['rotor_speed_command'].append(numbers.rotor_speed_command)
+        ctrl['any_saturated'].append(any(numbers.saturated))
+        ctrl['law'].append(numbers.law)
+        ctrl['controlled_axis'].append(numbers.controlled_axis)
+        ctrl['position_error'].append(numbers.position_error)
 
     def ended(self, output: StepOutput) -> bool:
         """Where the launcher ends the run: at the duration, or 1 s after DISARMED."""
