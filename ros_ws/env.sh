@@ -17,7 +17,7 @@ elif [ -x "$_birotor_root/.venv/bin/python" ]; then
   export VIRTUAL_ENV="$_birotor_root/.venv"
   case ":$PATH:" in *":$VIRTUAL_ENV/bin:"*) ;; *) export PATH="$VIRTUAL_ENV/bin:$PATH" ;; esac
   # The venv holds the ROS packages of the wheels: the ament index must see them too
-  # (shared/ROS2_ON_PIP.md, pitfall 5).
+  # (docs/ros2_on_pip.md, fix 5).
   case ":${AMENT_PREFIX_PATH:-}:" in
     *":$VIRTUAL_ENV:"*) ;;
     *) export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}" ;;

@@ -3,7 +3,7 @@
 The ros-python-wheels were built under /opt/python/cp311-cp311; their exported CMake files
 name that interpreter's include directory and numpy's include directory, which do not exist
 here, so rosidl_generate_interfaces fails at configure time with "Imported target ...
-includes non-existent path" (shared/ROS2_ON_PIP.md, pitfall 1). This rewrites both paths to
+includes non-existent path" (docs/ros2_on_pip.md, fix 1). This rewrites both paths to
 this interpreter's. Idempotent: a second run changes nothing.
 Usage: python fix_wheel_cmake.py PREFIX
 """
