@@ -1,5 +1,5 @@
 """
-Linearisation of the birotor's roll/pitch/spin dynamics about the steady spin (issue 8).
+Linearisation of the birotor's roll/pitch/spin dynamics about the steady spin.
 
 Usage (from the repository root):
   PYTHONPATH=birotor_control:birotor_sim:birotor_planner .venv/bin/python \

@@ -7,7 +7,7 @@ callback for that on this 2-core machine (a ping-pong of Odometry / Float64Multi
 two processes: 445 us of CPU per round trip with SingleThreadedExecutor, 139 us when the
 subscription is taken from a reused wait set). The lock-step graph runs some twenty
 callbacks per control step across its processes, so the executor alone was most of the
-graph's CPU (issue #7).
+graph's CPU.
 
 This executor is rclcpp's StaticSingleThreadedExecutor idea for rclpy: the entities of its
 nodes are collected once and again only when the executor's guard condition fires, which
