@@ -69,7 +69,8 @@ packages=("$ROOT/birotor_msgs" "$ROOT/birotor_sim" "$ROOT/birotor_control" \
 build_stamp="$WS/.setup-stamp"
 changed=1
 if [ -f "$build_stamp" ] && [ -d "$WS/install" ]; then
-  newer="$(find "${packages[@]}" -newer "$build_stamp" -type f \
+  # The shipped scenarios, campaigns and layout are installed with birotor_tools, too.
+  newer="$(find "${packages[@]}" "$WS/scenarios" "$WS/foxglove" -newer "$build_stamp" -type f \
              -not -path '*/__pycache__/*' -not -name '*.pyc' -print -quit)"
   [ -z "$newer" ] && changed=0
 fi

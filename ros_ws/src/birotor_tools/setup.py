@@ -12,6 +12,11 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        # Shipped scenarios and the Foxglove layout, so that they are found by name from any
+        # directory (ros2 run birotor_tools scenario demo_inflight_failure).
+        ('share/' + package_name + '/scenarios', glob('../../scenarios/*.yaml')),
+        ('share/' + package_name + '/scenarios/studies', glob('../../scenarios/studies/*.yaml')),
+        ('share/' + package_name + '/foxglove', glob('../../foxglove/*.json')),
     ],
     install_requires=['setuptools'],
     zip_safe=False,

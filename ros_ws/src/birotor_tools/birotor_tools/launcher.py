@@ -687,7 +687,8 @@ def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog='scenario', description=__doc__.split('\n\n')[0])
-    parser.add_argument('scenario', help='scenario YAML file')
+    parser.add_argument('scenario', help='scenario YAML file, or the name of a shipped one '
+                        '(demo_inflight_failure)')
     parser.add_argument('--real-time', action='store_true', help='run in real time')
     parser.add_argument('--bags', default=None, help='where run directories go (bags/)')
     parser.add_argument('--no-report', action='store_true', help='skip the figures')

@@ -172,9 +172,72 @@ def _floats(values) -> list[float]:
     return [float(v) for v in values]
 
 
+#: Where shipped scenarios are found by name: the repository's folders, then the installed
+#: copies in the birotor_tools share (ros2 run from any directory).
+SCENARIO_FOLDERS = ('ros_ws/scenarios', 'ros_ws/scenarios/studies')
+
+
+def _installed_share(package: str) -> Path | None:
+    """The share directory of an installed ament package, None without the ament index."""
+    try:
+        from ament_index_python.packages import (
+            PackageNotFoundError,
+            get_package_share_directory,
+        )
+    except ImportError:
+        return None
+    try:
+        return Path(get_package_share_directory(package))
+    except PackageNotFoundError:
+        return None
+
+
+def find_scenario(name_or_path: str | Path, repo_root: str | Path) -> Path:
+    """The file of a scenario given by path, or by the name of a shipped one.
+
+    A path that exists is taken as it is. A bare name (``demo_inflight_failure``, with or
+    without ``.yaml``) is looked up in the repository's scenario folders, then in the
+    installed birotor_tools share. ScenarioError lists where it looked.
+    """
+    path = Path(name_or_path)
+    if path.is_file() or len(path.parts) > 1:
+        return path
+    file_name = path.name if path.suffix == '.yaml' else f'{path.name}.yaml'
+    candidates = [Path(repo_root) / folder / file_name for folder in SCENARIO_FOLDERS]
+    share = _installed_share('birotor_tools')
+    if share is not None:
+        candidates += [share / 'scenarios' / file_name, share / 'scenarios' / 'studies'
+                       / file_name]
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    raise ScenarioError(f'no scenario {str(name_or_path)!r}: not a file, and not in '
+                        + ', '.join(str(c.parent) for c in candidates))
+
+
+def resolve_package_file(relative: str, repo_root: Path) -> Path:
+    """A file named relative to the repository root (``birotor_sim/config/pelican.yaml``).
+
+    Found in the repository first; else, when its first component is an installed package,
+    in that package's share (``<share>/config/pelican.yaml``), so that shipped scenarios run
+    from any directory.
+    """
+    path = repo_root / relative
+    parts = Path(relative).parts
+    if path.is_file() or len(parts) < 2:
+        return path
+    share = _installed_share(parts[0])
+    if share is not None and (share.joinpath(*parts[1:])).is_file():
+        return share.joinpath(*parts[1:])
+    return path
+
+
 def load_scenario(path: str | Path, repo_root: str | Path) -> Scenario:
-    """Read and validate a scenario file; ScenarioError names the offending key."""
-    path = Path(path)
+    """Read and validate a scenario file (a path or a shipped scenario's name).
+
+    ScenarioError names the offending key.
+    """
+    path = find_scenario(path, repo_root)
     try:
         data = yaml.safe_load(path.read_text())
     except OSError as error:
@@ -302,7 +365,8 @@ def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
     if hover_speeds:
         sim['initial.rotor_speeds_rad_s'] = 'hover'  # resolved against the vehicle file
 
-    vehicle_file = repo_root / data.get('vehicle_file', 'birotor_sim/config/pelican.yaml')
+    vehicle_file = resolve_package_file(
+        data.get('vehicle_file', 'birotor_sim/config/pelican.yaml'), repo_root)
     if not vehicle_file.is_file():
         raise ScenarioError(f'vehicle_file: {vehicle_file} does not exist')
 
