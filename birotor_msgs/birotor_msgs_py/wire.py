@@ -5,7 +5,28 @@ the project's 2-core machine (``deserialize_message(b, Odometry)`` about 39 us, 
 Odometry object 15-30 us), and the lock-step graph moves some twenty messages per 10 ms control
 step. rclpy publishes pre-serialized ``bytes`` (``publisher.publish(data)``) and hands them to
 ``create_subscription(..., raw=True)``; a :class:`Codec` turns those bytes into a flat tuple
-and back in a few microseconds (the micro-benchmark at the bottom prints the numbers).
+and back in a few microseconds.
+
+Why not a library: rosbags' CDR serde and mcap_ros2's dynamic serialiser do the same job. On
+the per-step messages (``python ros_ws/tools/bench_codec.py``, us per message, best of 7):
+
+================== ====== ====== ======= =========
+message            ours   rclpy  rosbags mcap_ros2
+================== ====== ====== ======= =========
+Odometry decode      2.8    51     11.4    43.8
+Odometry encode      2.5    14      6.9    78.0
+FlightMode decode    1.8    17      5.7    10.6
+FlightMode encode    2.1     7.8    4.3    23.0
+TrajectorySetpoint   1.3    28      7.5    19.0 (decode; encode 1.3 / 11 / 4.8 / 40)
+ControllerState      1.7    22      7.8    18.7 (decode; encode 1.8 / 9.6 / 5.7 / 42)
+all six, decode     10     242     54     181
+all six, encode     10      79     27     205
+================== ====== ====== ======= =========
+
+and through the graph (the main demo in lock-step, one process per node, pinned, two
+alternating pairs of runs with the conversions on rosbags instead): 19-21 % more CPU per
+control step in all (2840 -> 3369 us, 2508 -> 3030 us), which on a graph whose two CPUs are
+both busy is as much real-time factor lost. So this module stays.
 
 Wire format: little-endian plain CDR (XCDR1), as rmw_fastrtps writes it for ROS 2. A 4-byte
 encapsulation header (00 01 00 00: the only one decode accepts), then the members in order,

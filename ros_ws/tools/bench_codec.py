@@ -50,9 +50,11 @@ def _messages() -> dict[str, bytes]:
         'rosgraph_msgs/msg/Clock': conversions.clock_cdr(7_010_000_000),
         'std_msgs/msg/Float64MultiArray': conversions.rotor_speed_cdr((500.0, 0, 510.0, 0)),
         'birotor_msgs/msg/FlightMode': conversions.flight_mode_cdr(
-            7_030_000_000, 2, 2, (False, True, False, True), 2, 'birotor law active', 7_020_000_000),
+            7_030_000_000, 2, 2, (False, True, False, True), 2, 'birotor law active',
+            7_020_000_000),
         'birotor_msgs/msg/TrajectorySetpoint': conversions.setpoint_cdr(
-            7_030_000_000, (1, 1, 1.4), (0, 0, -0.1), (0, 0, 0), (0, 0, 0), (0, 0, 0), 0.0, 1, 1),
+            7_030_000_000, (1, 1, 1.4), (0, 0, -0.1), (0, 0, 0), (0, 0, 0), (0, 0, 0), 0.0, 1,
+            1),
         'birotor_msgs/msg/ControllerState': serialize_message(state),
     }
 
@@ -111,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
             position = values[codec.index('pose.pose.position.x'):][:3]
             for other in (obj_rclpy, obj_rosbags, obj_mcap):
                 assert _odometry_position(other) == tuple(position), name
-        assert codec.encode(values)[:len(data)].startswith(data[:len(data) - 3])
+        assert codec.decode(codec.encode(values)) == values, name
         decode = (best_us(lambda: codec.decode(data), n),  # noqa: B023
                   best_us(lambda: deserialize_message(data, message_type), n),  # noqa: B023
                   best_us(lambda: store.deserialize_cdr(data, name), n),  # noqa: B023
