@@ -28,6 +28,7 @@ from __future__ import annotations
 import inspect
 import itertools
 import os
+import sys
 import time
 
 from rclpy.event_handler import EventHandler
@@ -319,11 +320,66 @@ def take_queued(subscription, limit: int | None = None, call=None) -> int:
     return count
 
 
+#: The parts of rclpy that are not its public API and that StaticSingleThreadedExecutor uses:
+#: (owner, attribute). Instance attributes of rclpy's Executor are checked on an instance.
+RCLPY_INTERNALS = (
+    ('rclpy Executor instance', '_tasks'), ('rclpy Executor instance', '_tasks_lock'),
+    ('rclpy Executor instance', '_is_shutdown'), ('rclpy Executor instance', '_guard'),
+    ('rclpy Executor instance', '_sigint_gc'), ('rclpy Executor instance', '_context'),
+    ('rclpy.task.Future', '_set_executor'), ('rclpy.waitable.Waitable instance', '_futures'),
+    ('rclpy.subscription.Subscription.CallbackType', 'MessageOnly'),
+    ('_rclpy.WaitSet', 'add_subscription'), ('_rclpy.WaitSet', 'add_timer'),
+    ('_rclpy.WaitSet', 'add_client'), ('_rclpy.WaitSet', 'add_service'),
+    ('_rclpy.WaitSet', 'add_guard_condition'), ('_rclpy.WaitSet', 'clear_entities'),
+    ('_rclpy.WaitSet', 'wait'), ('_rclpy.WaitSet', 'get_ready_entities'),
+    ('_rclpy.Subscription', 'take_message'), ('_rclpy.Service', 'service_take_request'),
+    ('_rclpy.Client', 'take_response'), ('_rclpy.Timer', 'is_timer_ready'),
+    ('_rclpy.Timer', 'call_timer'), ('_rclpy.GuardCondition', 'pointer'),
+)
+
+
+def missing_rclpy_internals(context=None) -> list[str]:
+    """The entries of RCLPY_INTERNALS this rclpy lacks ('owner.attribute'); [] when all are there.
+
+    ``context``: an initialised rclpy Context to build the probe Executor in (the default
+    context otherwise, which must then be initialised).
+    """
+    from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+    from rclpy.task import Future
+    from rclpy.waitable import Waitable
+    probe = Executor(context=context)
+    try:
+        owners = {
+            'rclpy Executor instance': probe,
+            'rclpy.task.Future': Future,
+            'rclpy.waitable.Waitable instance': Waitable(MutuallyExclusiveCallbackGroup()),
+            'rclpy.subscription.Subscription.CallbackType': getattr(
+                Subscription, 'CallbackType', None),
+            **{f'_rclpy.{name}': getattr(_rclpy, name, None) for name in (
+                'WaitSet', 'Subscription', 'Service', 'Client', 'Timer', 'GuardCondition')},
+        }
+        return [f'{owner}.{attribute}' for owner, attribute in RCLPY_INTERNALS
+                if not hasattr(owners[owner], attribute)]
+    finally:
+        probe.shutdown()
+
+
 def make_executor(context=None) -> Executor:
-    """The executor the birotor nodes spin in: static unless ``BIROTOR_EXECUTOR=rclpy``."""
+    """The executor the birotor nodes spin in: static unless ``BIROTOR_EXECUTOR=rclpy``.
+
+    The one seam between the nodes and StaticSingleThreadedExecutor: if this rclpy lacks an
+    internal it relies on (missing_rclpy_internals), rclpy's own SingleThreadedExecutor is
+    used instead, with a warning naming what changed (the graph then needs about 2.5 times
+    the CPU per step: docs/performance.md).
+    """
     choice = os.environ.get(EXECUTOR_ENV, 'static') or 'static'
     if choice not in EXECUTOR_CHOICES:
         raise ValueError(f'{EXECUTOR_ENV}={choice!r}: expected one of {EXECUTOR_CHOICES}')
     if choice == 'rclpy':
+        return SingleThreadedExecutor(context=context)
+    missing = missing_rclpy_internals(context)
+    if missing:
+        print('[WARN] birotor executor: this rclpy lacks ' + ', '.join(missing)
+              + "; using rclpy's SingleThreadedExecutor", file=sys.stderr, flush=True)
         return SingleThreadedExecutor(context=context)
     return StaticSingleThreadedExecutor(context=context)

@@ -22,6 +22,7 @@ from birotor_msgs_py.executor import (
     EXECUTOR_ENV,
     StaticSingleThreadedExecutor,
     make_executor,
+    missing_rclpy_internals,
     set_passive,
     take_queued,
 )
@@ -294,6 +295,25 @@ def test_make_executor_choice(sides, monkeypatch):
         make_executor(context)
     with pytest.raises(ValueError, match='slow_poll_period_s'):
         StaticSingleThreadedExecutor(context=context, slow_poll_period_s=float('nan'))
+
+
+def test_the_rclpy_internals_the_executor_relies_on_are_there(sides):
+    # Fails when an rclpy update renames or removes a private part the static executor uses:
+    # the message names each one (RCLPY_INTERNALS), so that the executor is fixed, not guessed.
+    context = sides('context_only').context
+    missing = missing_rclpy_internals(context)
+    assert missing == [], f'rclpy changed; the static executor relies on: {missing}'
+
+
+def test_without_an_internal_the_nodes_fall_back_to_rclpys_executor(sides, monkeypatch,
+                                                                      capsys):
+    from rclpy.task import Future
+    context = sides('context_only').context
+    monkeypatch.delenv(EXECUTOR_ENV, raising=False)
+    monkeypatch.delattr(Future, '_set_executor')
+    assert missing_rclpy_internals(context) == ['rclpy.task.Future._set_executor']
+    assert type(make_executor(context)) is SingleThreadedExecutor
+    assert 'rclpy.task.Future._set_executor' in capsys.readouterr().err
 
 
 @pytest.mark.parametrize('first', ['a', 'b'])
