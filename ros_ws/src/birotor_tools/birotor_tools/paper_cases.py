@@ -24,7 +24,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +39,7 @@ from birotor_planner.cases import (
 from birotor_sim.rotations import euler_rpy_from_rotation_matrix, quat_to_rotation_matrix
 from birotor_sim.vehicle import VehicleParams
 from birotor_tools.engine import EngineRun, run_scenario
+from birotor_tools.launcher import repo_root
 from birotor_tools.scenario import Scenario, build_scenario
 
 CONTROL_PERIOD_S = 0.01
@@ -51,12 +51,6 @@ _PHASE_EMERGENCY_LANDING = 1
 # The paper's cases have no ground: the mode manager sees their end point (z = 0) as a
 # touchdown; LANDED keeps the birotor law flying, and the disarm waits past the run.
 _NEVER_DISARM = {'disarm_delay_s': 60.0}
-
-
-def repo_root() -> Path:
-    """The repository root ($BIROTOR_ROOT, set by ros_ws/env.sh, or the working directory):
-    where the scenarios' vehicle file is."""
-    return Path(os.environ.get('BIROTOR_ROOT', os.getcwd())).resolve()
 
 
 def _controller(law: str, lqr_design: str | None, vehicle: VehicleParams) -> dict:
