@@ -42,6 +42,7 @@ Top-level keys (units in the names; see ros_ws/scenarios/*.yaml for commented ex
 from __future__ import annotations
 
 from collections.abc import Mapping
+import copy
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
@@ -393,14 +394,24 @@ def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
         vehicle_file=vehicle_file)
 
 
+# Vehicle files read so far, by (path, modification time, size): a process that flies many
+# scenarios in-process (a campaign) parses each once.
+_VEHICLE_FILES: dict[tuple[str, int, int], dict[str, Any]] = {}
+
+
 def vehicle_parameters(vehicle_file: Path) -> dict[str, Any]:
     """The `vehicle.*` mapping of a ROS 2 params file (for hover speeds and checks)."""
-    data = yaml.safe_load(vehicle_file.read_text())
-    try:
-        return dict(data['/**']['ros__parameters']['vehicle'])
-    except (KeyError, TypeError):
-        raise ScenarioError(f'vehicle_file: {vehicle_file} has no /**: ros__parameters: '
-                            'vehicle: section') from None
+    stat = vehicle_file.stat()
+    key = (str(vehicle_file), stat.st_mtime_ns, stat.st_size)
+    if key not in _VEHICLE_FILES:
+        data = yaml.load(vehicle_file.read_text(),
+                         Loader=getattr(yaml, 'CSafeLoader', yaml.SafeLoader))
+        try:
+            _VEHICLE_FILES[key] = dict(data['/**']['ros__parameters']['vehicle'])
+        except (KeyError, TypeError):
+            raise ScenarioError(f'vehicle_file: {vehicle_file} has no /**: ros__parameters: '
+                                'vehicle: section') from None
+    return copy.deepcopy(_VEHICLE_FILES[key])
 
 
 def resolve_hover(scenario: Scenario) -> None:
