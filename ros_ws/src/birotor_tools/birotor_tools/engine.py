@@ -21,7 +21,9 @@ or at the scenario's duration. Its histories are the messages the recorder would
 (ground-truth odometry, controller/state, setpoints, heartbeats with their transition
 stamps, the planned path, the first touchdown and fault), turned into a ``metrics.RunData``
 by the same function that reads a bag, so the summary is ``metrics.compute_summary`` of the
-same numbers. Nothing here imports rclpy or a message package.
+same numbers. A run is always lock-step (a scenario's `lockstep: false` paces the graph in
+real time, which the engine has no use for). Nothing here imports rclpy or a message
+package.
 """
 
 from __future__ import annotations
