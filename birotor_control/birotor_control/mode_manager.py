@@ -134,7 +134,8 @@ def opposite_motor(motor: int) -> int:
 # --- validation helpers: a bad value is refused with the field name and the valid range -------
 
 def _is_real(value: Any) -> bool:
-    return isinstance(value, Real) and not isinstance(value, bool)
+    # float first: the check runs every step, and an ABC isinstance costs microseconds
+    return type(value) is float or (isinstance(value, Real) and not isinstance(value, bool))
 
 
 def _is_int(value: Any) -> bool:
