@@ -307,6 +307,9 @@ class Simulator:
         self._saturated = np.zeros(N_ROTORS, dtype=bool)
         self._faults: list[MotorFault] = []
         self._fault_grid: list[tuple[int, float]] = []  # (step index, offset in s) per fault
+        # the effectiveness after the last fault event, once computed (the integrator reads
+        # it every control period; add_fault clears it)
+        self._steady_effectiveness: np.ndarray | None = None
         self._touchdowns: list[Touchdown] = []
         self._rng = np.random.default_rng(cfg.seed)
         noise = cfg.noise
@@ -389,20 +392,29 @@ class Simulator:
             grid = (k, fault.onset_time_s - k * self._dt)
         self._faults.append(fault)
         self._fault_grid.append(grid)
+        self._steady_effectiveness = None
 
     def _effectiveness_at(self, step: int, offset_s: float) -> np.ndarray:
-        """Effectiveness (4,) over [step * dt + offset_s, next event): latest onset wins."""
+        """Effectiveness (4,) over [step * dt + offset_s, next event): latest onset wins.
+
+        Not to be modified: after the last fault event the same array is returned each time.
+        """
+        steady = not self._fault_grid or (step, offset_s) >= max(self._fault_grid)
+        if steady and self._steady_effectiveness is not None:
+            return self._steady_effectiveness
         eff = np.ones(N_ROTORS)
         latest = [(-1, -1.0)] * N_ROTORS
         for fault, (k, off) in zip(self._faults, self._fault_grid, strict=True):
             if (k, off) <= (step, offset_s) and (k, off) >= latest[fault.motor - 1]:
                 latest[fault.motor - 1] = (k, off)
                 eff[fault.motor - 1] = fault.effectiveness
+        if steady:  # (kept writable: numba compiles read-only arrays as another type)
+            self._steady_effectiveness = eff
         return eff
 
     def effectiveness(self) -> np.ndarray:
         """Effectiveness of motors 1..4 at the current time (4,), 1 = healthy."""
-        return self._effectiveness_at(self._step, 0.0)
+        return self._effectiveness_at(self._step, 0.0).copy()
 
     # ----------------------------------------------------------------------- dynamics
     def advance(self, duration_s: float) -> list[Touchdown]:
