@@ -36,7 +36,6 @@ from birotor_planner.cases import (
     case_a_trajectory,
     case_c_trajectory,
 )
-from birotor_sim.rotations import euler_rpy_from_rotation_matrix, quat_to_rotation_matrix
 from birotor_sim.vehicle import VehicleParams
 from birotor_tools.engine import EngineRun, run_scenario
 from birotor_tools.launcher import repo_root
@@ -222,6 +221,16 @@ class CaseRun:
             divergence_reason=self.divergence_reason)
 
 
+def _rpy(quaternion_xyzw: np.ndarray) -> np.ndarray:
+    """REP 103 (roll, pitch, yaw) of unit quaternions (x, y, z, w), (N, 4) -> (N, 3): the ZYX
+    angles of their rotation matrices (birotor_sim.rotations), vectorised."""
+    x, y, z, w = np.asarray(quaternion_xyzw, dtype=float).reshape(-1, 4).T
+    roll = np.arctan2(2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y))
+    pitch = -np.arcsin(np.clip(2.0 * (x * z - w * y), -1.0, 1.0))
+    yaw = np.arctan2(2.0 * (x * y + w * z), 1.0 - 2.0 * (y * y + z * z))
+    return np.stack([roll, pitch, yaw], axis=1)
+
+
 def fly(scenario: Scenario) -> CaseRun:
     """Fly a scenario in-process and turn its run into a CaseRun (module docstring)."""
     engine = run_scenario(scenario, keep_run_data=True)
@@ -236,8 +245,7 @@ def fly(scenario: Scenario) -> CaseRun:
                              len(data.setpoint['t']) - 1)
     reference = data.setpoint['position'][setpoint_index]
     error = np.linalg.norm(position - reference, axis=1)
-    rpy = np.array([euler_rpy_from_rotation_matrix(quat_to_rotation_matrix(
-        np.array([q[3], q[0], q[1], q[2]]))) for q in quaternion]).reshape(-1, 3)
+    rpy = _rpy(quaternion)
     law = ctrl['law']
     active = np.isin(law, _BIROTOR_LAWS)
     # Divergence: the first refusal by the law, or the first error past the limit.

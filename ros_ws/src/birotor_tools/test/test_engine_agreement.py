@@ -6,7 +6,10 @@ birotor_tools.engine.run_scenario: every deterministic flight metric of the two 
 agrees to 1e-9 (the landing, the touchdown, tilt and roll, tracking and hold errors,
 saturation, the mode transitions with their times and details, the verdict). Left out: what
 depends on when the launcher stops the processes after the flight (the recorded sim time and
-message counts) and the wall-clock numbers.
+message counts) and the wall-clock numbers. The landing error is measured to the last
+recorded setpoint; where the flight ends before its trajectory does (a crash), that setpoint
+still moves when the launcher stops the graph, so the landing error is compared only where
+the last setpoint is the trajectory's end.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from pathlib import Path
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from birotor_msgs_py.node_support import reset_signals_in_child
@@ -85,8 +89,12 @@ def test_differences_see_what_differs():
 @pytest.mark.parametrize('scenario', SCENARIOS, ids=[p.stem for p in SCENARIOS])
 def test_engine_agrees_with_the_graph(scenario, tmp_path):
     graph = _graph_summary(scenario, tmp_path)
-    engine = run_scenario(load_scenario(scenario, ROOT)).summary
+    run = run_scenario(load_scenario(scenario, ROOT), keep_run_data=True)
+    engine = run.summary
     assert engine['landed'] is not None and engine['mode_transitions']
-    found = differences({k: graph.get(k) for k in DETERMINISTIC},
-                        {k: engine.get(k) for k in DETERMINISTIC})
+    keys = DETERMINISTIC
+    final_setpoint, trajectory_end = run.run_data.setpoint['position'][-1], run.run_data.path[-1]
+    if not np.allclose(final_setpoint, trajectory_end, rtol=0.0, atol=1e-12):
+        keys = tuple(k for k in DETERMINISTIC if not k.startswith('landing_error'))
+    found = differences({k: graph.get(k) for k in keys}, {k: engine.get(k) for k in keys})
     assert not found, '\n'.join(found)
