@@ -238,7 +238,7 @@ def test_odometry_wakes_the_planner_only_while_a_plan_waits_for_it():
         zero = (0.0, 0.0, 0.0)
         node._on_odometry(odometry_message((6 - LOOKAHEAD) * PERIOD_NS, (0.0, 0.0, 1.5), zero,
                                            (1.0, 0.0, 0.0, 0.0), zero))
-        assert node._pending_plan_stamp_ns is None, 'planned once the odometry came'
+        assert not node._core.waiting_for_odometry, 'planned once the odometry came'
         assert passive()
 
 
@@ -254,8 +254,8 @@ def test_odometry_and_heartbeats_far_from_the_clock_are_refused():
         for k in (498, 500 + 10_000):  # the real one, then 100 s ahead
             node._on_odometry(odometry_message(k * PERIOD_NS, (0.0, 0.0, 1.5), zero,
                                                (1.0, 0.0, 0.0, 0.0), zero))
-        assert sorted(node._odometry) == [498 * PERIOD_NS]
+        assert sorted(node._core._odometry) == [498 * PERIOD_NS]
         node._on_mode(heartbeat_message((500 + 10_000) * PERIOD_NS, FlightMode.MODE_NOMINAL))
         assert setpoints == [] and node._stamps.refused == 2
         node._on_mode(heartbeat_message(500 * PERIOD_NS, FlightMode.MODE_EMERGENCY_LANDING))
-        assert node._pending_plan_stamp_ns is None and len(setpoints) == 1
+        assert not node._core.waiting_for_odometry and len(setpoints) == 1

@@ -20,7 +20,8 @@ Top-level keys (units in the names; see ros_ws/scenarios/*.yaml for commented ex
   seed                      -- sensor-noise seed
   physics                   -- physics_dt_s, control_period_s, gyroscopic_model (paper |
                                consistent), motor_time_constant_s, motor_rate_limit_rad_s2,
-                               ground_enabled, ground_height_m
+                               ground_enabled, ground_height_m, command_delay_periods
+                               (transport delay of the rotor commands, control periods)
   noise                     -- 'none', 'paper_case_b', or a mapping of the four variances
   initial                   -- position_m, velocity_mps, roll_rad, pitch_rad, yaw_rad,
                                angular_velocity_rad_s, rotor_speeds_rad_s (or 'hover')
@@ -43,6 +44,7 @@ Top-level keys (units in the names; see ros_ws/scenarios/*.yaml for commented ex
 from __future__ import annotations
 
 from collections.abc import Mapping
+import copy
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
@@ -74,6 +76,7 @@ SCHEMA: dict[str, Any] = {
         'physics_dt_s': _NUMBER, 'control_period_s': _NUMBER,
         'gyroscopic_model': {'paper', 'consistent'}, 'motor_time_constant_s': _NUMBER,
         'motor_rate_limit_rad_s2': _NUMBER, 'ground_enabled': bool, 'ground_height_m': _NUMBER,
+        'command_delay_periods': int,
     },
     'noise': _ANY,
     'initial': {
@@ -118,6 +121,8 @@ NOISE_PRESETS = {
 }
 
 NODES = ('mode_manager', 'planner', 'controller', 'simulator')
+# physics keys whose simulator parameter is an integer
+_INTEGER_PHYSICS = frozenset({'command_delay_periods'})
 
 
 @dataclass(frozen=True)
@@ -205,21 +210,17 @@ def _read_yaml(path: Path) -> Any:
 def _node_parameter_names() -> dict[str, frozenset[str]]:
     """Names a scenario may override: the controller's gain groups, the mode manager's table.
 
-    From the nodes' own dataclasses and table, so that a name is never written twice. The
-    mode manager's table lives in its node module (it loads rclpy).
+    From the nodes' own ROS-free tables, so that a name is never written twice.
     """
-    from dataclasses import fields
+    from birotor_control.controller_parameters import PARAMETERS as CONTROLLER
+    from birotor_control.mode_manager_parameters import PARAMETERS as MODE_MANAGER
 
-    from birotor_control.mode_manager_node import PARAMETERS
-    from birotor_control.momentum_law import LqrWeights
-    from birotor_control.params import BirotorGains, NominalGains
-    from birotor_msgs_py.node_support import STAMP_PARAMETERS
-
-    def names(config) -> frozenset[str]:
-        return frozenset(f.name for f in fields(config))
-    return {'controller.birotor': names(BirotorGains), 'controller.nominal': names(NominalGains),
-            'controller.momentum': names(LqrWeights),
-            'mode_manager': frozenset(p.name for p in PARAMETERS + STAMP_PARAMETERS)}
+    def group(prefix: str) -> frozenset[str]:
+        return frozenset(p.name[len(prefix) + 1:] for p in CONTROLLER
+                         if p.name.startswith(prefix + '.'))
+    return {'controller.birotor': group('birotor'), 'controller.nominal': group('nominal'),
+            'controller.momentum': group('momentum'),
+            'mode_manager': frozenset(p.name for p in MODE_MANAGER)}
 
 
 def _check_overrides(data: Mapping[str, Any]) -> None:
@@ -241,9 +242,72 @@ def _floats(values) -> list[float]:
     return [float(v) for v in values]
 
 
+#: Where shipped scenarios are found by name: the repository's folders, then the installed
+#: copies in the birotor_tools share (ros2 run from any directory).
+SCENARIO_FOLDERS = ('ros_ws/scenarios', 'ros_ws/scenarios/studies')
+
+
+def _installed_share(package: str) -> Path | None:
+    """The share directory of an installed ament package, None without the ament index."""
+    try:
+        from ament_index_python.packages import (
+            PackageNotFoundError,
+            get_package_share_directory,
+        )
+    except ImportError:
+        return None
+    try:
+        return Path(get_package_share_directory(package))
+    except PackageNotFoundError:
+        return None
+
+
+def find_scenario(name_or_path: str | Path, repo_root: str | Path) -> Path:
+    """The file of a scenario given by path, or by the name of a shipped one.
+
+    A path that exists is taken as it is. A bare name (``demo_inflight_failure``, with or
+    without ``.yaml``) is looked up in the repository's scenario folders, then in the
+    installed birotor_tools share. ScenarioError lists where it looked.
+    """
+    path = Path(name_or_path)
+    if path.is_file() or len(path.parts) > 1:
+        return path
+    file_name = path.name if path.suffix == '.yaml' else f'{path.name}.yaml'
+    candidates = [Path(repo_root) / folder / file_name for folder in SCENARIO_FOLDERS]
+    share = _installed_share('birotor_tools')
+    if share is not None:
+        candidates += [share / 'scenarios' / file_name, share / 'scenarios' / 'studies'
+                       / file_name]
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    raise ScenarioError(f'no scenario {str(name_or_path)!r}: not a file, and not in '
+                        + ', '.join(str(c.parent) for c in candidates))
+
+
+def resolve_package_file(relative: str, repo_root: Path) -> Path:
+    """A file named relative to the repository root (``birotor_sim/config/pelican.yaml``).
+
+    Found in the repository first; else, when its first component is an installed package,
+    in that package's share (``<share>/config/pelican.yaml``), so that shipped scenarios run
+    from any directory.
+    """
+    path = repo_root / relative
+    parts = Path(relative).parts
+    if path.is_file() or len(parts) < 2:
+        return path
+    share = _installed_share(parts[0])
+    if share is not None and (share.joinpath(*parts[1:])).is_file():
+        return share.joinpath(*parts[1:])
+    return path
+
+
 def load_scenario(path: str | Path, repo_root: str | Path) -> Scenario:
-    """Read and validate a scenario file; ScenarioError names the offending key."""
-    path = Path(path)
+    """Read and validate a scenario file (a path or a shipped scenario's name).
+
+    ScenarioError names the offending key.
+    """
+    path = find_scenario(path, repo_root)
     data = _read_yaml(path)
     if not isinstance(data, dict):
         raise ScenarioError(f'{path}: a scenario is a mapping of keys')
@@ -277,7 +341,8 @@ def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
     sim: dict[str, Any] = {'lockstep': lockstep, 'end_time_s': duration, 'seed': seed,
                            'real_time_factor': float(data.get('real_time_factor', 1.0))}
     for key, value in physics.items():
-        sim[key] = value if isinstance(value, (bool, str)) else float(value)
+        sim[key] = value if isinstance(value, (bool, str)) or key in _INTEGER_PHYSICS \
+            else float(value)
     noise = data.get('noise', 'none')
     if isinstance(noise, str):
         if noise not in NOISE_PRESETS:
@@ -367,7 +432,8 @@ def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
     if hover_speeds:
         sim['initial.rotor_speeds_rad_s'] = 'hover'  # resolved against the vehicle file
 
-    vehicle_file = repo_root / data.get('vehicle_file', 'birotor_sim/config/pelican.yaml')
+    vehicle_file = resolve_package_file(
+        data.get('vehicle_file', 'birotor_sim/config/pelican.yaml'), repo_root)
     if not vehicle_file.is_file():
         raise ScenarioError(f'vehicle_file: {vehicle_file} does not exist')
 
@@ -389,14 +455,24 @@ def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
         vehicle_file=vehicle_file)
 
 
+# Vehicle files read so far, by (path, modification time, size): a process that flies many
+# scenarios in-process (a campaign) parses each once.
+_VEHICLE_FILES: dict[tuple[str, int, int], dict[str, Any]] = {}
+
+
 def vehicle_parameters(vehicle_file: Path) -> dict[str, Any]:
     """The `vehicle.*` mapping of a ROS 2 params file (for hover speeds and checks)."""
-    data = yaml.safe_load(vehicle_file.read_text())
-    try:
-        return dict(data['/**']['ros__parameters']['vehicle'])
-    except (KeyError, TypeError):
-        raise ScenarioError(f'vehicle_file: {vehicle_file} has no /**: ros__parameters: '
-                            'vehicle: section') from None
+    stat = vehicle_file.stat()
+    key = (str(vehicle_file), stat.st_mtime_ns, stat.st_size)
+    if key not in _VEHICLE_FILES:
+        data = yaml.load(vehicle_file.read_text(),
+                         Loader=getattr(yaml, 'CSafeLoader', yaml.SafeLoader))
+        try:
+            _VEHICLE_FILES[key] = dict(data['/**']['ros__parameters']['vehicle'])
+        except (KeyError, TypeError):
+            raise ScenarioError(f'vehicle_file: {vehicle_file} has no /**: ros__parameters: '
+                                'vehicle: section') from None
+    return copy.deepcopy(_VEHICLE_FILES[key])
 
 
 def resolve_hover(scenario: Scenario) -> None:
