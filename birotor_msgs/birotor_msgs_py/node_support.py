@@ -98,7 +98,7 @@ def refuse_unknown_overrides(nodes: Sequence[Node]) -> None:
                  if not name.startswith(_RCLPY_OWNED_PREFIXES)]
         named = []
         for name in unknown:
-            close = difflib.get_close_matches(name, known, n=2)
+            close = difflib.get_close_matches(name, known, n=1, cutoff=0.8)
             hint = f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ''
             named.append(f"'{name}'{hint}")
         raise ParameterError(f"unknown parameter(s) for node '{node.get_name()}': "

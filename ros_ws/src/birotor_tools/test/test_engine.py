@@ -17,7 +17,7 @@ from birotor_msgs_py.parameters import ParameterError
 from birotor_tools import metrics
 from birotor_tools.engine import node_values, run_scenario
 from birotor_tools.launcher import main as launcher_main
-from birotor_tools.scenario import build_scenario, load_scenario
+from birotor_tools.scenario import ScenarioError, build_scenario, load_scenario
 
 ROOT = Path(__file__).resolve().parents[4]
 DEMO = ROOT / 'ros_ws/scenarios/demo_inflight_failure.yaml'
@@ -50,9 +50,13 @@ def test_each_node_gets_its_table_resolved_with_the_vehicle_file():
 
 
 def test_an_unknown_or_bad_node_parameter_is_refused_with_its_node_and_name():
+    with pytest.raises(ScenarioError, match=r'controller\.birotor\.k_zz: unknown key'):
+        _demo(controller={'birotor': {'k_zz': 1.0}})  # the scenario file already refuses it
+    scenario = _demo()
+    scenario.node_parameters['controller']['birotor.k_zz'] = 1.0
     with pytest.raises(ParameterError, match=r"controller: unknown parameter\(s\) "
                        r"'birotor.k_zz'"):
-        run_scenario(_demo(controller={'birotor': {'k_zz': 1.0}}))
+        run_scenario(scenario)
     with pytest.raises(ParameterError, match="mode_manager: parameter 'disarm_delay_s' = "
                        '99.0 is out of range'):
         run_scenario(_demo(mode_manager={'disarm_delay_s': 99.0}))
