@@ -1,9 +1,9 @@
 """Benchmark of the whole graph in lock-step: prints numbers, asserts nothing.
 
     python ros_ws/tools/bench_graph.py [--repeat N] [--layout separate|composed|both]
-        [--cpu-placement auto|none|both] [--cpu-latency auto|none|both] [scenario ...]
-        (default: the main demo and case A, once each, both layouts, both placements, both
-        latency settings)
+        [--cpu-placement auto|none|both] [--cpu-latency none|hold|both] [scenario ...]
+        (default: the main demo and case A, once each, both layouts, both placements, no CPU
+        latency request: ``hold`` or ``both`` ask for one, a machine-wide power setting)
 
 For each scenario it runs the launcher (recorder on, report off) and prints the wall time,
 the real-time factor of the whole run (start-up of the processes included) and while the
@@ -94,7 +94,7 @@ def sample_cpu(root_pid: int, labels: dict[int, str | None]
 
 
 def run_one(name: str, bags: str, env: dict, layout: str, placement: str = 'auto',
-            latency: str = 'auto') -> tuple[dict | None, np.ndarray | None, dict]:
+            latency: str = 'none') -> tuple[dict | None, np.ndarray | None, dict]:
     scenario = ROOT / 'ros_ws' / 'scenarios' / f'{name}.yaml'
     before = set(Path(bags).glob(f'{name}-*'))
     compose = ['--compose'] if layout == 'composed' else []
@@ -154,11 +154,12 @@ def main(argv: list[str]) -> int:
                         help='process layout (separate: every node its own process)')
     parser.add_argument('--cpu-placement', choices=('auto', 'none', 'both'), default='both',
                         help="the launcher's --cpu-placement (auto pins on a 2-CPU machine)")
-    parser.add_argument('--cpu-latency', choices=('auto', 'none', 'both'), default='both',
-                        help="the launcher's --cpu-latency (auto: a 0 us wake-up latency "
-                             'request where /dev/cpu_dma_latency is writable)')
+    parser.add_argument('--cpu-latency', choices=('none', 'hold', 'both'), default='none',
+                        help="the launcher's --cpu-latency (hold: a 0 us wake-up latency "
+                             'request where /dev/cpu_dma_latency is writable, opt-in: it is a '
+                             'machine-wide power setting; both: each row with and without)')
     args = parser.parse_args(argv)
-    latencies = ('auto', 'none') if args.cpu_latency == 'both' else (args.cpu_latency,)
+    latencies = ('hold', 'none') if args.cpu_latency == 'both' else (args.cpu_latency,)
     layouts = ('separate', 'composed') if args.layout == 'both' else (args.layout,)
     placements = ('auto', 'none') if args.cpu_placement == 'both' else (args.cpu_placement,)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', BIROTOR_ROOT=str(ROOT))

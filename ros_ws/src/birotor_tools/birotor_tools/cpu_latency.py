@@ -14,11 +14,13 @@ hold (it is the same as the ``idle=poll`` boot option, but only for as long as t
 The file closes with the process, so the request ends with the launcher even if it is
 killed.
 
-Measured (docs/performance.md, session 6): stepping 7 % faster with one process per node,
-7-15 % composed, the flights identical to the digit. It costs power: the idle CPUs spin for
-the run. So the 'auto' policy holds it only in lock-step (a real-time run waits on the wall
-clock, not on wake-ups, and would spin the CPUs for its whole duration) and only where the
-device is writable (root); otherwise the run goes on without it and says why.
+Measured (docs/performance.md): stepping 7 % faster with one process per node, 7-15 %
+composed, the flights identical to the digit. It changes a machine-wide power setting and
+costs power (the idle CPUs spin for the run), so it is opt-in: the 'none' policy (the
+default) never touches the device, and 'hold' holds the request only in lock-step (a
+real-time run waits on the wall clock, not on wake-ups, and would spin the CPUs for its whole
+duration) and only where the device is writable (root); otherwise the run goes on without it
+and says why.
 """
 
 from __future__ import annotations
@@ -29,7 +31,9 @@ import struct
 from typing import BinaryIO
 
 DEVICE = Path('/dev/cpu_dma_latency')
-POLICIES = ('auto', 'none')
+#: 'none' (the default): never asked; 'hold': held in lock-step where the device is writable.
+POLICIES = ('none', 'hold')
+DEFAULT_POLICY = 'none'
 
 
 @dataclass
@@ -65,7 +69,8 @@ def request_cpu_latency(policy: str, lockstep: bool, device: Path = DEVICE,
     if not 0 <= latency_us < 2 ** 31:
         raise ValueError(f'latency_us must be in [0, 2^31), got {latency_us}')
     if policy == 'none':
-        return LatencyRequest(policy, False, 'not requested (--cpu-latency none)')
+        return LatencyRequest(policy, False, 'not requested (--cpu-latency none, the default; '
+                              'hold asks for it)')
     if not lockstep:
         return LatencyRequest(policy, False, 'real time: a run paced by the wall clock gains '
                               'nothing and would keep the idle CPUs spinning')

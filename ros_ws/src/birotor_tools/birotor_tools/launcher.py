@@ -2,7 +2,7 @@
 
     ros2 run birotor_tools scenario ros_ws/scenarios/demo_inflight_failure.yaml [--real-time]
         [--bags DIR] [--no-report] [--timeout-s S] [--compose] [--cpu-placement auto|none]
-        [--cpu-latency auto|none]
+        [--cpu-latency none|hold]
 
 launch / launch_ros are not on PyPI, so this is the project's own small launcher (on a real
 Jazzy it runs the same way). It
@@ -22,9 +22,10 @@ Jazzy it runs the same way). It
    (docs/performance.md); on a 2-CPU machine each process is pinned to the CPU that
    cpu_placement.py plans (``--cpu-placement none``: the kernel decides), recorded with what
    each process got in summary.json; the recorder's batch period goes with the placement
-   (cpu_placement.recorder_batch_period_s); in lock-step, where /dev/cpu_dma_latency is
-   writable, a 0 us CPU wake-up latency request is held while the run lasts
-   (cpu_latency.py; ``--cpu-latency none``: not asked), also recorded in summary.json;
+   (cpu_placement.recorder_batch_period_s); with ``--cpu-latency hold`` (opt-in: it changes
+   a machine-wide power setting), in lock-step, where /dev/cpu_dma_latency is writable, a
+   0 us CPU wake-up latency request is held while the run lasts (cpu_latency.py), recorded
+   in summary.json either way;
 3. watches: a node that exits ends the run at once with its exit code and the tail of its
    log; prints progress (sim time, mode, distance to the landing point) every second;
    Ctrl-C or SIGTERM at any moment stops every node and exits 2;
@@ -52,6 +53,7 @@ import sys
 import threading
 import time
 
+from birotor_tools.cpu_latency import DEFAULT_POLICY as DEFAULT_LATENCY_POLICY
 from birotor_tools.cpu_latency import POLICIES as LATENCY_POLICIES
 from birotor_tools.cpu_latency import request_cpu_latency
 from birotor_tools.cpu_placement import (
@@ -299,13 +301,14 @@ class Monitor:
 
 
 def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
-        compose: bool = False, cpu_placement: str = 'auto', cpu_latency: str = 'auto') -> int:
+        compose: bool = False, cpu_placement: str = 'auto',
+        cpu_latency: str = DEFAULT_LATENCY_POLICY) -> int:
     """Run one scenario; returns the exit code (0 = landed within tolerance).
 
     compose: the flight-software nodes in one container process instead of three.
     cpu_placement: a cpu_placement.POLICIES entry ('auto': pinned on a 2-CPU machine).
-    cpu_latency: a cpu_latency.POLICIES entry ('auto': a 0 us wake-up latency request in
-    lock-step where the device is writable).
+    cpu_latency: a cpu_latency.POLICIES entry ('hold': a 0 us wake-up latency request in
+    lock-step where the device is writable; 'none', the default: not asked).
     """
     layout = 'composed' if compose else 'separate'
     placement = plan_placement(cpu_placement, usable_cpus(), layout)
@@ -699,11 +702,13 @@ def main(argv: list[str] | None = None) -> int:
                         help='auto: on a 2-CPU machine, pin the lock-step chain and the other '
                              'processes to one CPU each (docs/performance.md); none: the kernel '
                              'places them')
-    parser.add_argument('--cpu-latency', choices=LATENCY_POLICIES, default='auto',
-                        help='auto: in lock-step, hold a 0 us CPU wake-up latency request '
-                             '(/dev/cpu_dma_latency, needs root) while the run lasts, so that '
-                             'idle CPUs poll instead of halting (docs/performance.md); none: '
-                             'do not ask')
+    parser.add_argument('--cpu-latency', choices=LATENCY_POLICIES,
+                        default=DEFAULT_LATENCY_POLICY,
+                        help='none (the default): leave the CPUs\' wake-up latency alone; hold: '
+                             'in lock-step, hold a 0 us CPU wake-up latency request '
+                             '(/dev/cpu_dma_latency, needs root, a machine-wide power setting) '
+                             'while the run lasts, so that idle CPUs poll instead of halting '
+                             '(docs/performance.md)')
     args = parser.parse_args(argv)
     root = repo_root()
     try:

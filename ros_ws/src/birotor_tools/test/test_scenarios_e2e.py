@@ -163,30 +163,34 @@ def default_demo_numbers(tmp_path_factory) -> dict:
                                          'recorder', 'launcher'}
     for name, cpus in placement['applied'].items():
         assert cpus == plan.get(name, sorted(usable_cpus())), name
-    # --cpu-latency auto, lock-step: the 0 us request is held exactly where the device can be
-    # opened for writing (root on Linux), and the launcher said which
+    # the CPU latency request is opt-in: by default the device is left alone, and said so
     latency = summary['cpu_latency']
-    writable = os.access(DEVICE, os.W_OK)
-    assert latency['policy'] == 'auto' and latency['held'] == writable, latency
-    assert f"launcher: CPU latency auto: {latency['reason']}" in result.stdout
+    assert latency['policy'] == 'none' and not latency['held'], latency
+    assert f"launcher: CPU latency none: {latency['reason']}" in result.stdout
     return _flight_numbers(bags)
 
 
 @pytest.mark.parametrize(('arguments', 'env', 'layout'), [
     ((), {'BIROTOR_EXECUTOR': 'rclpy'}, 'separate'),
     (('--compose',), {}, 'composed'),
-    (('--cpu-placement', 'none', '--cpu-latency', 'none'), {}, 'separate'),
-], ids=['rclpy-executor', 'composed-flight-software', 'no-cpu-tuning'])
+    (('--cpu-placement', 'none'), {}, 'separate'),
+    (('--cpu-latency', 'hold'), {}, 'separate'),
+], ids=['rclpy-executor', 'composed-flight-software', 'no-cpu-placement', 'cpu-latency-held'])
 def test_executor_and_process_layout_fly_the_same_numbers(default_demo_numbers, tmp_path,
                                                           arguments, env, layout):
     """rclpy's SingleThreadedExecutor in every process, the three flight-software nodes in
-    one container process, or neither CPU pinning nor the wake-up latency request: lock-step
+    one container process, no CPU pinning, or the wake-up latency request held: lock-step
     makes the flight independent of each."""
     result = _launch(DEMO, tmp_path, *arguments, env=env)
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     assert _summary(tmp_path)['process_layout'] == layout
     if '--cpu-latency' in arguments:
-        assert not _summary(tmp_path)['cpu_latency']['held']
+        # hold, lock-step: the 0 us request is held exactly where the device can be opened
+        # for writing (root on Linux), and the launcher said which
+        latency = _summary(tmp_path)['cpu_latency']
+        assert latency['policy'] == 'hold', latency
+        assert latency['held'] == os.access(DEVICE, os.W_OK), latency
+        assert f"launcher: CPU latency hold: {latency['reason']}" in result.stdout
     run_dir = next(p for p in tmp_path.iterdir() if p.is_dir())
     numbers = _flight_numbers(tmp_path)
     differing = sorted(k for k in set(numbers) | set(default_demo_numbers)
@@ -314,13 +318,13 @@ def test_paper_law_diverges_on_the_consistent_model_through_the_graph(tmp_path):
 def test_real_time_mode_lands(tmp_path):
     """--real-time: the simulator paces itself, the controller uses the latest inputs."""
     scenario = ROOT / 'ros_ws/scenarios/demo_inflight_failure.yaml'
-    result = _launch(scenario, tmp_path, '--real-time')
+    result = _launch(scenario, tmp_path, '--real-time', '--cpu-latency', 'hold')
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     summary = _summary(tmp_path)
     assert summary['landed_within_tolerance'] is True
     assert 0.8 < summary['stepping_real_time_factor'] < 1.2
-    # the launcher says real time, and asks for no wake-up latency (polling for 17 s of wall
-    # time would gain nothing)
+    # the launcher says real time, and even with hold asks for no wake-up latency (polling
+    # for 17 s of wall time would gain nothing)
     assert ', real time, ROS_DOMAIN_ID=' in result.stdout
     assert not summary['cpu_latency']['held']
     assert 'real time' in summary['cpu_latency']['reason']
