@@ -65,6 +65,7 @@ from birotor_tools.cpu_placement import (
     recorder_batch_period_s,
     usable_cpus,
 )
+from birotor_tools.lifeline import die_with_parent
 from birotor_tools.scenario import (
     NODES,
     Scenario,
@@ -129,6 +130,14 @@ class LaunchError(RuntimeError):
     """The run could not be carried out (a node died, a timeout); the message says why."""
 
 
+class NodeExitedError(LaunchError):
+    """A node ended before the run did (its log's tail is printed once, with the others')."""
+
+    def __init__(self, name: str, code: int) -> None:
+        super().__init__(f'{name} exited early with code {code}')
+        self.name = name
+
+
 def repo_root() -> Path:
     """The repository root: $BIROTOR_ROOT (set by ros_ws/env.sh) or the working directory."""
     return Path(os.environ.get('BIROTOR_ROOT', os.getcwd())).resolve()
@@ -174,10 +183,12 @@ def start_process(name: str, arguments: list[str], log_path: Path,
     package, exe = _EXECUTABLES[name]
     log = open(log_path, 'w')  # noqa: SIM115 - closed when the process ends
     from birotor_msgs_py.node_support import reset_signals_in_child
+    # SIGTERM when the launcher dies, even by SIGKILL (lifeline.py): no node outlives its run.
     popen = subprocess.Popen([executable(package, exe), *arguments], stdout=log,
                              stderr=subprocess.STDOUT, env=child_environment(),
                              start_new_session=True,
-                             preexec_fn=affinity_preexec(cpus, reset_signals_in_child))
+                             preexec_fn=affinity_preexec(cpus, die_with_parent(
+                                 then=reset_signals_in_child)))
     return Process(name, popen, log_path)
 
 
@@ -339,7 +350,13 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
     wall_start = time.monotonic()
     codes: dict[str, int] = {}
     failure: str | None = None
+    exited_early: str | None = None  # the node whose exit ended the run
     try:
+        # The launcher's own node first, to look at the domain before any node of this run
+        # starts: another run there would take this run's commands and parameters, and its
+        # own flight would be mixed with this one's.
+        monitor = Monitor()
+        check_domain_free(monitor)
         topics = list(scenario.record_topics) or list(GRAPH_TOPICS)
         processes.append(start_process('recorder', [
             '--ros-args', '-p', f'output:={run_dir}', '-p', f'topics:={json.dumps(topics)}',
@@ -350,7 +367,6 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
                   processes)
         (run_dir / 'logs').mkdir()
         (run_dir / 'params').mkdir()
-        monitor = Monitor()
         composed: list[str] = []  # --params-file arguments of the composed nodes
         # The simulator first (its start-up is the longest), paused: the clock starts only
         # when _release_simulator sets 'paused' to false, once the recorder has subscribed to
@@ -383,6 +399,7 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
                                 / (monitor.last_seen[0] - monitor.first_seen[0]))
     except LaunchError as error:
         failure = str(error)
+        exited_early = error.name if isinstance(error, NodeExitedError) else None
     except KeyboardInterrupt:
         failure = INTERRUPTED
     finally:
@@ -421,8 +438,9 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
                 f'{p.name} (exit {p.popen.returncode})' for p in processes) + where,
                 file=sys.stderr)
             return 2
-        for process in processes:
-            if process.name in bad_exits or process.popen.returncode not in (0, -2, None):
+        for process in processes:  # each failed node's log tail, once
+            if process.name in bad_exits or process.name == exited_early or \
+                    process.popen.returncode not in (0, -2, None):
                 print(f'--- {process.name} (exit {process.popen.returncode}), last lines of '
                       f'{process.log_path}:\n{process.tail()}', file=sys.stderr)
         return 2
@@ -485,6 +503,55 @@ _GRAPH_TOPICS = {
 }
 # This launcher's own subscriptions (Monitor)
 _LAUNCHER_SUBSCRIPTIONS = {'/flight_mode': 1, '/vehicle/transform': 1, '/touchdown': 1}
+
+
+#: Node names of a run (the launcher's own node included; the composed flight software keeps
+#: the names of its nodes).
+RUN_NODES = ('scenario_launcher', 'simulator', 'controller', 'mode_manager', 'planner',
+             'recorder')
+#: Wall seconds the launcher watches the domain before its first node starts. Fast DDS on
+#: loopback matches the participants already there within about 0.1 to 0.3 s of this one's
+#: first announcement (ros_ws/config/fastdds_discovery.xml), measured on the project's 2-CPU
+#: machine under load; a domain still seen empty after this is taken as free.
+DOMAIN_SETTLE_S = 1.0
+
+
+def domain_occupants(node) -> list[str]:
+    """What of another run (or a player, or nodes started by hand) ``node`` sees on its
+    domain: nodes named as a run's, and publishers on the graph's topics. Subscribers alone
+    (an echo, Foxglove) are harmless and not listed."""
+    names = [name for name, _namespace in node.get_node_names_and_namespaces()]
+    found = []
+    for name in RUN_NODES:
+        count = names.count(name) - (name == node.get_name())
+        if count > 0:
+            found.append(f'node /{name}' + (f' (x{count})' if count > 1 else ''))
+    found += [f'{count} publisher{"s" if count > 1 else ""} on {topic}'
+              for topic in _GRAPH_TOPICS if (count := node.count_publishers(topic))]
+    return found
+
+
+def check_domain_free(monitor: Monitor, settle_s: float = DOMAIN_SETTLE_S) -> None:
+    """LaunchError, before this run starts any node, if another graph is on the domain.
+
+    Two launchers on one ROS_DOMAIN_ID break each other: the second one's commands reach the
+    first one's simulator (two publishers on /rotor_speeds/command) and its ``paused := false``
+    releases the wrong simulator. Discovery needs time, so the domain is watched for
+    ``settle_s`` (it ends as soon as something is seen).
+    """
+    deadline = time.monotonic() + settle_s
+    while True:
+        if STOP_REQUESTED.is_set():
+            raise KeyboardInterrupt
+        found = domain_occupants(monitor.node)
+        if found:
+            raise LaunchError(
+                f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')} is in use by another "
+                f"graph ({', '.join(found)}); no node of this run was started: stop the "
+                'other one or choose another ROS_DOMAIN_ID')
+        if time.monotonic() >= deadline:
+            return
+        monitor.spin(0.05)
 
 
 def _check_no_foreign_publishers(node) -> None:
@@ -563,8 +630,7 @@ def _check_alive(processes: list[Process]) -> None:
     for process in processes:
         code = process.popen.poll()
         if code is not None:
-            raise LaunchError(f'{process.name} exited early with code {code}; last lines of '
-                              f'{process.log_path}:\n{process.tail()}')
+            raise NodeExitedError(process.name, code)
 
 
 def _supervise(scenario: Scenario, processes: list[Process], monitor: Monitor,
@@ -704,7 +770,7 @@ def main(argv: list[str] | None = None) -> int:
                              'places them')
     parser.add_argument('--cpu-latency', choices=LATENCY_POLICIES,
                         default=DEFAULT_LATENCY_POLICY,
-                        help='none (the default): leave the CPUs\' wake-up latency alone; hold: '
+                        help="none (the default): leave the CPUs' wake-up latency alone; hold: "
                              'in lock-step, hold a 0 us CPU wake-up latency request '
                              '(/dev/cpu_dma_latency, needs root, a machine-wide power setting) '
                              'while the run lasts, so that idle CPUs poll instead of halting '
