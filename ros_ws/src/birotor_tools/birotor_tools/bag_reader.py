@@ -225,6 +225,13 @@ class BagReader:
             self._scan()
         return dict(self._topics)
 
+    def schema_texts(self) -> dict[str, tuple[str, str]]:
+        """{type name: (schema encoding, schema text)} of the schemas read so far."""
+        if self._topics is None:
+            self._scan()
+        return {schema.name: (schema.encoding, bytes(schema.data).decode('utf-8', 'replace'))
+                for mf in self._mcaps for schema in mf.schemas.values()}
+
     def rosbag2_metadata(self) -> dict | None:
         """The BagMetadata from the last ``rosbag2`` MCAP metadata record (or metadata.yaml)."""
         import yaml

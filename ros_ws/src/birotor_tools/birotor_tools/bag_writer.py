@@ -13,14 +13,21 @@ Layout (as ``ros2 bag record -s mcap -o DIR`` on Jazzy)::
                             message_count, starting_time_ns, duration_ns, closed_cleanly
 
 Crash safety: the current chunk is closed and flushed to the OS every ``flush_interval_s``
-(and whenever it exceeds ``chunk_size``), and ``metadata.yaml`` is rewritten (atomically) after
-each flush with the counts of what has been flushed, so a recording killed with SIGKILL is a
-bag up to its last complete chunk (our reader reads it; rosbag2's MCAP reader falls back to a
-scan when the summary is missing).
+and whenever it reaches ``chunk_size`` (the writer closes every chunk itself, so no chunk
+reaches the file unannounced), and ``metadata.yaml`` is rewritten (atomically) after each
+flush with the counts of what has been flushed: a recording killed with SIGKILL is a bag up to
+its last complete chunk, and metadata.yaml counts exactly the messages of those chunks. Our
+reader reads such a bag; the standard readers (mcap's, rosbags) refuse a file without its
+summary and footer, which ``bag_recover`` writes (as ``mcap recover`` does).
+
+A write that fails (disk full, I/O error) stops the bag: :class:`BagWriteError` names the bag
+and the cause once, every later write raises it again without touching the file, and the file
+keeps what was written up to its last complete chunk (``bag_recover`` makes it complete).
 """
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 import json
 import os
@@ -39,6 +46,12 @@ except Exception:  # pragma: no cover
 
 LIBRARY = f'birotor_tools 0.1.0 (rosbag2 jazzy layout; mcap-python {_MCAP_VERSION})'
 DEFAULT_CHUNK_SIZE = 768 * 1024  # libmcap's default chunk size, as rosbag2 uses it
+# Bytes of an MCAP message record besides its data (opcode, length, channel, sequence, times).
+_MESSAGE_RECORD_OVERHEAD = 31
+
+
+class BagWriteError(BagError):
+    """Writing the bag failed (disk full, I/O error): the recording cannot go on."""
 
 
 @dataclass
@@ -74,7 +87,7 @@ class BagWriter:
                  chunk_size: int = DEFAULT_CHUNK_SIZE, flush_interval_s: float = 1.0,
                  custom_data: dict | None = None, ros_distro: str | None = None,
                  definitions: bag_format.MessageDefinitionSource | None = None,
-                 allow_existing_dir: bool = False):
+                 allow_existing_dir: bool = False, write_stats: bool = True):
         from mcap.writer import CompressionType, Writer
 
         comp = {'none': CompressionType.NONE, '': CompressionType.NONE,
@@ -105,8 +118,15 @@ class BagWriter:
         self.flush_interval_s = float(flush_interval_s)
         self._definitions = definitions or bag_format.MessageDefinitionSource()
         self._lock = threading.RLock()
-        self._file = open(self.mcap_path, 'wb')
-        self._writer = Writer(self._file, chunk_size=int(chunk_size), compression=comp)
+        self.chunk_size = int(chunk_size)
+        self.write_stats = write_stats
+        self._chunk_bytes = 0  # message bytes in the chunk being built
+        #: The BagWriteError that stopped the bag, or None.
+        self.failure: BagWriteError | None = None
+        self._file = open(self.mcap_path, 'wb')  # noqa: SIM115 - closed by close()
+        # The chunks are closed here (flush), never by mcap's writer on its own: each close
+        # is then followed by metadata.yaml's counts.
+        self._writer = Writer(self._file, chunk_size=2 ** 62, compression=comp)
         self._writer.start(profile=bag_format.MCAP_PROFILE, library=LIBRARY)
         self._schemas: dict[str, int] = {}
         self.topics: dict[str, TopicRecord] = {}
@@ -157,6 +177,8 @@ class BagWriter:
               sequence: int | None = None, received: bool = True) -> None:
         """Store one message. ``received`` counts it as received as well."""
         with self._lock:
+            if self.failure is not None:
+                raise self.failure
             if self.closed:
                 raise BagError(self.mcap_path, 'write after close')
             rec = self.topics[topic]
@@ -167,14 +189,31 @@ class BagWriter:
                 publish_time_ns = log_time_ns
             if sequence is None:
                 sequence = rec.written + 1
-            self._writer.add_message(channel_id=rec.channel_id, log_time=log_time_ns,
-                                     data=data, publish_time=int(publish_time_ns),
-                                     sequence=int(sequence) & 0xFFFFFFFF)
+            with self._failing_on_os_errors():
+                self._writer.add_message(channel_id=rec.channel_id, log_time=log_time_ns,
+                                         data=data, publish_time=int(publish_time_ns),
+                                         sequence=int(sequence) & 0xFFFFFFFF)
             rec.written += 1
             self.message_count += 1
             self.start_ns = log_time_ns if self.start_ns is None else min(self.start_ns,
                                                                           log_time_ns)
             self.end_ns = log_time_ns if self.end_ns is None else max(self.end_ns, log_time_ns)
+            self._chunk_bytes += len(data) + _MESSAGE_RECORD_OVERHEAD
+            if self._chunk_bytes >= self.chunk_size:
+                self.flush()
+
+    @contextlib.contextmanager
+    def _failing_on_os_errors(self):
+        """An OSError in the block stops the bag with one BagWriteError (raised)."""
+        try:
+            yield
+        except OSError as exc:
+            why = exc.strerror or str(exc)
+            self.failure = BagWriteError(
+                self.bag_dir, f'cannot write ({why}): recording stopped; the bag keeps '
+                f'{self._flushed_count} messages up to its last complete chunk (ros2 run '
+                f'birotor_tools bag_recover {self.bag_dir} makes it a complete bag)')
+            raise self.failure from None
 
     def maybe_flush(self) -> bool:
         """Flush if ``flush_interval_s`` has passed since the last flush."""
@@ -188,13 +227,18 @@ class BagWriter:
         with self._lock:
             if self.closed:
                 return
-            self._writer.flush()
+            if self.failure is not None:
+                raise self.failure
+            with self._failing_on_os_errors():
+                self._writer.flush()
+            self._chunk_bytes = 0
             self._last_flush = time.monotonic()
             self._flushed_count = self.message_count
             self._flushed_start, self._flushed_end = self.start_ns, self.end_ns
             for rec in self.topics.values():
                 rec.flushed = rec.written
-            self._write_metadata_file()
+            with self._failing_on_os_errors():
+                self._write_metadata_file()
 
     # ----------------------------------------------------------------------------- metadata
     def _metadata(self, flushed_only: bool, initial: bool = False) -> dict:
@@ -220,9 +264,14 @@ class BagWriter:
     def _write_metadata_file(self, flushed_only: bool = True) -> None:
         text = bag_format.metadata_yaml_text(self._metadata(flushed_only=flushed_only))
         tmp = self.metadata_path + '.tmp'
-        with open(tmp, 'w', encoding='utf-8') as f:
-            f.write(text)
-        os.replace(tmp, self.metadata_path)
+        try:
+            with open(tmp, 'w', encoding='utf-8') as f:
+                f.write(text)
+            os.replace(tmp, self.metadata_path)  # atomic: a reader sees the old or the new
+        except OSError:
+            with contextlib.suppress(OSError):
+                os.remove(tmp)  # the previous metadata.yaml stays, true for fewer messages
+            raise
 
     def stats(self) -> dict:
         """Per-topic and total received/written counts (also recording_stats.json)."""
@@ -251,17 +300,33 @@ class BagWriter:
             }
 
     def close(self) -> dict:
-        """Finish the bag; returns :meth:`stats`. Idempotent."""
+        """Finish the bag; returns :meth:`stats`. Idempotent.
+
+        After a failed write (``failure``) the file is only closed, as it is: what it holds
+        up to its last complete chunk is what metadata.yaml counts.
+        """
         with self._lock:
             if self.closed:
                 return self.stats()
+            if self.failure is not None:
+                with contextlib.suppress(OSError):
+                    self._file.close()  # its buffer may not fit on the disk either
+                self.closed = True
+                return self.stats()
             final = self._metadata(flushed_only=False)
-            self._writer.add_metadata(bag_format.METADATA_RECORD_NAME, {
-                bag_format.METADATA_RECORD_KEY: bag_format.serialized_metadata(final)})
-            self._writer.finish()
-            self._file.flush()
-            os.fsync(self._file.fileno())
-            self._file.close()
+            try:
+                with self._failing_on_os_errors():
+                    self._writer.add_metadata(bag_format.METADATA_RECORD_NAME, {
+                        bag_format.METADATA_RECORD_KEY: bag_format.serialized_metadata(final)})
+                    self._writer.finish()
+                    self._file.flush()
+                    os.fsync(self._file.fileno())
+                    self._file.close()
+            except BagWriteError:
+                with contextlib.suppress(OSError):
+                    self._file.close()
+                self.closed = True
+                raise
             self.closed = True
             for rec in self.topics.values():
                 rec.flushed = rec.written
@@ -269,9 +334,10 @@ class BagWriter:
             self._flushed_start, self._flushed_end = self.start_ns, self.end_ns
             self._write_metadata_file(flushed_only=False)
             stats = self.stats()
-            with open(self.stats_path, 'w', encoding='utf-8') as f:
-                json.dump(stats, f, indent=2, sort_keys=True)
-                f.write('\n')
+            if self.write_stats:
+                with open(self.stats_path, 'w', encoding='utf-8') as f:
+                    json.dump(stats, f, indent=2, sort_keys=True)
+                    f.write('\n')
             return stats
 
     def __enter__(self):

@@ -509,11 +509,11 @@ _LAUNCHER_SUBSCRIPTIONS = {'/flight_mode': 1, '/vehicle/transform': 1, '/touchdo
 #: the names of its nodes).
 RUN_NODES = ('scenario_launcher', 'simulator', 'controller', 'mode_manager', 'planner',
              'recorder')
-#: Wall seconds the launcher watches the domain before its first node starts. Fast DDS on
-#: loopback matches the participants already there within about 0.1 to 0.3 s of this one's
-#: first announcement (ros_ws/config/fastdds_discovery.xml), measured on the project's 2-CPU
-#: machine under load; a domain still seen empty after this is taken as free.
-DOMAIN_SETTLE_S = 1.0
+#: Wall seconds the launcher watches the domain before its first node starts. A running
+#: graph was seen by the time the launcher's node existed, or 0.05 s later (five tries on the
+#: project's 2-CPU machine, shared: Fast DDS on loopback answers a new participant's first
+#: announcement at once); a domain still seen empty after this is taken as free.
+DOMAIN_SETTLE_S = 0.5
 
 
 def domain_occupants(node) -> list[str]:

@@ -37,7 +37,7 @@ import time
 
 from birotor_tools import bag_format
 from birotor_tools.bag_reader import BagError
-from birotor_tools.bag_writer import BagWriter, default_bag_name
+from birotor_tools.bag_writer import BagWriteError, BagWriter, default_bag_name
 
 NODE_NAME = 'recorder'
 #: The default batch_period [s] (the module docstring says why).
@@ -187,12 +187,19 @@ def _make_recorder_class():
             period = max(0.01, float(self.get_parameter('discovery_period').value))
             self._discovery_timer = self.create_timer(period, self.discover, clock=steady)
             self._flush_timer = self.create_timer(
-                max(0.05, self.writer.flush_interval_s / 2), self.writer.maybe_flush,
-                clock=steady)
+                max(0.05, self.writer.flush_interval_s / 2), self._maybe_flush, clock=steady)
             self.closed = False
+            #: The BagWriteError that stopped the recording (disk full...), or None.
+            self.failure: BagWriteError | None = None
             what = ', '.join(self.requested) if self.requested else 'all topics'
             self.get_logger().info(f'recording {what} to {self.bag_dir}')
             self.discover()
+
+        def _maybe_flush(self) -> None:
+            try:
+                self.writer.maybe_flush()
+            except BagWriteError as error:
+                self.failure = error
 
         # ----------------------------------------------------------------- discovery
         def _wanted(self, name: str) -> bool:
@@ -323,6 +330,9 @@ def _make_recorder_class():
                     last_seq[0] = seq
                 try:
                     writer.write(topic, data, now, info.get('source_timestamp'), seq)
+                except BagWriteError as error:  # the bag is stopped: main says why, once
+                    writer.note_received(topic)
+                    self.failure = error
                 except Exception as exc:  # counted as received, not written
                     writer.note_received(topic)
                     logger.error(f'{topic}: message not written: {exc}',
@@ -380,6 +390,8 @@ def spin_until_stopped(node, executor, stop: threading.Event, drain_idle_s: floa
     if not isinstance(executor, StaticSingleThreadedExecutor):
         batch_s = 0.0  # rclpy's executor ignores passive: one callback per spin_once
     while not stop.is_set():
+        if getattr(node, 'failure', None) is not None:
+            return  # the bag cannot take more (disk full): nothing to drain into it
         if batch_s > 0.0:
             executor.spin_once(timeout_sec=0.0)  # everything queued, then the next batch
             stop.wait(batch_s)
@@ -449,9 +461,13 @@ def main(args=None) -> int:
         if node is not None:
             try:
                 stats = node.close()
-                print(format_stats(stats), flush=True)
+                if node.failure is None:
+                    print(format_stats(stats), flush=True)
             except Exception as exc:  # a broken disk must not hide behind a traceback
                 print(f'record: error while closing the bag: {exc}', file=sys.stderr)
+                code = 1
+            if node.failure is not None:  # one line: what failed, what is kept, what to do
+                print(f'record: error: {node.failure}', file=sys.stderr, flush=True)
                 code = 1
             node.destroy_node()
         rclpy.try_shutdown()
