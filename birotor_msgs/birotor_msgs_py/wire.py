@@ -575,6 +575,12 @@ def _bad_header(data: bytes | bytearray | memoryview) -> WireError:
     head = bytes(data[:_BODY])
     if len(head) < _BODY:
         return WireError(f'{len(data)} bytes: too short for a CDR message')
+    if len(data) == _BODY:
+        # A header and nothing else. Fast DDS pads a serialized payload to a multiple of 4
+        # bytes, so a 1- to 3-byte payload (no message at all) arrives as these 4 bytes;
+        # '00 00' here is that padding, not a big-endian header.
+        return WireError(f"{len(data)} bytes ({head.hex(' ')}): too short for a CDR message "
+                         '(a payload shorter than 4 bytes arrives padded to 4)')
     hint = ' (big-endian CDR is not supported)' if head[:2] == b'\x00\x00' else ''
     return WireError(f"CDR encapsulation header {head.hex(' ')}{hint}: expected "
                      f"{CDR_LE_HEADER.hex(' ')} (little-endian plain CDR)")

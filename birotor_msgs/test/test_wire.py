@@ -271,6 +271,16 @@ def test_corrupt_flight_mode_is_a_wire_error(offset, new, match):
         Codec(FlightMode).decode(bytes(data))
 
 
+@pytest.mark.parametrize('payload', [b'\x00', b'\x00\x00', b'\x00\x00\x00',
+                                     b'\x00\x00\x00\x00', b'\x07\x00\x00\x00'])
+def test_a_payload_too_short_for_a_message_is_not_called_big_endian(payload):
+    # DDS pads a 1- to 3-byte payload to 4 bytes, so a 1-byte b'\x00' arrives as 00 00 00 00:
+    # a header-sized payload with no message, not a big-endian CDR header.
+    with pytest.raises(WireError, match='too short for a CDR message') as error:
+        Codec(FlightMode).decode(payload)
+    assert 'big-endian' not in str(error.value)
+
+
 def _multiarray_bytes() -> bytes:
     message = Float64MultiArray(data=[1.0, 2.0, 3.0, 4.0])
     message.layout.dim = [MultiArrayDimension(label='m', size=4, stride=4)]
