@@ -237,6 +237,7 @@ def test_killed_node_fails_the_run_fast(tmp_path):
             process.kill()
     assert process.returncode != 0
     assert 'controller exited early with code -9' in stderr
+    assert stderr.count('last lines of') == 1, stderr  # the log's tail once, not twice
     assert elapsed < 20.0
     assert _our_processes(marker) == []
 
@@ -286,7 +287,7 @@ def test_ctrl_c_stops_the_run_cleanly(when, tmp_path):
 
 def test_a_foreign_publisher_on_the_domain_refuses_the_run(tmp_path):
     # A node of another run (here: a second command publisher) on this ROS_DOMAIN_ID would mix
-    # its messages with this run's; the launcher refuses before the first step.
+    # its messages with this run's; the launcher refuses before it starts any node.
     from std_msgs.msg import Float64MultiArray
 
     from birotor_msgs_py import topics
@@ -297,10 +298,10 @@ def test_a_foreign_publisher_on_the_domain_refuses_the_run(tmp_path):
         result = _launch(ROOT / 'ros_ws/scenarios/paper_case_a.yaml', tmp_path, timeout_s=90.0,
                          env={'ROS_DOMAIN_ID': os.environ['ROS_DOMAIN_ID']})
     assert result.returncode == 2, result.stdout[-2000:] + result.stderr[-2000:]
-    assert ('/rotor_speeds/command has 2 publishers where this run has 1: another graph or a '
-            'player runs on ROS_DOMAIN_ID=') in result.stderr
-    assert 'simulation started' not in (list(tmp_path.glob('*/logs/simulator.log'))[0]
-                                        .read_text())
+    assert (f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} is in use by another graph (1 "
+            'publisher on /rotor_speeds/command); no node of this run was started') in \
+        result.stderr
+    assert not list(tmp_path.glob('*/logs/*'))
     assert _our_processes(str(tmp_path)) == []
 
 
