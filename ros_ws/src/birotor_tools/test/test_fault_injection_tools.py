@@ -203,3 +203,44 @@ def test_a_recorder_killed_mid_run_leaves_a_bag_that_recovers(tmp_path):
     assert recovered.returncode == 0, recovered.stderr
     assert f'{readable} messages' in recovered.stdout
     assert _read_with_standard_readers(run_dir) == readable
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 1 MB tmpfs (needs root: mount(8)); unmounted afterwards."""
+    mount_point = tmp_path / 'small_disk'
+    mount_point.mkdir()
+    mounted = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=1m', 'tmpfs',
+                              str(mount_point)], capture_output=True, text=True)
+    if mounted.returncode != 0:
+        pytest.skip(f'a full disk needs a small tmpfs, and mount refused: {mounted.stderr}')
+    yield mount_point
+    subprocess.run(['umount', '-l', str(mount_point)], check=False)
+
+
+def test_a_full_disk_stops_the_recorder_with_one_line_and_the_bag_recovers(small_disk,
+                                                                           tmp_path):
+    from std_msgs.msg import Float64MultiArray
+
+    from birotor_tools.record_node import RecorderProcess
+    bag = small_disk / 'full'
+    with RosTestNode('disk_filler') as ros:
+        publisher = ros.node.create_publisher(Float64MultiArray, '/filler', 100)
+        with RecorderProcess(str(bag), ['/filler'], env=_env()) as recorder:
+            assert recorder.wait_started(30.0)
+            deadline = time.monotonic() + 60.0
+            while recorder.proc.poll() is None and time.monotonic() < deadline:
+                publisher.publish(Float64MultiArray(data=[float(i) for i in range(64)]))
+                ros.executor.spin_once(timeout_sec=0.0005)
+            result = recorder.stop()
+    assert result.returncode == 1, result.stderr
+    errors = [line for line in result.stderr.splitlines() if not line.startswith('[INFO]')]
+    assert len(errors) == 1 and errors[0].startswith(f'record: error: {bag}: cannot write '
+                                                     '(No space left on device)'), errors
+    assert 'Traceback' not in result.stderr
+    # what was written is readable; a copy elsewhere (this disk is full) is a complete bag
+    recovered = subprocess.run(
+        [sys.executable, '-m', 'birotor_tools.bag_recover', str(bag), '-o',
+         str(tmp_path / 'recovered')], env=_env(), capture_output=True, text=True, timeout=120)
+    assert recovered.returncode == 0, recovered.stderr
+    assert _read_with_standard_readers(tmp_path / 'recovered') > 100
