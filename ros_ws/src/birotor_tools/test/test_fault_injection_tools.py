@@ -244,3 +244,44 @@ def test_a_full_disk_stops_the_recorder_with_one_line_and_the_bag_recovers(small
          str(tmp_path / 'recovered')], env=_env(), capture_output=True, text=True, timeout=120)
     assert recovered.returncode == 0, recovered.stderr
     assert _read_with_standard_readers(tmp_path / 'recovered') > 100
+
+
+def test_a_fault_injected_by_hand_through_the_service_lands_the_vehicle(tmp_path):
+    # The README's `ros2 service call /inject_fault ...`, pasted while a run hovers: the
+    # propeller is lost, the mode manager detects it and the vehicle lands as a birotor.
+    import yaml
+    data = yaml.safe_load((ROOT / 'ros_ws/scenarios/demo_inflight_failure.yaml').read_text())
+    for key in ('fault', 'mission'):
+        del data[key]  # hover, no scheduled fault
+    data.update(name='hover_until_a_fault', duration_s=90.0)
+    scenario = tmp_path / 'hover_until_a_fault.yaml'
+    scenario.write_text(yaml.safe_dump(data))
+    bags = tmp_path / 'bags'
+    launcher = subprocess.Popen(
+        [sys.executable, '-m', 'birotor_tools.launcher', str(scenario), '--bags', str(bags),
+         '--no-report'], env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True, cwd=ROOT, preexec_fn=reset_signals_in_child)
+    try:
+        run_dir = _wait_for_flight(bags, launcher)
+        called = subprocess.run(
+            [sys.executable, '-m', 'birotor_tools.ros2_shim', 'service', 'call',
+             '/inject_fault', 'birotor_msgs/srv/InjectFault',
+             '{motor: 2, effectiveness: 0.0, delay: 0.0}'], env=_env(), capture_output=True,
+            text=True, timeout=60)
+        stdout, stderr = launcher.communicate(timeout=180.0)
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+        _kill_leftovers(str(tmp_path))
+    assert called.returncode == 0, called.stderr
+    assert 'InjectFault_Response(accepted=True' in called.stdout, called.stdout
+    assert launcher.returncode == 0, stdout[-2000:] + stderr[-2000:]
+    log = (run_dir / 'logs' / 'mode_manager.log').read_text()
+    assert 'inject_fault(motor 2, effectiveness 0, delay 0 s)' in log
+    assert 'EMERGENCY_LANDING' in log and 'DISARMED' in log
+    summary = json.loads((run_dir / 'summary.json').read_text())
+    assert summary['landed_within_tolerance'] is True
+    assert summary['touchdown_speed_mps'] <= 0.3
+    assert summary['sim_time_s'] < 89.0  # ended by the landing, not by the duration
+    assert not _processes_of(str(tmp_path))
+    assert _read_with_standard_readers(run_dir) > 1000
