@@ -7,10 +7,14 @@
 launch / launch_ros are not on PyPI, so this is the project's own small launcher (on a real
 Jazzy it runs the same way). It
 
-1. validates the scenario (ScenarioError names a bad key) and creates the run directory
-   bags/<scenario>-<YYYYmmdd-HHMMSS>/ through the recorder, which writes the rosbag2 bag
-   (<dir>_0.mcap + metadata.yaml) into it;
-2. starts every node as its own process, the same executables `ros2 run` starts, with
+1. validates the scenario (ScenarioError names a bad key), looks at the ROS domain first
+   and refuses to start (exit 2, before any node) when another graph is there (a node named
+   as a run's, or a publisher on one of the graph's topics: check_domain_free), and creates
+   the run directory bags/<scenario>-<YYYYmmdd-HHMMSS>/ through the recorder, which writes
+   the rosbag2 bag (<dir>_0.mcap + metadata.yaml) into it;
+2. starts every node as its own process, the same executables `ros2 run` starts, each told
+   by the kernel to end with the launcher (SIGTERM when it dies, even by SIGKILL:
+   lifeline.py), with
    --params-file (the vehicle file and the node's parameters, kept in <run>/params/) and the
    logs in <run>/logs/; the simulator starts first and paused, and the launcher releases it
    (``paused`` := false) once the recorder has subscribed to every topic and every node is
