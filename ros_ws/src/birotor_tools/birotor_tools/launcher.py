@@ -438,9 +438,10 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
             logs = run_dir / 'logs'
             where = (f'; their logs are in {logs}' if logs.is_dir() else
                      f'; the recorder log is {recorder_log}' if recorder_log.exists() else '')
-            print('launcher: stopped ' + ', '.join(
-                f'{p.name} (exit {p.popen.returncode})' for p in processes) + where,
-                file=sys.stderr)
+            if processes:  # none when stopped while the domain was still being looked at
+                print('launcher: stopped ' + ', '.join(
+                    f'{p.name} (exit {p.popen.returncode})' for p in processes) + where,
+                    file=sys.stderr)
             return 2
         for process in processes:  # each failed node's log tail, once
             if process.name in bad_exits or process.name == exited_early or \
