@@ -542,7 +542,9 @@ def check_domain_free(monitor: Monitor, settle_s: float = DOMAIN_SETTLE_S) -> No
     Two launchers on one ROS_DOMAIN_ID break each other: the second one's commands reach the
     first one's simulator (two publishers on /rotor_speeds/command) and its ``paused := false``
     releases the wrong simulator. Discovery needs time, so the domain is watched for
-    ``settle_s`` (it ends as soon as something is seen).
+    ``settle_s`` (it ends as soon as something is seen). Two launchers started within that
+    time of each other can both find the domain free; the publisher check while the run
+    starts and flies (_check_no_foreign_publishers) then fails them.
     """
     deadline = time.monotonic() + settle_s
     while True:
