@@ -143,6 +143,7 @@ class BagWriter:
         self._writer.add_metadata(bag_format.METADATA_RECORD_NAME, {
             bag_format.METADATA_RECORD_KEY: bag_format.serialized_metadata(
                 self._metadata(flushed_only=False, initial=True))})
+        self._file.flush()  # the header on disk at once: a file killed now is still MCAP
         self._write_metadata_file()
 
     # -------------------------------------------------------------------------------- topics

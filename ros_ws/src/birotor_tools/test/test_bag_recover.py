@@ -135,7 +135,7 @@ def test_a_bag_with_nothing_readable_is_one_error_line(tmp_path):
     writer = _open_writer(bag, chunk_size=1 << 20)
     writer.write('/a', _array(0), 1_000)  # still in the unfinished chunk
     (mcap_path,) = bag.glob('*.mcap')
-    with pytest.raises(BagError, match='no message is readable|empty file'):
+    with pytest.raises(BagError, match='no message is readable'):
         recover_bag(str(bag))
     result = subprocess.run([sys.executable, '-m', 'birotor_tools.bag_recover', str(bag)],
                             capture_output=True, text=True, timeout=60)
