@@ -106,8 +106,6 @@ def cmd_topic_list(show_types: bool) -> int:
 
 def _resolve(node, topic: str, timeout_s: float = 5.0):
     """Wait for a publisher of topic; return (message class, QoS matching the publishers)."""
-    import importlib
-
     import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     deadline = time.monotonic() + timeout_s
@@ -118,9 +116,7 @@ def _resolve(node, topic: str, timeout_s: float = 5.0):
         if time.monotonic() > deadline:
             raise LookupError(f"no publisher on '{topic}' after {timeout_s:.0f} s")
         rclpy.spin_once(node, timeout_sec=0.1)
-    type_name = infos[0].topic_type
-    package, _, name = type_name.split('/')
-    message_class = getattr(importlib.import_module(f'{package}.msg'), name)
+    message_class = interface_class(infos[0].topic_type, 'msg')
     reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
     latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
     qos = QoSProfile(
