@@ -28,6 +28,8 @@ VEHICLE_MARKERS = 'vehicle/markers'
 VEHICLE_TRAIL = 'vehicle/trail'
 INJECT_FAULT_SERVICE = 'inject_fault'
 PLAN_LANDING_SERVICE = 'plan_landing'
+# PX4-Gazebo-style propeller-failure trigger (std_msgs/Int32: motor 1..4, 0 restores).
+MOTOR_FAILURE = 'motor_failure/motor_number'
 
 WORLD_FRAME = 'odom'
 BODY_FRAME = 'base_link'
@@ -46,6 +48,10 @@ QOS_LATCHED_LIST = QoSProfile(
 QOS_LATCHED_STREAM = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=100,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# Operator commands (the motor-failure trigger): reliable, as `ros2 topic pub` offers.
+QOS_COMMAND = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 QOS_CLOCK = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)

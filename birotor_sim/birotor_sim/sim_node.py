@@ -11,7 +11,14 @@ motor faults. Two time modes:
   only when the command stamped with the current step's time has arrived, so a run is as fast
   as the graph allows and gives the same numbers every time for the same seed. A command that
   does not come within ``lockstep_timeout_s`` of wall time ends the node with exit code 3
-  (fails loudly instead of hanging).
+  (fails loudly instead of hanging). ``lockstep_real_time_factor`` > 0 paces it: a step is
+  never taken before its sim time divided by that factor of wall time since the start (to
+  watch a lock-step run live), still with the same numbers.
+
+Besides the mode manager's announced faults (``fault/injected``), the simulator takes the
+PX4-Gazebo-style trigger ``motor_failure/motor_number`` (std_msgs/Int32): motor 1..4 loses its
+propeller at once (effectiveness 0 from the current step), 0 restores the motor it failed.
+The flight software is not told: only a detector can notice.
 
 Both modes wait, before the first step, until ``wait_for_subscribers`` subscriptions are
 matched on ``odometry`` (the launcher sets it to the number of nodes that listen), so that no
@@ -36,7 +43,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMessage
-from std_msgs.msg import ColorRGBA, Float64MultiArray
+from std_msgs.msg import ColorRGBA, Float64MultiArray, Int32
 from visualization_msgs.msg import Marker, MarkerArray
 
 from birotor_msgs.msg import MotorFault as MotorFaultMessage
@@ -114,6 +121,9 @@ SIM_PARAMETERS = (
                   'wall time to wait for a step command before failing', 's', 0.01, 3600.0),
     ParameterSpec('real_time_factor', 1.0, 'speed of the real-time mode (1 = real time)', '',
                   0.01, 100.0),
+    ParameterSpec('lockstep_real_time_factor', 0.0,
+                  'lock-step at most this many times real time (0 = as fast as the graph)', '',
+                  0.0, 1000.0),
     ParameterSpec('wait_for_subscribers', 0,
                   'start only once this many subscriptions match on odometry', '', 0, 100),
     ParameterSpec('startup_settle_s', 0.5,
@@ -187,6 +197,10 @@ class SimulatorNode(Node):
         self._noise = noise
         self._lockstep = values['lockstep']
         self._lockstep_timeout_s = values['lockstep_timeout_s']
+        self._pace = values['lockstep_real_time_factor'] if self._lockstep else 0.0
+        self._pace_origin = 0.0  # monotonic time of the first step (paced lock-step)
+        self._step_due = False  # paced lock-step: the command came, the wall time not yet
+        self._triggered_motor = 0  # the motor motor_failure/motor_number failed (0: none)
         self._wait_for_subscribers = values['wait_for_subscribers']
         self._settle_s = values['startup_settle_s']
         self._paused = values['paused']
@@ -232,10 +246,15 @@ class SimulatorNode(Node):
                                  self._on_command, topics.QOS_STREAM, raw=True)
         self.create_subscription(MotorFaultMessage, topics.FAULT_INJECTED, self._on_fault,
                                  topics.QOS_LATCHED_LIST)
+        self.create_subscription(Int32, topics.MOTOR_FAILURE, self._on_motor_failure,
+                                 topics.QOS_COMMAND)
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self._lockstep:
             self._watchdog = self.create_timer(0.05, self._on_watchdog, clock=steady)
+            if self._pace:
+                self._pacer = self.create_timer(min(0.005, self._period_s / self._pace),
+                                                self._on_pacer, clock=steady)
         else:
             self._tick = self.create_timer(self._period_s / values['real_time_factor'],
                                            self._on_real_time_tick, clock=steady)
@@ -277,6 +296,7 @@ class SimulatorNode(Node):
         self._started = True
         self._startup.cancel()
         self._waiting_since = time.monotonic()
+        self._pace_origin = self._waiting_since
         self.get_logger().info('simulation started')
         self._publish_state()
 
@@ -297,7 +317,7 @@ class SimulatorNode(Node):
             self._advance_one_period()
 
     def _on_watchdog(self) -> None:
-        if not self._started or self._finished:
+        if not self._started or self._finished or self._step_due:
             return
         waited = time.monotonic() - self._waiting_since
         if waited > self._lockstep_timeout_s:
@@ -318,10 +338,21 @@ class SimulatorNode(Node):
             return
         self.applied_commands += 1
         if self._lockstep and self._started and not self._finished:
-            started = time.monotonic()
-            self.command_waits_s.append(started - self._waiting_since)
-            self._advance_one_period()
-            self.step_times_s.append(time.monotonic() - started)
+            self._step_due = True
+            self._on_pacer()
+
+    def _on_pacer(self) -> None:
+        """Take the lock-step step whose command came, unless pacing holds it back."""
+        if not self._step_due:
+            return
+        started = time.monotonic()
+        if self._pace and started < self._pace_origin + (
+                self._time_ns + self._period_ns) * 1e-9 / self._pace:
+            return  # the pacer timer takes it when its wall time has come
+        self._step_due = False
+        self.command_waits_s.append(started - self._waiting_since)
+        self._advance_one_period()
+        self.step_times_s.append(time.monotonic() - started)
 
     def _on_fault(self, message: MotorFaultMessage) -> None:
         onset_s = to_nanoseconds(message.onset) * 1e-9
@@ -342,6 +373,29 @@ class SimulatorNode(Node):
         self.get_logger().info(
             f'motor {fault.motor} fault: effectiveness {fault.effectiveness:g} from '
             f't = {fault.onset_time_s:.3f} s')
+
+    def _on_motor_failure(self, message: Int32) -> None:
+        """The unannounced trigger: motor 1..4 fails now (effectiveness 0), 0 restores the
+        motor it failed. One triggered motor at a time (PX4's MotorFailureSystem)."""
+        number = int(message.data)
+        if not 0 <= number <= 4:
+            self.get_logger().error(f'motor_failure/motor_number {number} ignored: valid are '
+                                    '1..4 (the motor to fail) and 0 (restore)')
+            return
+        now_s = self._sim.time_s
+        previous = self._triggered_motor
+        if previous and previous != number:
+            self._sim.add_fault(MotorFault(motor=previous, effectiveness=1.0,
+                                           onset_time_s=now_s))
+            self._faulted_motors.discard(previous)
+            self.get_logger().info(f'motor {previous} restored at t = {now_s:.3f} s '
+                                   '(motor_failure/motor_number)')
+        self._triggered_motor = number
+        if number and number != previous:
+            self._sim.add_fault(MotorFault(motor=number, effectiveness=0.0, onset_time_s=now_s))
+            self._faulted_motors.add(number)
+            self.get_logger().warning(f'motor {number} propeller lost at t = {now_s:.3f} s '
+                                      '(motor_failure/motor_number, unannounced)')
 
     # ---- outputs --------------------------------------------------------------------------
     def _publish_state(self) -> None:

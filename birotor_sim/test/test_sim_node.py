@@ -9,12 +9,13 @@ something does NOT happen (no step without a command), not synchronisation.
 
 import math
 import signal
+import time
 
 from nav_msgs.msg import Odometry
 import pytest
 from rcl_interfaces.srv import SetParameters
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, Int32
 
 from birotor_msgs.msg import MotorFault
 from birotor_msgs_py import topics
@@ -250,6 +251,69 @@ def test_sim_motor_fault_message_is_applied_from_its_onset():
     assert end.pose.pose.position.z < 1.0 - 0.005
     assert end.twist.twist.angular.x < -5.0
     assert end.twist.twist.angular.z < -0.5
+
+
+def test_sim_motor_failure_trigger_fails_the_motor_at_once_and_0_restores_it():
+    """motor_failure/motor_number (PX4-Gazebo style): 2 -> motor 2 lost from the current step,
+    unannounced; 0 restores it; out-of-range numbers are refused with a clear line."""
+    trigger_step, steps = 5, 15
+    runs = {}
+    faulty = simulator(LOCKSTEP, ['-r', '__ns:=/faulty'])
+    control = simulator(LOCKSTEP, ['-r', '__ns:=/control'])
+    with faulty, control, ros_after(faulty, control) as ros:
+        trigger = ros.node.create_publisher(Int32, f'/faulty/{topics.MOTOR_FAILURE}',
+                                            topics.QOS_COMMAND)
+        ros.wait_for_subscribers(trigger, processes=[faulty])
+        for name, sim in (('faulty', faulty), ('control', control)):
+            runs[name] = (sim, ros.collect(Odometry, f'/{name}/{topics.ODOMETRY}',
+                                           topics.QOS_STREAM), command_publisher(ros, name))
+        for sim, odometry, publisher in runs.values():
+            ros.wait_for(lambda odometry=odometry: len(odometry) == 1, 10.0, 'state at t = 0',
+                         [sim])
+            ros.wait_for_subscribers(publisher, processes=[sim])
+        trigger.publish(Int32(data=7))
+        ros.wait_for(lambda: 'motor_failure/motor_number 7 ignored' in faulty.stderr(), 10.0,
+                     'the refusal of motor 7', [faulty])
+        for k in range(1, steps + 1):
+            if k == trigger_step:
+                trigger.publish(Int32(data=2))
+                ros.wait_for(lambda: 'motor 2 propeller lost at t = 0.040 s' in faulty.stderr(),
+                             10.0, 'the failure in the log', [faulty])
+            for sim, odometry, publisher in runs.values():
+                step(ros, sim, publisher, odometry, [HOVER_RAD_S] * 4, k + 1)
+        trigger.publish(Int32(data=0))
+        ros.wait_for(lambda: 'motor 2 restored at t = 0.150 s' in faulty.stderr(), 10.0,
+                     'the restore in the log', [faulty])
+        for sim, _, _ in runs.values():
+            sim.assert_exit(0, sim.stop())
+    got, ref = runs['faulty'][1], runs['control'][1]
+    onset_index = trigger_step - 1  # published after the state of step 4 (t = 0.04 s)
+    for k, (a, b) in enumerate(zip(got, ref, strict=True)):
+        if k <= onset_index:
+            assert a.pose == b.pose and a.twist == b.twist, f'differs before the trigger, k={k}'
+    assert got[onset_index + 1].twist.twist.angular.x < ref[onset_index + 1].twist.twist.angular.x
+    end = got[-1]  # as the announced fault: sinks, rolls left side down, yaws negative
+    assert end.pose.pose.position.z < ref[-1].pose.pose.position.z - 0.002
+    assert end.twist.twist.angular.x < -3.0
+    assert end.twist.twist.angular.z < -0.3
+
+
+def test_sim_lockstep_real_time_factor_paces_the_steps():
+    """lockstep_real_time_factor 0.5: 20 steps (0.2 s of sim time) take >= 0.4 s of wall."""
+    steps = 20
+    with simulator({**LOCKSTEP, 'lockstep_real_time_factor': 0.5}) as sim, \
+            ros_after(sim) as ros:
+        odometry = ros.collect(Odometry, topics.ODOMETRY, topics.QOS_STREAM)
+        ros.wait_for(lambda: len(odometry) == 1, 10.0, 'state at t = 0', [sim])
+        publisher = command_publisher(ros)
+        ros.wait_for_subscribers(publisher, processes=[sim])
+        started = time.monotonic()
+        for k in range(1, steps + 1):
+            step(ros, sim, publisher, odometry, [HOVER_RAD_S] * 4, k + 1)
+        elapsed = time.monotonic() - started
+        sim.assert_exit(0, sim.stop())
+    assert stamps_ns(odometry) == [k * PERIOD_NS for k in range(steps + 1)]
+    assert elapsed >= steps * PERIOD_NS * 1e-9 / 0.5 - 0.02
 
 
 def test_sim_lockstep_timeout_exits_3_with_a_fatal_line():
