@@ -28,7 +28,8 @@ setup(
             'play = birotor_tools.play_node:main',
             'report = birotor_tools.report:main',
             'scenario = birotor_tools.launcher:main',
-            'container = birotor_tools.container:main'
+            'container = birotor_tools.container:main',
+            'foxglove_bridge = birotor_tools.foxglove_bridge:main',
         ],
     },
 )

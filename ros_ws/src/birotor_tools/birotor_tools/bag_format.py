@@ -214,20 +214,26 @@ class MessageDefinitionSource:
         return DELIMITER + ('MSG: ' if fmt == 'msg' else 'IDL: ') + type_name + '\n'
 
     def _full_text(self, root: str, fmt: str) -> str:
+        text, deps = self._load(root, fmt)
+        return self._with_dependencies(root, text, deps, fmt)
+
+    def _with_dependencies(self, root: str, text: str, deps: list[str], fmt: str) -> str:
+        """``text`` followed by each dependency (depth first, each once) after a delimiter."""
         seen: set[str] = set()
 
-        def append_recursive(type_name: str, depth: int) -> str:
+        def append_recursive(text: str, deps: list[str], depth: int) -> str:
             if depth <= 0:
                 raise RuntimeError(f'reached max recursion depth resolving definition of {root}')
-            text, deps = self._load(type_name, fmt)
             result = text
             for dep in deps:
                 if dep not in seen:
                     seen.add(dep)
-                    result += '\n' + self.delimiter(dep, fmt) + append_recursive(dep, depth - 1)
+                    dep_text, dep_deps = self._load(dep, fmt)
+                    result += ('\n' + self.delimiter(dep, fmt)
+                               + append_recursive(dep_text, dep_deps, depth - 1))
             return result
 
-        return append_recursive(root, _MAX_RECURSION_DEPTH)
+        return append_recursive(text, deps, _MAX_RECURSION_DEPTH)
 
     def get_full_text(self, type_name: str) -> tuple[str, str]:
         """(encoding, text): ('ros2msg', ...) or, without a .msg, ('ros2idl', ...), or
@@ -243,6 +249,31 @@ class MessageDefinitionSource:
                                          + self._full_text(type_name, 'idl'))
         except DefinitionNotFoundError:
             return 'unknown', ''
+
+
+    def get_service_texts(self, service_type: str) -> tuple[str, str]:
+        """The ``ros2msg`` texts of a service's request and response ('pkg/srv/Type').
+
+        Each is its half of the installed ``.srv`` file (split at the ``---`` line) followed
+        by its dependencies in the layout of :meth:`get_full_text`, which is what the Foxglove
+        WebSocket protocol's service schemas carry. DefinitionNotFoundError if no ``.srv``.
+        """
+        package, namespace, name = split_type_name(service_type)
+        try:
+            share = self._share(package)
+            with open(os.path.join(share, namespace, name + '.srv'), encoding='utf-8',
+                      newline='') as f:
+                text = f.read()
+        except Exception as exc:  # PackageNotFoundError, OSError
+            raise DefinitionNotFoundError(service_type) from exc
+        parts = _SRV_SEPARATOR_RE.split(text, maxsplit=1)
+        request, response = (parts + [''])[:2]
+        return tuple(self._with_dependencies(service_type, part,
+                                             _msg_dependencies(part, package), 'msg')
+                     for part in (request, response))
+
+
+_SRV_SEPARATOR_RE = re.compile(r'^---[ \t]*(?:\r?\n|$)', re.MULTILINE)
 
 
 # --------------------------------------------------------------------------------------------

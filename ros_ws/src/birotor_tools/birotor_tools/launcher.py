@@ -2,7 +2,7 @@
 
     ros2 run birotor_tools scenario ros_ws/scenarios/demo_inflight_failure.yaml [--real-time]
         [--bags DIR] [--no-report] [--timeout-s S] [--compose] [--cpu-placement auto|none]
-        [--cpu-latency auto|none]
+        [--cpu-latency auto|none] [--foxglove [PORT]] [--real-time-factor X]
 
 launch / launch_ros are not on PyPI, so this is the project's own small launcher (on a real
 Jazzy it runs the same way). It
@@ -81,6 +81,7 @@ _EXECUTABLES = {
     'controller': ('birotor_control', 'controller'),
     'recorder': ('birotor_tools', 'record'),
     'flight_software': ('birotor_tools', 'container'),
+    'foxglove_bridge': ('birotor_tools', 'foxglove_bridge'),
 }
 # The nodes --compose puts in one container process. They start in NODES order, but the
 # container gets the controller first: its executor then runs the controller's callbacks
@@ -299,13 +300,16 @@ class Monitor:
 
 
 def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
-        compose: bool = False, cpu_placement: str = 'auto', cpu_latency: str = 'auto') -> int:
+        compose: bool = False, cpu_placement: str = 'auto', cpu_latency: str = 'auto',
+        foxglove: int | None = None) -> int:
     """Run one scenario; returns the exit code (0 = landed within tolerance).
 
     compose: the flight-software nodes in one container process instead of three.
     cpu_placement: a cpu_placement.POLICIES entry ('auto': pinned on a 2-CPU machine).
     cpu_latency: a cpu_latency.POLICIES entry ('auto': a 0 us wake-up latency request in
     lock-step where the device is writable).
+    foxglove: also run the Foxglove bridge on ws://127.0.0.1:<this port> (0: any free port,
+    in its log), on the recorder's CPUs.
     """
     layout = 'composed' if compose else 'separate'
     placement = plan_placement(cpu_placement, usable_cpus(), layout)
@@ -371,6 +375,11 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
                 name, arguments = 'flight_software', [*CONTAINER_ORDER, '--ros-args', *composed]
             processes.append(start_process(name, arguments, run_dir / 'logs' / f'{name}.log',
                                            placement.cpus_of(name)))
+        if foxglove is not None:  # off the lock-step chain's CPU: it only serves clients
+            processes.append(start_process(
+                'foxglove_bridge', ['--ros-args', '-p', f'port:={foxglove}'],
+                run_dir / 'logs' / 'foxglove_bridge.log',
+                placement.cpus_of('recorder')))
         _wait_for_graph(monitor, recorder_log, topics, processes)
         _release_simulator(monitor, processes)
         failure = _supervise(scenario, processes, monitor, timeout_s)
@@ -704,7 +713,16 @@ def main(argv: list[str] | None = None) -> int:
                              '(/dev/cpu_dma_latency, needs root) while the run lasts, so that '
                              'idle CPUs poll instead of halting (docs/performance.md); none: '
                              'do not ask')
+    parser.add_argument('--foxglove', nargs='?', type=int, const=8765, default=None,
+                        metavar='PORT',
+                        help='also run the Foxglove bridge: watch and steer the run live on '
+                             'ws://127.0.0.1:PORT (default 8765)')
+    parser.add_argument('--real-time-factor', type=float, default=None, metavar='X',
+                        help='at most X times real time (with --real-time: exactly; in '
+                             'lock-step: the same numbers, paced to watch them)')
     args = parser.parse_args(argv)
+    if args.real_time_factor is not None and not 0.01 <= args.real_time_factor <= 100.0:
+        parser.error(f'--real-time-factor {args.real_time_factor:g}: valid: in [0.01, 100]')
     root = repo_root()
     try:
         scenario = load_scenario(args.scenario, root)
@@ -715,12 +733,16 @@ def main(argv: list[str] | None = None) -> int:
         scenario = dataclasses.replace(scenario, lockstep=False)  # also what the log says
         scenario.node_parameters['simulator']['lockstep'] = False
         scenario.node_parameters['controller']['input_sync'] = 'latest'
+    if args.real_time_factor is not None:
+        scenario.node_parameters['simulator'][
+            'lockstep_real_time_factor' if scenario.lockstep else 'real_time_factor'] = \
+            args.real_time_factor
     bags = Path(args.bags) if args.bags else root / 'bags'
     STOP_REQUESTED.clear()
     for signal_number in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signal_number, _on_stop_signal)
     return run(scenario, bags, args.timeout_s, not args.no_report, args.compose,
-               args.cpu_placement, args.cpu_latency)
+               args.cpu_placement, args.cpu_latency, args.foxglove)
 
 
 if __name__ == '__main__':
