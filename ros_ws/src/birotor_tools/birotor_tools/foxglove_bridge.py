@@ -413,29 +413,29 @@ def _make_bridge_class():
             self.config = config_from_parameters(declare_parameters(self, _parameter_table()))
             self._definitions = bag_format.MessageDefinitionSource()
             self._warned: set[str] = set()
-            self.context = foxglove.Context()
-            self.channels = ChannelTable(self.context, self._definitions, self._warn_once)
+            self.foxglove_context = foxglove.Context()
+            self.channels = ChannelTable(self.foxglove_context, self._definitions, self._warn_once)
             self.counts = SubscriptionCounts()
             self._graph_types: dict[str, str] = {}
             self.publishing = ClientPublishing(self.config.client_publish_topics,
                                                self._graph_types.get)
-            self._subscriptions: dict[ChannelKey, object] = {}
-            self._publishers: dict[str, object] = {}
-            self._clients: dict[str, object] = {}
+            self._ros_subscriptions: dict[ChannelKey, object] = {}
+            self._ros_publishers: dict[str, object] = {}
+            self._service_clients: dict[str, object] = {}
             self._clock_subscription = None
             self.sim_time_ns = 0
             self.messages_sent = 0
-            self._guard = self.create_guard_condition(self._do_work)
+            self._work_guard = self.create_guard_condition(self._do_work)
             self.listener = BridgeListener(
-                self.channels, self.counts, self.publishing, self._guard.trigger,
+                self.channels, self.counts, self.publishing, self._work_guard.trigger,
                 self._publish_from_client, self._status)
             self.server = foxglove.start_server(
                 name='birotor', host=self.config.address, port=self.config.port,
                 capabilities=[Capability.ClientPublish, Capability.Services, Capability.Time],
                 supported_encodings=[MESSAGE_ENCODING], server_listener=self.listener,
-                context=self.context, message_backlog_size=self.config.max_queue)
+                context=self.foxglove_context, message_backlog_size=self.config.max_queue)
             self.port = self.server.port
-            self._services: set[str] = set()
+            self._served_services: set[str] = set()
             steady = Clock(clock_type=ClockType.STEADY_TIME)
             self.create_timer(self.config.discovery_period_s, self.discover, clock=steady)
             self.closed = False
@@ -484,11 +484,11 @@ def _make_bridge_class():
             for name, type_names in self.get_service_names_and_types():
                 if name in self.config.services and type_names:
                     wanted[name] = type_names[0]
-            for name in sorted(set(self._services) - set(wanted)):
+            for name in sorted(set(self._served_services) - set(wanted)):
                 self.server.remove_services([name])
-                self._services.discard(name)
+                self._served_services.discard(name)
             for name, type_name in sorted(wanted.items()):
-                if name in self._services:
+                if name in self._served_services:
                     continue
                 cls = import_service_class(type_name)
                 if cls is None:
@@ -499,11 +499,11 @@ def _make_bridge_class():
                 except bag_format.DefinitionNotFoundError:
                     self._warn_once(f'service {name}: no .srv definition for {type_name}')
                     continue
-                client = self._clients.get(name) or self.create_client(cls, name)
-                self._clients[name] = client
+                client = self._service_clients.get(name) or self.create_client(cls, name)
+                self._service_clients[name] = client
                 self.server.add_services([foxglove.Service(
                     name=name, schema=schema, handler=self._service_handler(name, cls, client))])
-                self._services.add(name)
+                self._served_services.add(name)
 
         # ------------------------------------------- work queued by the listener
         def _do_work(self) -> None:
@@ -549,7 +549,7 @@ def _make_bridge_class():
                             else DurabilityPolicy.VOLATILE))
 
         def _subscribe(self, key: ChannelKey) -> None:
-            if key in self._subscriptions:
+            if key in self._ros_subscriptions:
                 return
             cls = import_message_class(key[1])
             if cls is None:
@@ -558,12 +558,12 @@ def _make_bridge_class():
             channel = self.channels.channel(key)
             if channel is None:
                 return
-            self._subscriptions[key] = self.create_subscription(
+            self._ros_subscriptions[key] = self.create_subscription(
                 cls, key[0], self._message_handler(channel, key[0] == CLOCK_TOPIC),
                 self._qos_for(key[0]), raw=True)
 
         def _unsubscribe(self, key: ChannelKey) -> None:
-            subscription = self._subscriptions.pop(key, None)
+            subscription = self._ros_subscriptions.pop(key, None)
             if subscription is not None:
                 self.destroy_subscription(subscription)
 
@@ -579,13 +579,13 @@ def _make_bridge_class():
                 self._clock_subscription = None
 
         def _make_publisher(self, topic: str, type_name: str) -> None:
-            if topic in self._publishers:
+            if topic in self._ros_publishers:
                 return
             cls = import_message_class(type_name)
             if cls is None:
                 self._status(f'client channel on {topic}: type {type_name} is not installed')
                 return
-            self._publishers[topic] = (type_name, cls, self.create_publisher(
+            self._ros_publishers[topic] = (type_name, cls, self.create_publisher(
                 cls, topic, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)))
             self.get_logger().info(f'clients may now publish on {topic} [{type_name}]')
 
@@ -613,7 +613,7 @@ def _make_bridge_class():
 
         def _publish_from_client(self, topic: str, data: bytes) -> bool:
             """On the SDK's thread: publish a client's CDR message (checked by decoding)."""
-            entry = self._publishers.get(topic)
+            entry = self._ros_publishers.get(topic)
             if entry is None or self.closed:
                 return False
             _type_name, cls, publisher = entry
@@ -652,7 +652,7 @@ def _make_bridge_class():
                 return
             self.closed = True
             self.server.stop()
-            for key in list(self._subscriptions):
+            for key in list(self._ros_subscriptions):
                 self._unsubscribe(key)
 
         def destroy_node(self) -> None:

@@ -13,6 +13,7 @@ import json
 import os
 from pathlib import Path
 import re
+import signal
 import struct
 import subprocess
 import sys
@@ -326,6 +327,17 @@ def _bridge_url(bags: Path, process: subprocess.Popen, timeout_s: float = 60.0) 
     raise AssertionError('the bridge did not log its URL')
 
 
+def _stop(process: subprocess.Popen) -> None:
+    """A launcher still running (a failed test): SIGINT, so that it stops its nodes."""
+    if process.poll() is None:
+        process.send_signal(signal.SIGINT)
+        try:
+            print(process.communicate(timeout=30.0)[0])
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+
+
 def _finish(process: subprocess.Popen, timeout_s: float = 240.0) -> str:
     out, _ = process.communicate(timeout=timeout_s)
     return out
@@ -359,10 +371,11 @@ def test_live_graph_channels_odometry_clock_and_steering(tmp_path):
     client = None
     try:
         client = FoxgloveClient(_bridge_url(tmp_path, process))
-        client.wait_for(lambda: client.topic('/odometry') and client.topic('/flight_mode')
+        watched = ('/odometry', '/vehicle/markers', '/flight_mode', '/clock')
+        client.wait_for(lambda: all(client.topic(t) for t in watched)
                         and '/inject_fault' in client.services, 30.0, 'the graph')
         assert client.server_info['capabilities'] == ['clientPublish', 'services', 'time']
-        for topic in ('/odometry', '/vehicle/markers', '/flight_mode', '/clock'):
+        for topic in watched:
             client.subscribe(topic)
         client.wait_for(lambda: len(client.messages['/odometry']) >= 20, 30.0, 'odometry')
         odometry = decoder(client.topic('/odometry'))
@@ -415,9 +428,7 @@ def test_live_graph_channels_odometry_clock_and_steering(tmp_path):
     finally:
         if client is not None:
             client.close()
-        if process.poll() is None:
-            process.kill()
-            process.wait()
+        _stop(process)
     assert 'foxglove_bridge' in out, out
     bag = _bag_schemas(tmp_path)
     # every recorded topic is advertised, with the bag's type, encoding and schema text
@@ -458,9 +469,7 @@ def test_a_slow_then_vanished_client_leaves_the_lockstep_numbers_unchanged(tmp_p
     finally:
         if client is not None:
             client.close()
-        if process.poll() is None:
-            process.kill()
-            process.wait()
+        _stop(process)
     assert process.returncode == 0, out
     plain, bridged = _summary(tmp_path / 'plain'), _summary(tmp_path / 'bridged')
     assert _flight(bridged) == _flight(plain)
