@@ -50,6 +50,8 @@ DEFAULT_ADDRESS = '127.0.0.1'
 MOTOR_FAILURE_TOPIC = '/motor_failure/motor_number'
 CLOCK_TOPIC = '/clock'
 MESSAGE_ENCODING = bag_format.MESSAGE_ENCODING  # 'cdr'
+#: History of the bridge's subscriptions: a batch period's messages at many times real time.
+STREAM_DEPTH = 100
 
 
 def absolute_name(name: str) -> str:
@@ -76,6 +78,7 @@ class BridgeConfig:
     services: tuple[str, ...] = ('/inject_fault', '/disarm')
     max_queue: int = 1024                          # messages buffered per client
     discovery_period_s: float = 1.0                # s between graph scans
+    batch_period_s: float = 0.02                   # s between takes (0: each on arrival)
     service_timeout_s: float = 5.0                 # s a client's service call may take
 
     def __post_init__(self) -> None:
@@ -85,6 +88,9 @@ class BridgeConfig:
             raise ValueError(f"parameter 'port' = {self.port}; valid: in [0, 65535]")
         if int(self.max_queue) < 1:
             raise ValueError(f"parameter 'max_queue' = {self.max_queue}; valid: >= 1")
+        if not 0.0 <= self.batch_period_s <= 1.0:
+            raise ValueError(f"parameter 'batch_period_s' = {self.batch_period_s}; valid: in "
+                             '[0, 1] s')
         if not self.discovery_period_s > 0.0:
             raise ValueError(f"parameter 'discovery_period_s' = {self.discovery_period_s}; "
                              'valid: > 0')
@@ -364,6 +370,9 @@ def _parameter_table():
                       'dropped when a client is slower', '', 1, 1_000_000),
         ParameterSpec('discovery_period_s', d.discovery_period_s,
                       'wall time between scans of the graph', 's', 0.05, 60.0),
+        ParameterSpec('batch_period_s', d.batch_period_s,
+                      'messages are taken in batches this often (0: each on arrival); each '
+                      'is stamped with the sim time of its receipt either way', 's', 0.0, 1.0),
         ParameterSpec('service_timeout_s', d.service_timeout_s,
                       "longest wait for a ROS service's answer to a client's call", 's', 0.1,
                       60.0),
@@ -384,6 +393,7 @@ def config_from_parameters(values: dict) -> BridgeConfig:
                 absolute_name(t) for t in names('client_publish_topics')),
             services=tuple(absolute_name(s) for s in names('services')),
             max_queue=values['max_queue'], discovery_period_s=values['discovery_period_s'],
+            batch_period_s=values['batch_period_s'],
             service_timeout_s=values['service_timeout_s'])
     except ValueError as error:
         raise ParameterError(str(error)) from None
@@ -399,8 +409,9 @@ def _make_bridge_class():
     from rosgraph_msgs.msg import Clock as ClockMessage
 
     from birotor_msgs_py.conversions import InvalidMessageError, clock_stamp_ns
+    from birotor_msgs_py.executor import set_passive, take_queued
     from birotor_msgs_py.node_support import declare_parameters
-    from birotor_tools.record_node import import_message_class
+    from birotor_tools.record_node import ReceiptClock, import_message_class
 
     def import_service_class(type_name: str):
         return import_message_class(type_name)  # 'pkg/srv/Type' imports the same way
@@ -423,6 +434,8 @@ def _make_bridge_class():
             self._ros_publishers: dict[str, object] = {}
             self._service_clients: dict[str, object] = {}
             self._clock_subscription = None
+            self._batch_timer = None
+            self._receipt_clock = ReceiptClock()
             self.sim_time_ns = 0
             self.messages_sent = 0
             self._work_guard = self.create_guard_condition(self._do_work)
@@ -535,14 +548,14 @@ def _make_bridge_class():
         def _qos_for(self, topic: str) -> QoSProfile:
             """Reliable + transient local for latched topics (their last state comes on
             subscribing), best effort + volatile for streams (no acknowledgements back to the
-            publishers: a slow bridge costs them nothing); a shallow history either way."""
+            publishers: a slow bridge costs them nothing); a history that holds a batch."""
             offered = [p.qos_profile for p in self.get_publishers_info_by_topic(topic)]
             latched = bool(offered) and all(
                 p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
             reliable = latched and all(
                 p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
             return QoSProfile(
-                history=HistoryPolicy.KEEP_LAST, depth=10 if latched else 5,
+                history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
                 reliability=(ReliabilityPolicy.RELIABLE if reliable
                              else ReliabilityPolicy.BEST_EFFORT),
                 durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
@@ -558,25 +571,42 @@ def _make_bridge_class():
             channel = self.channels.channel(key)
             if channel is None:
                 return
-            self._ros_subscriptions[key] = self.create_subscription(
+            self._ros_subscriptions[key] = self._batched(self.create_subscription(
                 cls, key[0], self._message_handler(channel, key[0] == CLOCK_TOPIC),
-                self._qos_for(key[0]), raw=True)
+                self._qos_for(key[0]), raw=True))
 
         def _unsubscribe(self, key: ChannelKey) -> None:
             subscription = self._ros_subscriptions.pop(key, None)
             if subscription is not None:
                 self.destroy_subscription(subscription)
 
+        def _batched(self, subscription):
+            """With batch_period_s > 0, a passive subscription (birotor_msgs_py.executor):
+            taken, with all the others, when the batch timer wakes the node, instead of one
+            wake-up per message (a wake-up costs about a message's CPU on this machine)."""
+            if self.config.batch_period_s > 0.0:
+                set_passive(subscription)
+            return subscription
+
         def _update_clock_subscription(self) -> None:
-            """/clock is followed while any client subscribes to anything (server time)."""
+            """/clock (server time, log times) and the batch timer live while any client
+            subscribes to anything."""
             need = bool(self.counts.wanted()) and not self.closed
             if need and self._clock_subscription is None:
-                self._clock_subscription = self.create_subscription(
+                self._clock_subscription = self._batched(self.create_subscription(
                     ClockMessage, CLOCK_TOPIC, self._on_clock,
-                    QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
+                    QoSProfile(depth=STREAM_DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT),
+                    raw=True))
+                if self.config.batch_period_s > 0.0:
+                    self._batch_timer = self.create_timer(
+                        self.config.batch_period_s, lambda: None,
+                        clock=Clock(clock_type=ClockType.STEADY_TIME))
             elif not need and self._clock_subscription is not None:
                 self.destroy_subscription(self._clock_subscription)
                 self._clock_subscription = None
+                if self._batch_timer is not None:
+                    self.destroy_timer(self._batch_timer)
+                    self._batch_timer = None
 
         def _make_publisher(self, topic: str, type_name: str) -> None:
             if topic in self._ros_publishers:
@@ -590,24 +620,40 @@ def _make_bridge_class():
             self.get_logger().info(f'clients may now publish on {topic} [{type_name}]')
 
         # ----------------------------------------------------- the hot paths
-        def _on_clock(self, data: bytes) -> None:
+        def _on_clock(self, data: bytes, info) -> None:
             try:
                 stamp = clock_stamp_ns(data)
             except InvalidMessageError:
                 return  # no log here (see the module docstring)
+            received = info.get('received_timestamp')
+            if received:
+                self._receipt_clock.add(received, stamp)
             if stamp > self.sim_time_ns:
                 self.sim_time_ns = stamp
                 self.server.broadcast_time(stamp)
 
+        def _log_time_ns(self, info) -> int:
+            """The sim time in force when a message was received (the recorder's rule,
+            ReceiptClock): taken in batches, its take time would be up to a batch late."""
+            received = info.get('received_timestamp')
+            if not received or self._clock_subscription is None:
+                return self.sim_time_ns
+            last = self._receipt_clock.last_received_ns
+            if last is None or received > last:
+                take_queued(self._clock_subscription)  # ticks not taken yet in this batch
+            sim_ns = self._receipt_clock.sim_time_at(received)
+            return self.sim_time_ns if sim_ns is None else sim_ns
+
         def _message_handler(self, channel, is_clock: bool):
             log = channel.log
 
-            def handler(data: bytes) -> None:
-                # The bytes as received, stamped with the sim time; the SDK queues them per
-                # client (bounded, oldest dropped) and never blocks. No logging here.
+            def handler(data: bytes, info) -> None:
+                # The bytes as received, stamped with the sim time of their receipt; the SDK
+                # queues them per client (bounded, oldest dropped) and never blocks. No
+                # logging here.
                 if is_clock:
-                    self._on_clock(data)
-                log(data, self.sim_time_ns)
+                    self._on_clock(data, info)
+                log(data, self._log_time_ns(info))
                 self.messages_sent += 1
             return handler
 
