@@ -265,8 +265,14 @@ def test_foxglove_layout_is_well_formed():
 
     ids = leaves(doc['layout'])
     assert sorted(ids) == sorted(doc['configById'])  # every panel placed once, none missing
+    for panel in doc['configById'].values():  # Foxglove's and Lichtblick's title keys
+        assert panel['foxglovePanelTitle'] and \
+            panel['lichtblickPanelTitle'] == panel['foxglovePanelTitle']
     three_d = doc['configById']['3D!birotor']
-    assert three_d['followTf'] == 'odom'
+    # close behind the vehicle, its position followed (not its spin)
+    assert (three_d['followTf'], three_d['followMode']) == ('base_link', 'follow-position')
+    assert 1.0 <= three_d['cameraState']['distance'] <= 5.0
+    assert three_d['layers']['grid']['frameId'] == 'odom'
     assert {'/vehicle/transform', '/vehicle/markers', '/vehicle/trail',
             '/trajectory/path'} <= set(three_d['topics'])
     assert all(t['visible'] for t in three_d['topics'].values())
@@ -276,7 +282,9 @@ def test_foxglove_layout_is_well_formed():
         'position_error_norm', 'angle_error', 'yaw_rate', 'roll', 'rotor_speed_command[0]',
         'rotor_speed_command[1]', 'rotor_speed_command[2]', 'rotor_speed_command[3]')}
     states = doc['configById']['StateTransitions!flight_mode']['paths']
-    assert [p['value'] for p in states] == ['/flight_mode.mode']
+    # the one-period FAILURE_DETECTED segment is filtered out: its label would cover the others
+    assert [p['value'] for p in states] == ['/flight_mode{mode!=1}.mode',
+                                            '/flight_mode.failed_motor']
 
 
 def test_the_core_needs_no_rclpy():
