@@ -14,6 +14,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/MotorFault.msg"
   "msg/Touchdown.msg"
   "msg/TrajectorySetpoint.msg"
+  "srv/Disarm.srv"
   "srv/InjectFault.srv"
   "srv/PlanLanding.srv"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs

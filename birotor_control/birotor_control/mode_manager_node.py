@@ -13,9 +13,10 @@ local) and published every period as a heartbeat.
 
 Faults the core releases are published on `fault/injected` ahead of their onset, so the
 simulator holds them before the onset step. Run-time faults come through the `inject_fault`
-service (birotor_msgs/InjectFault). In real time, a wall of missing odometry is still stepped
-(a timer polls the sim time once per control period of wall time), so the stale-odometry
-failsafe fires.
+service (birotor_msgs/InjectFault), the operator's kill switch through ``disarm``
+(birotor_msgs/Disarm: DISARMED at once, ModeManager.request_disarm). In real time, a wall of
+missing odometry is still stepped (a timer polls the sim time once per control period of wall
+time), so the stale-odometry failsafe fires.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from birotor_control.mode_manager import (
     scheduled_faults_from_lists,
 )
 from birotor_msgs.msg import FlightMode, MotorFault, Touchdown
-from birotor_msgs.srv import InjectFault
+from birotor_msgs.srv import Disarm, InjectFault
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import (
     InvalidMessageError,
@@ -157,6 +158,7 @@ class ModeManagerNode(Node):
         self.create_subscription(Touchdown, topics.TOUCHDOWN, self._on_touchdown,
                                  topics.QOS_LATCHED)
         self.create_service(InjectFault, topics.INJECT_FAULT_SERVICE, self._on_inject)
+        self.create_service(Disarm, topics.DISARM_SERVICE, self._on_disarm)
         if uses_sim_time(self):
             # Polled on the wall clock, decided in sim time (see _on_timer): a sim-time timer
             # would wake the node at every /clock tick of a lock-step run for nothing.
@@ -276,6 +278,19 @@ class ModeManagerNode(Node):
             self.get_logger().info(line)
         else:
             self.get_logger().warning(line)
+        return response
+
+    def _on_disarm(self, _request: Disarm.Request, response: Disarm.Response) -> Disarm.Response:
+        # Effective from the step of the last heartbeat: the next heartbeat says DISARMED.
+        now_s = (self._last_stamp_ns or 0) * 1e-9
+        accepted, text = self._core.request_disarm(now_s)
+        response.accepted = bool(accepted)
+        response.message = text
+        line = f'disarm requested: {text}'
+        if accepted:
+            self.get_logger().warning(line)
+        else:
+            self.get_logger().info(line)
         return response
 
 

@@ -13,7 +13,7 @@ from rclpy.time import Time
 
 from birotor_control.mode_manager_node import ModeManagerNode
 from birotor_msgs.msg import FlightMode, MotorFault
-from birotor_msgs.srv import InjectFault
+from birotor_msgs.srv import Disarm, InjectFault
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import (
     FlightModeSample,
@@ -144,6 +144,24 @@ def test_mode_manager_inject_fault_service_accepts_motor_3_and_refuses_motor_7()
     detected = [m for m in modes if m.mode == FlightMode.MODE_FAILURE_DETECTED]
     assert stamps_ns(detected) == [6 * PERIOD_NS] and detected[0].failed_motor == 3
     assert list(modes[-1].motors_off) == [True, False, True, False]
+
+
+def test_mode_manager_disarm_service_disarms_at_once_and_refuses_a_repeat():
+    with mode_manager() as process, ros_after(process) as ros:
+        modes = ros.collect(FlightMode, topics.FLIGHT_MODE, topics.QOS_LATCHED_STREAM)
+        client = ros.node.create_client(Disarm, topics.DISARM_SERVICE)
+        feed_odometry(ros, process, modes, 5, lookahead=2)
+        first = ros.call(client, Disarm.Request(), processes=[process])
+        again = ros.call(client, Disarm.Request(), processes=[process])
+        feed_odometry(ros, process, modes, 10, lookahead=2)
+        code = process.stop()
+    process.assert_exit(0, code)
+    assert first.accepted and first.message == 'accepted: DISARMED from NOMINAL'
+    assert not again.accepted and 'already DISARMED' in again.message
+    disarmed = [m for m in modes if m.mode == FlightMode.MODE_DISARMED]
+    assert disarmed and disarmed[0].reason == FlightMode.REASON_OPERATOR
+    assert all(m.mode == FlightMode.MODE_DISARMED for m in modes[modes.index(disarmed[0]):])
+    assert list(disarmed[0].motors_off) == [True] * 4
 
 
 @pytest.mark.parametrize('parameters, named', [

@@ -27,6 +27,7 @@ VEHICLE_TRANSFORM = 'vehicle/transform'
 VEHICLE_MARKERS = 'vehicle/markers'
 VEHICLE_TRAIL = 'vehicle/trail'
 INJECT_FAULT_SERVICE = 'inject_fault'
+DISARM_SERVICE = 'disarm'
 PLAN_LANDING_SERVICE = 'plan_landing'
 # PX4-Gazebo-style propeller-failure trigger (std_msgs/Int32: motor 1..4, 0 restores).
 MOTOR_FAILURE = 'motor_failure/motor_number'

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 import fnmatch
 import queue
 import threading
+import time
 
 from birotor_tools import bag_format
 
@@ -50,6 +51,8 @@ DEFAULT_ADDRESS = '127.0.0.1'
 MOTOR_FAILURE_TOPIC = '/motor_failure/motor_number'
 CLOCK_TOPIC = '/clock'
 MESSAGE_ENCODING = bag_format.MESSAGE_ENCODING  # 'cdr'
+#: Messages are taken in batches this often [s] (a wake-up per message costs CPU).
+DEFAULT_BATCH_PERIOD_S = 0.02
 #: History of the bridge's subscriptions: a batch period's messages at many times real time.
 STREAM_DEPTH = 100
 
@@ -78,7 +81,7 @@ class BridgeConfig:
     services: tuple[str, ...] = ('/inject_fault', '/disarm')
     max_queue: int = 1024                          # messages buffered per client
     discovery_period_s: float = 1.0                # s between graph scans
-    batch_period_s: float = 0.02                   # s between takes (0: each on arrival)
+    batch_period_s: float = DEFAULT_BATCH_PERIOD_S  # s between takes (0: each on arrival)
     service_timeout_s: float = 5.0                 # s a client's service call may take
 
     def __post_init__(self) -> None:
@@ -435,6 +438,8 @@ def _make_bridge_class():
             self._service_clients: dict[str, object] = {}
             self._clock_subscription = None
             self._batch_timer = None
+            self._clock_since = 0.0
+            self._pending: set[ChannelKey] = set()  # asked for, waiting for /clock
             self._receipt_clock = ReceiptClock()
             self.sim_time_ns = 0
             self.messages_sent = 0
@@ -529,10 +534,11 @@ def _make_bridge_class():
                 if what == 'subscribe':
                     key = self.channels.key_of(item)
                     if key is not None and item in self.counts.wanted():
-                        self._subscribe(key)
+                        self._pending.add(key)
                 elif what == 'unsubscribe':
                     key = self.channels.key_of(item)
                     if key is not None and item not in self.counts.wanted():
+                        self._pending.discard(key)
                         self._unsubscribe(key)
                 elif what == 'publisher' and item is not None:
                     self._make_publisher(*item)
@@ -544,6 +550,21 @@ def _make_bridge_class():
                     else:
                         self.listener.client_messages_dropped += 1
             self._update_clock_subscription()
+            self._subscribe_pending()
+
+        def _subscribe_pending(self) -> None:
+            """Subscribe what clients asked for once /clock is followed (its first tick
+            came, or none is published, or 1 s passed): a message received before the first
+            tick would have no sim time of receipt."""
+            if not self._pending or self._clock_subscription is None:
+                return
+            if self._receipt_clock.last_received_ns is None and \
+                    self.count_publishers(CLOCK_TOPIC) and \
+                    time.monotonic() - self._clock_since < 1.0:
+                return  # the batch timer calls again
+            for key in sorted(self._pending):
+                self._subscribe(key)
+            self._pending.clear()
 
         def _qos_for(self, topic: str) -> QoSProfile:
             """Reliable + transient local for latched topics (their last state comes on
@@ -597,10 +618,11 @@ def _make_bridge_class():
                     ClockMessage, CLOCK_TOPIC, self._on_clock,
                     QoSProfile(depth=STREAM_DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT),
                     raw=True))
-                if self.config.batch_period_s > 0.0:
-                    self._batch_timer = self.create_timer(
-                        self.config.batch_period_s, lambda: None,
-                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+                self._clock_since = time.monotonic()
+                # Wakes the node for the passive subscriptions (a batch) and the pending ones.
+                self._batch_timer = self.create_timer(
+                    self.config.batch_period_s or DEFAULT_BATCH_PERIOD_S,
+                    self._subscribe_pending, clock=Clock(clock_type=ClockType.STEADY_TIME))
             elif not need and self._clock_subscription is not None:
                 self.destroy_subscription(self._clock_subscription)
                 self._clock_subscription = None
@@ -632,7 +654,7 @@ def _make_bridge_class():
                 self.sim_time_ns = stamp
                 self.server.broadcast_time(stamp)
 
-        def _log_time_ns(self, info) -> int:
+        def _log_time_ns(self, info) -> int | None:
             """The sim time in force when a message was received (the recorder's rule,
             ReceiptClock): taken in batches, its take time would be up to a batch late."""
             received = info.get('received_timestamp')
@@ -641,6 +663,8 @@ def _make_bridge_class():
             last = self._receipt_clock.last_received_ns
             if last is None or received > last:
                 take_queued(self._clock_subscription)  # ticks not taken yet in this batch
+                if self._receipt_clock.last_received_ns is None:
+                    return None  # no /clock (a bag played without it): the wall time
             sim_ns = self._receipt_clock.sim_time_at(received)
             return self.sim_time_ns if sim_ns is None else sim_ns
 

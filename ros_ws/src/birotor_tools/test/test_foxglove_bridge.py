@@ -249,14 +249,16 @@ def test_live_graph_channels_odometry_clock_and_steering(tmp_path):
     """The demo in lock-step paced at 2x, with the bridge and a client that: receives every
     graph topic with the bag's schema text, decodes odometry, follows the sim time, breaks
     propeller 2 by publishing 2 on motor_failure/motor_number (the simulator applies it: the
-    rotor turns red) and tells the mode manager through inject_fault (the mode switches)."""
+    rotor turns red), tells the mode manager through inject_fault (the mode switches), then
+    disarms through the disarm service (the run ends)."""
     process = _start(DEMO, tmp_path, '--real-time-factor', '2', '--foxglove', '0')
     client = None
     try:
         client = FoxgloveClient(_bridge_url(tmp_path, process))
         watched = ('/odometry', '/vehicle/markers', '/flight_mode', '/clock')
         client.wait_for(lambda: all(client.topic(t) for t in watched)
-                        and '/inject_fault' in client.services, 30.0, 'the graph')
+                        and {'/inject_fault', '/disarm'} <= set(client.services), 30.0,
+                        'the graph')
         assert client.server_info['capabilities'] == ['clientPublish', 'services', 'time']
         for topic in watched:
             client.subscribe(topic)
@@ -271,8 +273,9 @@ def test_live_graph_channels_odometry_clock_and_steering(tmp_path):
         stamps = [s.header.stamp.sec * 10 ** 9 + s.header.stamp.nanosec for s in samples]
         assert stamps == sorted(stamps) and stamps[-1] > stamps[0]
         # log time = sim time, and the server time follows /clock
-        assert all(abs(log - stamp) <= 20_000_000 for (log, _, _), stamp in
-                   zip(client.messages['/odometry'], stamps, strict=True))
+        pairs = [(log, stamp) for (log, _, _), stamp in
+                 zip(client.messages['/odometry'], stamps, strict=True)]
+        assert all(abs(log - stamp) <= 20_000_000 for log, stamp in pairs), pairs
         client.wait_for(lambda: client.time_ns and client.time_ns > stamps[-1], 10.0, 'time')
 
         # Break propeller 2 at about t = 2 s (before the scenario's own fault at 7 s).
@@ -302,6 +305,16 @@ def test_live_graph_channels_odometry_clock_and_steering(tmp_path):
         client.wait_for(lambda: any(
             mode(p).mode == 2 and log < 6_000_000_000
             for log, p, _ in client.messages['/flight_mode']), 20.0, 'EMERGENCY_LANDING')
+        # The operator's kill switch, from Foxglove too: DISARMED (reason OPERATOR) at once.
+        disarm = client.services['/disarm']
+        disarmed = generate_dynamic(disarm['response']['schemaName'],
+                                    disarm['response']['schema'])[
+            disarm['response']['schemaName']](client.call('/disarm', encoder(
+                disarm['request']['schemaName'], disarm['request']['schema'])({})))
+        assert disarmed.accepted and 'DISARMED from EMERGENCY_LANDING' in disarmed.message
+        client.wait_for(lambda: any(
+            mode(p).mode == 4 and mode(p).reason == 7
+            for _, p, _ in client.messages['/flight_mode']), 20.0, 'DISARMED by the operator')
         latencies = [arrival for _, _, arrival in client.messages['/odometry']]
         assert latencies  # (the latency is measured in ros_ws/tools/bench_foxglove_bridge.py)
         topics = {c['topic']: c for c in client.channels.values()}
