@@ -371,3 +371,63 @@ def test_a_slow_then_vanished_client_leaves_the_lockstep_numbers_unchanged(tmp_p
     assert _flight(bridged) == _flight(plain)
     assert bridged['messages_dropped'] == 0
     assert re.search(r'foxglove_bridge \d+\.\d s', out), out
+
+
+def test_a_bag_played_with_its_clock_replays_live(tmp_path):
+    """play BAG (publish_clock) feeds the bridge: the client sees the bag's topics with their
+    schemas, the bag's messages at their log (sim) times, and the server time follows."""
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import serialize_message
+
+    from birotor_tools.bag_format import qos_dict
+    from birotor_tools.bag_writer import BagWriter
+    t0_ns, period_ns, count = 40_000_000_000, 20_000_000, 50
+    bag = tmp_path / 'bag'
+    writer = BagWriter(str(bag))
+    writer.add_topic('/odometry', 'nav_msgs/msg/Odometry', [qos_dict()])
+    for i in range(count):
+        message = Odometry()
+        message.pose.pose.position.x = float(i)
+        writer.write('/odometry', serialize_message(message), t0_ns + i * period_ns)
+    writer.close()
+    env = _env()
+    log = tmp_path / 'bridge.log'
+    with open(log, 'w') as out:
+        bridge = subprocess.Popen(
+            [sys.executable, '-m', 'birotor_tools.foxglove_bridge', '--ros-args', '-p',
+             'port:=0', '-p', 'discovery_period_s:=0.2'], stdout=out,
+            stderr=subprocess.STDOUT, env=env, preexec_fn=reset_signals_in_child)
+    player = subprocess.Popen(
+        [sys.executable, '-m', 'birotor_tools.play_node', str(bag), '--ros-args', '-p',
+         'publish_clock:=true', '-p', "wait_for_subscribers:=['/odometry']", '-p',
+         'wait_timeout:=30.0'], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        text=True, preexec_fn=reset_signals_in_child)
+    client = None
+    try:
+        deadline = time.monotonic() + 30.0
+        while not (url := re.search(r'ws://127\.0\.0\.1:\d+', log.read_text())):
+            assert time.monotonic() < deadline and bridge.poll() is None, log.read_text()
+            time.sleep(0.1)
+        client = FoxgloveClient(url.group(0))
+        client.wait_for(lambda: client.topic('/odometry') and client.topic('/clock'), 30.0,
+                        "the player's topics")
+        assert client.topic('/odometry')['schema'] == \
+            bag_format.MessageDefinitionSource().get_full_text('nav_msgs/msg/Odometry')[1]
+        client.subscribe('/odometry')
+        client.wait_for(lambda: len(client.messages['/odometry']) >= count - 5, 30.0,
+                        'the replayed odometry')
+        out, _ = player.communicate(timeout=30.0)
+        assert player.returncode == 0, out
+        odometry = decoder(client.topic('/odometry'))
+        for log_time, payload, _ in client.messages['/odometry']:
+            index = round(odometry(payload).pose.pose.position.x)
+            assert abs(log_time - (t0_ns + index * period_ns)) <= 2 * period_ns
+        assert t0_ns <= client.time_ns <= t0_ns + count * period_ns
+    finally:
+        if client is not None:
+            client.close()
+        for process in (player, bridge):
+            if process.poll() is None:
+                process.send_signal(signal.SIGINT)
+                process.wait(timeout=20.0)
+    assert bridge.returncode == 0, log.read_text()
