@@ -6,7 +6,8 @@
    publishes at 100 Hz with the wall time in its header stamp; a WebSocket client (the tests'
    client, the Foxglove protocol) subscribed to it decodes each message and subtracts the
    stamp from its arrival time: publisher -> DDS -> bridge -> SDK queue -> WebSocket ->
-   client, as Foxglove sees it.
+   client, as Foxglove sees it. With the default 20 ms batches and with each message taken
+   on arrival (``batch_period_s`` 0).
 2. CPU per step: the scenario (default paper case A) in lock-step with ``--foxglove``, a client
    subscribed to every topic and reading all along; the bridge's CPU time (the launcher's
    per-process line) divided by the control steps run. Then the same with no client (the
@@ -60,7 +61,7 @@ def _url_from(directory: Path, pattern: str, process: subprocess.Popen,
     raise RuntimeError('the bridge did not log its URL')
 
 
-def latency(count: int) -> list[float]:
+def latency(count: int, batch_period_s: float) -> list[float]:
     """Latencies [ms] of ``count`` Odometry messages from a ROS publisher to the client."""
     from nav_msgs.msg import Odometry
     import rclpy
@@ -73,7 +74,8 @@ def latency(count: int) -> list[float]:
     with open(log, 'w') as out:
         bridge = subprocess.Popen(
             [sys.executable, '-m', 'birotor_tools.foxglove_bridge', '--ros-args', '-p',
-             'port:=0', '-p', 'discovery_period_s:=0.2'], stdout=out, stderr=subprocess.STDOUT,
+             'port:=0', '-p', 'discovery_period_s:=0.2', '-p',
+             f'batch_period_s:={batch_period_s!r}'], stdout=out, stderr=subprocess.STDOUT,
             env=_env())
     stop = threading.Event()
 
@@ -148,11 +150,12 @@ def main() -> int:
     parser.add_argument('--scenario', default=str(ROOT / 'ros_ws/scenarios/paper_case_a.yaml'))
     parser.add_argument('--messages', type=int, default=1000)
     args = parser.parse_args()
-    samples = sorted(latency(args.messages))
-    p99 = samples[min(len(samples) - 1, int(0.99 * len(samples)))]
-    print(f'latency publisher -> Foxglove client, Odometry at 100 Hz, {len(samples)} messages: '
-          f'median {statistics.median(samples):.2f} ms, p99 {p99:.2f} ms, '
-          f'max {samples[-1]:.2f} ms')
+    for batch_period_s in (0.02, 0.0):
+        samples = sorted(latency(args.messages, batch_period_s))
+        p99 = samples[min(len(samples) - 1, int(0.99 * len(samples)))]
+        print(f'latency publisher -> Foxglove client, Odometry at 100 Hz, batch_period_s '
+              f'{batch_period_s:g}, {len(samples)} messages: median '
+              f'{statistics.median(samples):.2f} ms, p99 {p99:.2f} ms, max {samples[-1]:.2f} ms')
     for with_client in (True, False):
         ms, rtf, steps = cpu_per_step(Path(args.scenario), with_client)
         print(f'bridge CPU per control step, {Path(args.scenario).stem} lock-step, '
