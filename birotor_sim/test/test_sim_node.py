@@ -211,6 +211,20 @@ def test_sim_real_time_publishes_odometry_at_the_configured_period(period_s):
     assert odometry[29].pose.pose.position.z == pytest.approx(1.0 - 9.81 * t * t / 2, abs=1e-6)
 
 
+def faulty_and_control(ros, faulty, control) -> dict:
+    """name -> (process, odometry inbox, command publisher) of two simulators namespaced
+    /faulty and /control, once both have published their state at t = 0."""
+    runs = {}
+    for name, sim in (('faulty', faulty), ('control', control)):
+        runs[name] = (sim, ros.collect(Odometry, f'/{name}/{topics.ODOMETRY}',
+                                       topics.QOS_STREAM), command_publisher(ros, name))
+    for sim, odometry, publisher in runs.values():
+        ros.wait_for(lambda odometry=odometry: len(odometry) == 1, 10.0, 'state at t = 0',
+                     [sim])
+        ros.wait_for_subscribers(publisher, processes=[sim])
+    return runs
+
+
 def test_sim_motor_fault_message_is_applied_from_its_onset():
     """Two simulators, hover command: motor 2 at effectiveness 0 from 0.05 s vs a control."""
     onset_s, steps = 0.05, 15
@@ -224,13 +238,7 @@ def test_sim_motor_fault_message_is_applied_from_its_onset():
         fault_publisher.publish(fault)
         ros.wait_for(lambda: 'motor 2 fault: effectiveness 0 from t = 0.050 s'
                      in faulty.stderr(), 10.0, 'the fault in the log', [faulty, control])
-        for name, sim in (('faulty', faulty), ('control', control)):
-            runs[name] = (sim, ros.collect(Odometry, f'/{name}/{topics.ODOMETRY}',
-                                           topics.QOS_STREAM), command_publisher(ros, name))
-        for sim, odometry, publisher in runs.values():
-            ros.wait_for(lambda odometry=odometry: len(odometry) == 1, 10.0, 'state at t = 0',
-                         [sim])
-            ros.wait_for_subscribers(publisher, processes=[sim])
+        runs.update(faulty_and_control(ros, faulty, control))
         for k in range(1, steps + 1):
             for sim, odometry, publisher in runs.values():
                 step(ros, sim, publisher, odometry, [HOVER_RAD_S] * 4, k + 1)
@@ -264,13 +272,7 @@ def test_sim_motor_failure_trigger_fails_the_motor_at_once_and_0_restores_it():
         trigger = ros.node.create_publisher(Int32, f'/faulty/{topics.MOTOR_FAILURE}',
                                             topics.QOS_COMMAND)
         ros.wait_for_subscribers(trigger, processes=[faulty])
-        for name, sim in (('faulty', faulty), ('control', control)):
-            runs[name] = (sim, ros.collect(Odometry, f'/{name}/{topics.ODOMETRY}',
-                                           topics.QOS_STREAM), command_publisher(ros, name))
-        for sim, odometry, publisher in runs.values():
-            ros.wait_for(lambda odometry=odometry: len(odometry) == 1, 10.0, 'state at t = 0',
-                         [sim])
-            ros.wait_for_subscribers(publisher, processes=[sim])
+        runs.update(faulty_and_control(ros, faulty, control))
         trigger.publish(Int32(data=7))
         ros.wait_for(lambda: 'motor_failure/motor_number 7 ignored' in faulty.stderr(), 10.0,
                      'the refusal of motor 7', [faulty])

@@ -121,7 +121,21 @@ class FoxgloveClient:
         return self.responses[call]
 
     def close(self) -> None:
-        self._connection.__exit__(None, None, None)
+        """Close the connection (once; again does nothing)."""
+        if self._connection is not None:
+            self._connection.__exit__(None, None, None)
+            self._connection = None
+
+    def vanish(self) -> None:
+        """Drop the TCP connection without a close handshake (a client that vanished)."""
+        self.ws.socket.close()
+        self._connection = None
+
+    def __enter__(self) -> FoxgloveClient:
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        self.close()
 
 
 def decoder(channel: dict):

@@ -8,8 +8,7 @@ Every server is started with port 0 and its own Context, and always stopped.
 
 from __future__ import annotations
 
-import json
-import os
+import contextlib
 from pathlib import Path
 import re
 import signal
@@ -22,7 +21,7 @@ from foxglove_ws_client import FoxgloveClient, decoder, encoder
 from mcap.reader import make_reader
 from mcap_ros2._dynamic import generate_dynamic
 import pytest
-from test_scenarios_e2e import NON_DETERMINISTIC
+from test_scenarios_e2e import NON_DETERMINISTIC, _env, _summary
 
 from birotor_msgs_py.node_support import reset_signals_in_child
 from birotor_tools import bag_format
@@ -182,14 +181,6 @@ CASE_A = ROOT / 'ros_ws/scenarios/paper_case_a.yaml'
 BRIDGE_DEPENDENT = {'cpu_placement', 'messages_recorded'}
 
 
-def _env() -> dict[str, str]:
-    env = dict(os.environ)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env.setdefault('ROS_DOMAIN_ID', '91')
-    env['BIROTOR_ROOT'] = str(ROOT)
-    return env
-
-
 def _start(scenario: Path, bags: Path, *extra: str) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, '-m', 'birotor_tools.launcher', str(scenario), '--bags', str(bags),
@@ -210,25 +201,26 @@ def _bridge_url(bags: Path, process: subprocess.Popen, timeout_s: float = 60.0) 
     raise AssertionError('the bridge did not log its URL')
 
 
-def _stop(process: subprocess.Popen) -> None:
-    """A launcher still running (a failed test): SIGINT, so that it stops its nodes."""
-    if process.poll() is None:
-        process.send_signal(signal.SIGINT)
-        try:
-            print(process.communicate(timeout=30.0)[0])
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
+@contextlib.contextmanager
+def _launched(scenario: Path, bags: Path, *extra: str):
+    """The launcher running ``scenario``; still running at the end (a failed test): SIGINT,
+    so that it stops its nodes (a SIGKILL would leave them running)."""
+    process = _start(scenario, bags, *extra)
+    try:
+        yield process
+    finally:
+        if process.poll() is None:
+            process.send_signal(signal.SIGINT)
+            try:
+                print(process.communicate(timeout=30.0)[0])
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
 
 
 def _finish(process: subprocess.Popen, timeout_s: float = 240.0) -> str:
     out, _ = process.communicate(timeout=timeout_s)
     return out
-
-
-def _summary(bags: Path) -> dict:
-    (run_dir,) = [p for p in bags.iterdir() if p.is_dir()]
-    return json.loads((run_dir / 'summary.json').read_text())
 
 
 def _flight(summary: dict) -> dict:
@@ -251,10 +243,8 @@ def test_live_graph_channels_odometry_clock_and_steering(tmp_path):
     propeller 2 by publishing 2 on motor_failure/motor_number (the simulator applies it: the
     rotor turns red), tells the mode manager through inject_fault (the mode switches), then
     disarms through the disarm service (the run ends)."""
-    process = _start(DEMO, tmp_path, '--real-time-factor', '2', '--foxglove', '0')
-    client = None
-    try:
-        client = FoxgloveClient(_bridge_url(tmp_path, process))
+    with _launched(DEMO, tmp_path, '--real-time-factor', '2', '--foxglove', '0') as process, \
+            FoxgloveClient(_bridge_url(tmp_path, process)) as client:
         watched = ('/odometry', '/vehicle/markers', '/flight_mode', '/clock')
         client.wait_for(lambda: all(client.topic(t) for t in watched)
                         and {'/inject_fault', '/disarm'} <= set(client.services), 30.0,
@@ -315,16 +305,9 @@ def test_live_graph_channels_odometry_clock_and_steering(tmp_path):
         client.wait_for(lambda: any(
             mode(p).mode == 4 and mode(p).reason == 7
             for _, p, _ in client.messages['/flight_mode']), 20.0, 'DISARMED by the operator')
-        latencies = [arrival for _, _, arrival in client.messages['/odometry']]
-        assert latencies  # (the latency is measured in ros_ws/tools/bench_foxglove_bridge.py)
         topics = {c['topic']: c for c in client.channels.values()}
         client.close()
-        client = None
         out = _finish(process)
-    finally:
-        if client is not None:
-            client.close()
-        _stop(process)
     assert 'foxglove_bridge' in out, out
     bag = _bag_schemas(tmp_path)
     # every recorded topic is advertised, with the bag's type, encoding and schema text
@@ -348,10 +331,8 @@ def test_a_slow_then_vanished_client_leaves_the_lockstep_numbers_unchanged(tmp_p
     reference = _start(CASE_A, tmp_path / 'plain')
     out = _finish(reference)
     assert reference.returncode == 0, out
-    process = _start(CASE_A, tmp_path / 'bridged', '--foxglove', '0')
-    client = None
-    try:
-        client = FoxgloveClient(_bridge_url(tmp_path / 'bridged', process))
+    with _launched(CASE_A, tmp_path / 'bridged', '--foxglove', '0') as process, \
+            FoxgloveClient(_bridge_url(tmp_path / 'bridged', process)) as client:
         client.wait_for(lambda: client.topic('/odometry') and client.topic('/controller/state'),
                         30.0, 'the graph')
         for channel in list(client.channels.values()):
@@ -359,13 +340,8 @@ def test_a_slow_then_vanished_client_leaves_the_lockstep_numbers_unchanged(tmp_p
         client.wait_for(lambda: client.time_ns and client.time_ns > 3_000_000_000, 60.0,
                         't = 3 s')
         time.sleep(2.0)  # not reading: the bridge's queue for this client fills and drops
-        client.ws.socket.close()  # vanished without a close handshake
-        client = None
+        client.vanish()  # without a close handshake
         out = _finish(process)
-    finally:
-        if client is not None:
-            client.close()
-        _stop(process)
     assert process.returncode == 0, out
     plain, bridged = _summary(tmp_path / 'plain'), _summary(tmp_path / 'bridged')
     assert _flight(bridged) == _flight(plain)
