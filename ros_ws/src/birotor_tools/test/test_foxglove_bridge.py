@@ -166,6 +166,24 @@ def test_listener_over_a_real_server_counts_subscriptions_and_client_channels(tm
         server.stop()
 
 
+def test_the_sdk_server_speaks_foxglove_sdk_v1_only():
+    """What the README says of viewers: this SDK's server refuses a client that offers only
+    the older subprotocol foxglove.websocket.v1 (Lichtblick releases before its
+    foxglove.sdk.v1 support), and picks foxglove.sdk.v1 when offered both."""
+    from websockets.exceptions import InvalidStatus
+    from websockets.sync.client import connect
+    server = foxglove.start_server(port=0, context=foxglove.Context())
+    try:
+        url = f'ws://127.0.0.1:{server.port}'
+        with pytest.raises(InvalidStatus):
+            connect(url, subprotocols=['foxglove.websocket.v1'], open_timeout=5.0)
+        with connect(url, subprotocols=['foxglove.websocket.v1', 'foxglove.sdk.v1'],
+                     open_timeout=5.0) as ws:
+            assert ws.subprotocol == 'foxglove.sdk.v1'
+    finally:
+        server.stop()
+
+
 def wait_until(condition, timeout_s: float) -> None:
     deadline = time.monotonic() + timeout_s
     while not condition():
