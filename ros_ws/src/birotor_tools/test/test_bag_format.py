@@ -294,6 +294,7 @@ def test_the_core_needs_no_rclpy():
             'import birotor_tools.bag_format, birotor_tools.bag_reader\n'
             'import birotor_tools.bag_writer, birotor_tools.metrics, birotor_tools.report\n'
             'import birotor_tools.record_node, birotor_tools.play_node\n'
+            'import birotor_tools.foxglove_bridge\n'
             "assert 'rclpy' not in sys.modules, 'rclpy imported'\n")
     env = dict(os.environ, PYTHONPATH=PKG_DIR + os.pathsep + os.environ.get('PYTHONPATH', ''))
     proc = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,

@@ -122,6 +122,17 @@ def test_bad_config_names_the_parameter(change, named):
         BridgeConfig(**change)
 
 
+@pytest.mark.parametrize('argument, named', [
+    ('port:=70000', "parameter 'port'"), ('max_queue:=0', "parameter 'max_queue'"),
+    ("client_publish_topics:=['/a/*']", "parameter 'client_publish_topics'")])
+def test_the_node_refuses_a_bad_parameter_naming_it(argument, named):
+    result = subprocess.run(
+        [sys.executable, '-m', 'birotor_tools.foxglove_bridge', '--ros-args', '-p', argument],
+        env=_env(), capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2, result.stderr
+    assert named in result.stderr
+
+
 def test_topic_allow_list():
     config = BridgeConfig(topics=('/vehicle/*', 'odometry'), exclude=('/vehicle/trail',))
     assert config.serves('/odometry') and config.serves('/vehicle/markers')
