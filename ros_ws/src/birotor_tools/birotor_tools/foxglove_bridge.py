@@ -17,17 +17,20 @@ onto it, the way foxglove_bridge (C++) does:
   while at least one client subscribes to its channel (counted per client), and unsubscribed
   when the last one leaves; the message callback hands the bytes to the SDK and never logs
   (a log line would go to /rosout, which may itself be bridged);
-* the sim time of the newest /clock tick is the server's time (``Capability.Time``) and every
-  message's log time, so Foxglove's clock follows the simulation (or a bag played with
-  ``publish_clock``);
+* the sim time of the newest /clock tick is the server's time (``Capability.Time``), and each
+  message's log time is the sim time of its receipt (the recorder's ReceiptClock, so the same
+  times as in the bag), so Foxglove's clock and plots follow the simulation (or a bag played
+  with ``publish_clock``; without any /clock, the wall time); a client's topics are subscribed
+  once /clock is followed;
 * clients may publish on the ``client_publish_topics`` allow-list only (CDR, the type the graph
   has on that topic) and call the ROS services of the ``services`` allow-list (CDR request and
   response, ``ros2msg`` schemas from the ``.srv`` file).
 
 Slow clients never slow the graph: the SDK keeps at most ``max_queue`` messages per client and
 drops the oldest; the bridge's ROS subscriptions are best effort on volatile topics (no
-acknowledgements back to the publishers) and keep only a few messages; nothing in a ROS
-callback waits for a client. The recorder is a separate subscriber, unaffected.
+acknowledgements back to the publishers), passive, and taken in batches every
+``batch_period_s`` (one wake-up per batch, not per message); nothing in a ROS callback waits
+for a client. The recorder is a separate subscriber, unaffected.
 
 The ROS-free part (channel table, subscription counts, publish and service allow-lists) is
 plain Python on the ``foxglove`` package; the node class is built lazily (:func:`bridge_class`).
@@ -443,6 +446,8 @@ def _make_bridge_class():
             self._receipt_clock = ReceiptClock()
             self.sim_time_ns = 0
             self.messages_sent = 0
+            self.closed = False
+            self._served_services: set[str] = set()
             self._work_guard = self.create_guard_condition(self._do_work)
             self.listener = BridgeListener(
                 self.channels, self.counts, self.publishing, self._work_guard.trigger,
@@ -453,10 +458,8 @@ def _make_bridge_class():
                 supported_encodings=[MESSAGE_ENCODING], server_listener=self.listener,
                 context=self.foxglove_context, message_backlog_size=self.config.max_queue)
             self.port = self.server.port
-            self._served_services: set[str] = set()
             steady = Clock(clock_type=ClockType.STEADY_TIME)
             self.create_timer(self.config.discovery_period_s, self.discover, clock=steady)
-            self.closed = False
             self.discover()
             self.get_logger().info(
                 f'Foxglove WebSocket server on ws://{self.config.address}:{self.port} '
@@ -485,8 +488,10 @@ def _make_bridge_class():
                     types.setdefault(name, type_name)
                     if self.config.serves(name):
                         graph.append((name, type_name))
-            self._graph_types.clear()
+            # updated in place, never emptied: the SDK's threads read it (ClientPublishing)
             self._graph_types.update(types)
+            for gone in set(self._graph_types) - set(types):
+                self._graph_types.pop(gone, None)
             # Publishers for the allow-listed topics the graph has, made ahead of any client:
             # matched by the time a client publishes, so that its first message is not lost.
             for topic in self.config.client_publish_topics:
