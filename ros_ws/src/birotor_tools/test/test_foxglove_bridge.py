@@ -9,6 +9,7 @@ Every server is started with port 0 and its own Context, and always stopped.
 from __future__ import annotations
 
 import contextlib
+import json
 from pathlib import Path
 import re
 import signal
@@ -266,6 +267,17 @@ def _bag_schemas(bags: Path) -> dict[str, tuple[str, str, str]]:
             for c in summary.channels.values()}
 
 
+def _layout_topics() -> set[str]:
+    """The topics the committed Foxglove layout shows (3D topics, message paths)."""
+    layout = json.loads((ROOT / 'ros_ws/foxglove/birotor_layout.json').read_text())
+    topics = set()
+    for panel in layout['configById'].values():
+        topics |= set(panel.get('topics', {}))
+        for path in panel.get('paths', []):
+            topics.add(re.match(r'(/[A-Za-z0-9_/]+?)(?:[.{]|$)', path['value']).group(1))
+    return topics
+
+
 def test_live_graph_channels_odometry_clock_and_steering(tmp_path):
     """The demo in lock-step paced at 2x, with the bridge and a client that: receives every
     graph topic with the bag's schema text, decodes odometry, follows the sim time, breaks
@@ -346,6 +358,8 @@ def test_live_graph_channels_odometry_clock_and_steering(tmp_path):
         assert topics[name]['schemaEncoding'] == encoding
         assert topics[name]['schema'] == text, name
         assert topics[name]['encoding'] == 'cdr'
+    # the committed layout's topics are all served live, with the types it reads
+    assert _layout_topics() <= set(topics)
     (run_dir,) = [p for p in tmp_path.iterdir() if p.is_dir()]
     log = (run_dir / 'logs' / 'simulator.log').read_text()
     assert 'motor 2 propeller lost at t = ' in log
