@@ -416,7 +416,7 @@ def _make_bridge_class():
 
     from birotor_msgs_py.conversions import InvalidMessageError, clock_stamp_ns
     from birotor_msgs_py.executor import set_passive, take_queued
-    from birotor_msgs_py.node_support import declare_parameters
+    from birotor_msgs_py.node_support import declare_parameters, log_at_exit
     from birotor_tools.record_node import ReceiptClock, import_message_class
 
     def import_service_class(type_name: str):
@@ -732,6 +732,9 @@ def _make_bridge_class():
 
         def destroy_node(self) -> None:
             self.close()
+            log_at_exit(self, f'{self.messages_sent} messages handed to clients, '
+                              f'{self.listener.client_messages} client messages published '
+                              f'({self.listener.client_messages_dropped} refused)')
             super().destroy_node()
 
     return FoxgloveBridge

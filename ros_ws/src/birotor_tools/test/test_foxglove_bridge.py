@@ -365,6 +365,9 @@ def test_live_graph_channels_odometry_clock_and_steering(tmp_path):
     assert 'motor 2 propeller lost at t = ' in log
     assert 'inject_fault(motor 2, effectiveness 0, delay 0 s): accepted' in \
         (run_dir / 'logs' / 'mode_manager.log').read_text()
+    bridge_log = (run_dir / 'logs' / 'foxglove_bridge.log').read_text()
+    assert re.search(r'\d+ messages handed to clients, 1 client messages published '
+                     r'\(0 refused\)', bridge_log), bridge_log
 
 
 def test_a_slow_then_vanished_client_leaves_the_lockstep_numbers_unchanged(tmp_path):
