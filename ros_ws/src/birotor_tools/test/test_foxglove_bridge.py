@@ -358,6 +358,8 @@ def test_live_graph_channels_odometry_clock_and_steering(tmp_path):
         assert topics[name]['schemaEncoding'] == encoding
         assert topics[name]['schema'] == text, name
         assert topics[name]['encoding'] == 'cdr'
+    # paced: at most 2x real time while stepping (the lock-step graph alone runs faster)
+    assert _summary(tmp_path)['stepping_real_time_factor'] <= 2.1
     # the committed layout's topics are all served live, with the types it reads
     assert _layout_topics() <= set(topics)
     (run_dir,) = [p for p in tmp_path.iterdir() if p.is_dir()]
