@@ -12,6 +12,9 @@ QoS chosen on purpose:
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+# The frames (REP 105) are defined with the samples, which need them without ROS.
+from birotor_msgs_py.samples import BODY_FRAME, WORLD_FRAME  # noqa: F401
+
 CLOCK = '/clock'
 ODOMETRY = 'odometry'
 ODOMETRY_GROUND_TRUTH = 'odometry/ground_truth'
@@ -32,8 +35,6 @@ PLAN_LANDING_SERVICE = 'plan_landing'
 # PX4-Gazebo-style propeller-failure trigger (std_msgs/Int32: motor 1..4, 0 restores).
 MOTOR_FAILURE = 'motor_failure/motor_number'
 
-WORLD_FRAME = 'odom'
-BODY_FRAME = 'base_link'
 
 QOS_STREAM = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=100,

@@ -307,6 +307,9 @@ class Simulator:
         self._saturated = np.zeros(N_ROTORS, dtype=bool)
         self._faults: list[MotorFault] = []
         self._fault_grid: list[tuple[int, float]] = []  # (step index, offset in s) per fault
+        # the effectiveness after the last fault event, once computed (the integrator reads
+        # it every control period; add_fault clears it)
+        self._steady_effectiveness: np.ndarray | None = None
         self._touchdowns: list[Touchdown] = []
         self._rng = np.random.default_rng(cfg.seed)
         noise = cfg.noise
@@ -363,11 +366,16 @@ class Simulator:
             raise ValueError(f'rotor command must be 4 numbers, got {speeds!r}') from None
         if cmd.shape != (N_ROTORS,):
             raise ValueError(f'rotor command must have 4 entries (motor 1..4), got {speeds!r}')
-        if not np.all(np.isfinite(cmd)) or np.any(cmd < 0.0):
+        values = cmd.tolist()  # checked as floats: a fifth of numpy's cost on 4 values
+        if not all(map(math.isfinite, values)) or min(values) < 0.0:
             raise ValueError(f'rotor command must be finite and >= 0 rad/s, got {speeds!r}')
         w_max = self.vehicle.max_rotor_speed_rad_s
-        self._saturated = cmd > w_max
-        self._cmd = np.minimum(cmd, w_max)
+        if max(values) > w_max:
+            self._saturated = cmd > w_max
+            self._cmd = np.minimum(cmd, w_max)
+        else:
+            self._saturated = np.zeros(N_ROTORS, dtype=bool)
+            self._cmd = cmd
 
     def add_fault(self, fault: MotorFault) -> None:
         """
@@ -384,20 +392,29 @@ class Simulator:
             grid = (k, fault.onset_time_s - k * self._dt)
         self._faults.append(fault)
         self._fault_grid.append(grid)
+        self._steady_effectiveness = None
 
     def _effectiveness_at(self, step: int, offset_s: float) -> np.ndarray:
-        """Effectiveness (4,) over [step * dt + offset_s, next event): latest onset wins."""
+        """Effectiveness (4,) over [step * dt + offset_s, next event): latest onset wins.
+
+        Not to be modified: after the last fault event the same array is returned each time.
+        """
+        steady = not self._fault_grid or (step, offset_s) >= max(self._fault_grid)
+        if steady and self._steady_effectiveness is not None:
+            return self._steady_effectiveness
         eff = np.ones(N_ROTORS)
         latest = [(-1, -1.0)] * N_ROTORS
         for fault, (k, off) in zip(self._faults, self._fault_grid, strict=True):
             if (k, off) <= (step, offset_s) and (k, off) >= latest[fault.motor - 1]:
                 latest[fault.motor - 1] = (k, off)
                 eff[fault.motor - 1] = fault.effectiveness
+        if steady:  # (kept writable: numba compiles read-only arrays as another type)
+            self._steady_effectiveness = eff
         return eff
 
     def effectiveness(self) -> np.ndarray:
         """Effectiveness of motors 1..4 at the current time (4,), 1 = healthy."""
-        return self._effectiveness_at(self._step, 0.0)
+        return self._effectiveness_at(self._step, 0.0).copy()
 
     # ----------------------------------------------------------------------- dynamics
     def advance(self, duration_s: float) -> list[Touchdown]:
@@ -458,13 +475,11 @@ class Simulator:
     # ------------------------------------------------------------------------ outputs
     def truth(self) -> State:
         """The ground-truth state now."""
-        x = self._x
-        return State(time_s=self.time_s, position_m=_read_only(x[0:3].copy()),
-                     velocity_mps=_read_only(x[3:6].copy()),
-                     orientation_wxyz=_read_only(x[6:10].copy()),
-                     angular_velocity_rad_s=_read_only(x[10:13].copy()),
-                     rotor_speeds_rad_s=_read_only(x[13:17].copy()),
-                     on_ground=bool(x[dynamics.IDX_ON_GROUND] > 0.5))
+        x = _read_only(self._x[0:17].copy())  # one copy; the fields are views of it
+        return State(time_s=self.time_s, position_m=x[0:3], velocity_mps=x[3:6],
+                     orientation_wxyz=x[6:10], angular_velocity_rad_s=x[10:13],
+                     rotor_speeds_rad_s=x[13:17],
+                     on_ground=bool(self._x[dynamics.IDX_ON_GROUND] > 0.5))
 
     def measure(self) -> State:
         """
@@ -478,8 +493,14 @@ class Simulator:
         n = self._rng.standard_normal(12) * self._sigma
         q = quat_multiply(x[6:10], quat_from_rotation_vector(n[6:9]))
         q /= np.linalg.norm(q)
-        return State(time_s=self.time_s, position_m=_read_only(x[0:3] + n[0:3]),
-                     velocity_mps=_read_only(x[3:6] + n[3:6]), orientation_wxyz=_read_only(q),
-                     angular_velocity_rad_s=_read_only(x[10:13] + n[9:12]),
-                     rotor_speeds_rad_s=_read_only(x[13:17].copy()),
+        # one array holding every field (they are views of it): position, velocity,
+        # orientation, angular velocity, rotor speeds, as in the state vector
+        y = x[0:17].copy()
+        y[0:6] += n[0:6]
+        y[6:10] = q
+        y[10:13] += n[9:12]
+        _read_only(y)
+        return State(time_s=self.time_s, position_m=y[0:3], velocity_mps=y[3:6],
+                     orientation_wxyz=y[6:10], angular_velocity_rad_s=y[10:13],
+                     rotor_speeds_rad_s=y[13:17],
                      on_ground=bool(x[dynamics.IDX_ON_GROUND] > 0.5))

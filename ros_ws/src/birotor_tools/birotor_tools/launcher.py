@@ -666,9 +666,8 @@ def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
         'cpu_latency': cpu_latency,
         'log_warnings': count_log_warnings(run_dir / 'logs'),
     })
-    landed = bool(summary.get('landed')) and summary.get('landing_error_m') is not None \
-        and summary['landing_error_m'] <= scenario.landing_tolerance_m \
-        and (summary.get('touchdown_speed_mps') or 0.0) <= scenario.max_touchdown_speed_mps
+    landed = metrics.landed_within_tolerance(summary, scenario.landing_tolerance_m,
+                                             scenario.max_touchdown_speed_mps)
     summary['landed_within_tolerance'] = landed
     (run_dir / 'summary.json').write_text(json.dumps(summary, indent=2, sort_keys=True) + '\n')
     if make_report:
@@ -721,9 +720,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--real-time-factor', type=float, default=None, metavar='X',
                         help='at most X times real time (with --real-time: exactly; in '
                              'lock-step: the same numbers, paced to watch them)')
+    parser.add_argument('--in-process', action='store_true',
+                        help="fly the flight software's cores in this process, without DDS "
+                             '(birotor_tools.engine): summary.json (and the report), no bag')
     args = parser.parse_args(argv)
     if args.real_time_factor is not None and not 0.01 <= args.real_time_factor <= 100.0:
         parser.error(f'--real-time-factor {args.real_time_factor:g}: valid: in [0.01, 100]')
+    if args.in_process and args.foxglove is not None:
+        parser.error('--foxglove serves the graph over DDS: not with --in-process')
     root = repo_root()
     try:
         scenario = load_scenario(args.scenario, root)
@@ -739,6 +743,9 @@ def main(argv: list[str] | None = None) -> int:
             'lockstep_real_time_factor' if scenario.lockstep else 'real_time_factor'] = \
             args.real_time_factor
     bags = Path(args.bags) if args.bags else root / 'bags'
+    if args.in_process:
+        from birotor_tools.engine import run_and_write
+        return run_and_write(scenario, bags, not args.no_report)
     STOP_REQUESTED.clear()
     for signal_number in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signal_number, _on_stop_signal)

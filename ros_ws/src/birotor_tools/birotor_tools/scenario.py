@@ -18,7 +18,8 @@ Top-level keys (units in the names; see ros_ws/scenarios/*.yaml for commented ex
   seed                      -- sensor-noise seed
   physics                   -- physics_dt_s, control_period_s, gyroscopic_model (paper |
                                consistent), motor_time_constant_s, motor_rate_limit_rad_s2,
-                               ground_enabled, ground_height_m
+                               ground_enabled, ground_height_m, command_delay_periods
+                               (transport delay of the rotor commands, control periods)
   noise                     -- 'none', 'paper_case_b', or a mapping of the four variances
   initial                   -- position_m, velocity_mps, roll_rad, pitch_rad, yaw_rad,
                                angular_velocity_rad_s, rotor_speeds_rad_s (or 'hover')
@@ -41,6 +42,7 @@ Top-level keys (units in the names; see ros_ws/scenarios/*.yaml for commented ex
 from __future__ import annotations
 
 from collections.abc import Mapping
+import copy
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
@@ -72,6 +74,7 @@ SCHEMA: dict[str, Any] = {
         'physics_dt_s': _NUMBER, 'control_period_s': _NUMBER,
         'gyroscopic_model': {'paper', 'consistent'}, 'motor_time_constant_s': _NUMBER,
         'motor_rate_limit_rad_s2': _NUMBER, 'ground_enabled': bool, 'ground_height_m': _NUMBER,
+        'command_delay_periods': int,
     },
     'noise': _ANY,
     'initial': {
@@ -116,6 +119,8 @@ NOISE_PRESETS = {
 }
 
 NODES = ('mode_manager', 'planner', 'controller', 'simulator')
+# physics keys whose simulator parameter is an integer
+_INTEGER_PHYSICS = frozenset({'command_delay_periods'})
 
 
 @dataclass(frozen=True)
@@ -275,7 +280,8 @@ def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
     sim: dict[str, Any] = {'lockstep': lockstep, 'end_time_s': duration, 'seed': seed,
                            'real_time_factor': float(data.get('real_time_factor', 1.0))}
     for key, value in physics.items():
-        sim[key] = value if isinstance(value, (bool, str)) else float(value)
+        sim[key] = value if isinstance(value, (bool, str)) or key in _INTEGER_PHYSICS \
+            else float(value)
     noise = data.get('noise', 'none')
     if isinstance(noise, str):
         if noise not in NOISE_PRESETS:
@@ -388,14 +394,24 @@ def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
         vehicle_file=vehicle_file)
 
 
+# Vehicle files read so far, by (path, modification time, size): a process that flies many
+# scenarios in-process (a campaign) parses each once.
+_VEHICLE_FILES: dict[tuple[str, int, int], dict[str, Any]] = {}
+
+
 def vehicle_parameters(vehicle_file: Path) -> dict[str, Any]:
     """The `vehicle.*` mapping of a ROS 2 params file (for hover speeds and checks)."""
-    data = yaml.safe_load(vehicle_file.read_text())
-    try:
-        return dict(data['/**']['ros__parameters']['vehicle'])
-    except (KeyError, TypeError):
-        raise ScenarioError(f'vehicle_file: {vehicle_file} has no /**: ros__parameters: '
-                            'vehicle: section') from None
+    stat = vehicle_file.stat()
+    key = (str(vehicle_file), stat.st_mtime_ns, stat.st_size)
+    if key not in _VEHICLE_FILES:
+        data = yaml.load(vehicle_file.read_text(),
+                         Loader=getattr(yaml, 'CSafeLoader', yaml.SafeLoader))
+        try:
+            _VEHICLE_FILES[key] = dict(data['/**']['ros__parameters']['vehicle'])
+        except (KeyError, TypeError):
+            raise ScenarioError(f'vehicle_file: {vehicle_file} has no /**: ros__parameters: '
+                                'vehicle: section') from None
+    return copy.deepcopy(_VEHICLE_FILES[key])
 
 
 def resolve_hover(scenario: Scenario) -> None:
