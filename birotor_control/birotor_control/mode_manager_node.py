@@ -176,7 +176,7 @@ class ModeManagerNode(Node):
 
     def _on_disarm(self, _request: Disarm.Request, response: Disarm.Response) -> Disarm.Response:
         # Effective from the step of the last heartbeat: the next heartbeat says DISARMED.
-        now_s = (self._last_stamp_ns or 0) * 1e-9
+        now_s = (self._heartbeats.last_stamp_ns or 0) * 1e-9
         accepted, text = self._core.request_disarm(now_s)
         response.accepted = bool(accepted)
         response.message = text
