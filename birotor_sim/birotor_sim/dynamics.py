@@ -4,7 +4,10 @@ Equations of motion of the quadrotor/birotor: the full model (1) of Lippiello et
 Everything here is in odom (z up) and base_link (FLU), as docs/conventions.md says; the paper's
 z-down frames are not used. With x the state, the model is
 
-* (1a) m p_ddot = -m g e3 + R(q) (0, 0, T), T from (3a)/(4a),
+* (1a) m p_ddot = -m g e3 + R(q) (0, 0, T) - R(q) D R(q)^T (p_dot - v_w), T from (3a)/(4a);
+  the last term, translational air friction on the air-relative velocity (D = diag of
+  air_drag_coefficients in base_link, v_w the wind in odom), is not in the paper's (1a) and is
+  zero by default (the paper's footnote 2 notes that the air drag may be more complicated),
 * (1b) I w_dot = tau - w x (I w) - w x h_r - F_o w, tau from (3b)-(3d)/(4b)-(4d); the
   paper's g_a is w x h_r with h_r set by `GyroscopicModel` (conventions.md),
 * (1c) as quaternion kinematics q_dot = 1/2 q * (0, w) (body rates),
@@ -18,6 +21,10 @@ The integrator is one function, `integrate`, written as scalar float code so tha
 compile it (`numba.njit(cache=True)`); without numba, or with NUMBA_DISABLE_JIT=1, the same code
 runs as plain Python (about 100x slower). One call integrates many fixed RK4 steps, so the
 Python overhead is paid once per control period, not once per physics step.
+
+Wind: v_w(t) = steady wind + gusts, the gusts a sum of sinusoids per odom axis (rows of the
+`gust` table: axis, amplitude, angular frequency, phase), evaluated at the start of each
+physics step and held over it (see birotor_sim.wind for how the table is drawn).
 """
 
 from collections.abc import Sequence
@@ -83,7 +90,16 @@ P_MOTOR_RATE = 9
 P_MAX_SPEED = 10
 P_GROUND_ENABLED = 11
 P_GROUND_HEIGHT = 12
-N_PARAMS = 13
+P_DRAG_X = 13   # translational air friction, base_link (FLU) axes, N s/m
+P_DRAG_Y = 14
+P_DRAG_Z = 15
+P_WIND_X = 16   # steady wind in odom, m/s
+P_WIND_Y = 17
+P_WIND_Z = 18
+N_PARAMS = 19
+#: Columns of the gust table: odom axis (0, 1, 2), amplitude m/s, angular frequency rad/s,
+#: phase rad.
+N_GUST_COLUMNS = 4
 
 # Touchdown record written by `integrate`: flag, time from the call's start, position (3),
 # downward speed, horizontal speed, tilt, |body z rate|.
@@ -151,8 +167,11 @@ def mixer_matrix(vehicle: VehicleParams) -> np.ndarray:
 def pack_parameters(vehicle: VehicleParams, gyroscopic_model: GyroscopicModel | str,
                     motor_time_constant_s: float = 0.0,
                     motor_rate_limit_rad_s2: float = math.inf, ground_enabled: bool = False,
-                    ground_height_m: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Arrays (params (13,), mixer (4, 4), gyroscopic coefficients I_p s_i (4,)) of the kernel."""
+                    ground_height_m: float = 0.0,
+                    air_drag_coefficients_n_s_m: Sequence[float] = (0.0, 0.0, 0.0),
+                    wind_velocity_mps: Sequence[float] = (0.0, 0.0, 0.0),
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Arrays (params (N_PARAMS,), mixer (4, 4), gyroscopic coefficients I_p s_i (4,))."""
     prm = np.zeros(N_PARAMS)
     prm[P_MASS] = vehicle.mass_kg
     prm[P_IX:P_IZ + 1] = vehicle.inertia_kg_m2
@@ -163,19 +182,22 @@ def pack_parameters(vehicle: VehicleParams, gyroscopic_model: GyroscopicModel | 
     prm[P_MAX_SPEED] = vehicle.max_rotor_speed_rad_s
     prm[P_GROUND_ENABLED] = 1.0 if ground_enabled else 0.0
     prm[P_GROUND_HEIGHT] = ground_height_m
+    prm[P_DRAG_X:P_DRAG_Z + 1] = air_drag_coefficients_n_s_m
+    prm[P_WIND_X:P_WIND_Z + 1] = wind_velocity_mps
     hcoef = vehicle.rotor_inertia_kg_m2 * gyroscopic_signs(gyroscopic_model)
     return prm, mixer_matrix(vehicle), hcoef
 
 
 @_jit
-def derivative(x, cmd, eff, prm, mix, hcoef, out):
+def derivative(x, cmd, eff, prm, mix, hcoef, out, wx=0.0, wy=0.0, wz=0.0):
     """
     Write dx/dt of the flying vehicle into out[0:17] (layout IDX_*), for (1a)-(1c).
 
     x: state (>= 17 entries); cmd: clamped rotor command (4, rad/s); eff: effectiveness (4);
-    prm, mix, hcoef: from `pack_parameters`. The rotor speeds x[13:17] are the applied speeds;
-    their derivative is the first-order lag when prm[P_MOTOR_TAU] > 0 and zero otherwise (then
-    `integrate` holds them over a step).
+    prm, mix, hcoef: from `pack_parameters`; (wx, wy, wz): the wind in odom (m/s) that the
+    air friction acts against (only with non-zero prm[P_DRAG_*]). The rotor speeds x[13:17]
+    are the applied speeds; their derivative is the first-order lag when prm[P_MOTOR_TAU] > 0
+    and zero otherwise (then `integrate` holds them over a step).
     """
     w1 = x[13]
     w2 = x[14]
@@ -213,6 +235,30 @@ def derivative(x, cmd, eff, prm, mix, hcoef, out):
     out[3] = thrust * 2.0 * (qx * qz + qw * qy) / m
     out[4] = thrust * 2.0 * (qy * qz - qw * qx) / m
     out[5] = thrust * (1.0 - 2.0 * (qx * qx + qy * qy)) / m - prm[P_GRAVITY]
+    dx = prm[P_DRAG_X]
+    dy = prm[P_DRAG_Y]
+    dz = prm[P_DRAG_Z]
+    if dx != 0.0 or dy != 0.0 or dz != 0.0:
+        # air friction -R D R^T (v - v_w): the air-relative velocity in base_link, scaled by
+        # the body-axis coefficients, back to odom
+        r11 = 1.0 - 2.0 * (qy * qy + qz * qz)
+        r12 = 2.0 * (qx * qy - qw * qz)
+        r13 = 2.0 * (qx * qz + qw * qy)
+        r21 = 2.0 * (qx * qy + qw * qz)
+        r22 = 1.0 - 2.0 * (qx * qx + qz * qz)
+        r23 = 2.0 * (qy * qz - qw * qx)
+        r31 = 2.0 * (qx * qz - qw * qy)
+        r32 = 2.0 * (qy * qz + qw * qx)
+        r33 = 1.0 - 2.0 * (qx * qx + qy * qy)
+        ax = x[3] - (prm[P_WIND_X] + wx)
+        ay = x[4] - (prm[P_WIND_Y] + wy)
+        az = x[5] - (prm[P_WIND_Z] + wz)
+        bx = -dx * (r11 * ax + r21 * ay + r31 * az)
+        by = -dy * (r12 * ax + r22 * ay + r32 * az)
+        bz = -dz * (r13 * ax + r23 * ay + r33 * az)
+        out[3] += (r11 * bx + r12 * by + r13 * bz) / m
+        out[4] += (r21 * bx + r22 * by + r23 * bz) / m
+        out[5] += (r31 * bx + r32 * by + r33 * bz) / m
     # (1c): q_dot = 1/2 q * (0, w)
     out[6] = 0.5 * (-qx * p - qy * q - qz * r)
     out[7] = 0.5 * (qw * p + qy * r - qz * q)
@@ -247,11 +293,26 @@ def _hermite(s, y0, y1, d0, d1):
 
 
 @_jit
-def integrate(x, n_steps, h, cmd, eff, prm, mix, hcoef, td):
+def gust_velocity(t, gust, out):
+    """The gust velocity (odom, m/s) at time t [s] from the gust table into out (3)."""
+    out[0] = 0.0
+    out[1] = 0.0
+    out[2] = 0.0
+    for k in range(gust.shape[0]):
+        out[int(gust[k, 0])] += gust[k, 1] * math.sin(gust[k, 2] * t + gust[k, 3])
+
+
+_NO_GUSTS = np.zeros((0, N_GUST_COLUMNS))
+
+
+@_jit
+def integrate(x, n_steps, h, cmd, eff, prm, mix, hcoef, td, t0=0.0, gust=_NO_GUSTS):
     """
     Advance the state x (STATE_SIZE, in place) by up to n_steps fixed RK4 steps of h seconds.
 
-    cmd (4, rad/s, already clamped to [0, max]) and eff (4) are constant over the call. Returns
+    cmd (4, rad/s, already clamped to [0, max]) and eff (4) are constant over the call; t0 is
+    the time [s] at its start and gust the gust table (rows: axis, amplitude, angular
+    frequency, phase), evaluated at each step's start and held over the step. Returns
     the number of steps taken: n_steps, or fewer when a step ended in a ground contact, which is
     then described in td (N_TOUCHDOWN; td[0] = 1.0) and the caller continues. Per step:
 
@@ -270,6 +331,8 @@ def integrate(x, n_steps, h, cmd, eff, prm, mix, hcoef, td):
     k4 = np.empty(N_DYNAMIC)
     xt = np.empty(N_DYNAMIC)
     x0 = np.empty(N_DYNAMIC)
+    wg = np.zeros(3)
+    gusty = gust.shape[0] > 0
     td[0] = 0.0
     tau = prm[P_MOTOR_TAU]
     dw_max = prm[P_MOTOR_RATE] * h
@@ -298,17 +361,19 @@ def integrate(x, n_steps, h, cmd, eff, prm, mix, hcoef, td):
                 x[IDX_ON_GROUND] = 0.0
         for j in range(N_DYNAMIC):
             x0[j] = x[j]
+        if gusty:
+            gust_velocity(t0 + i * h, gust, wg)
 
-        derivative(x, cmd, eff, prm, mix, hcoef, k1)
+        derivative(x, cmd, eff, prm, mix, hcoef, k1, wg[0], wg[1], wg[2])
         for j in range(N_DYNAMIC):
             xt[j] = x0[j] + 0.5 * h * k1[j]
-        derivative(xt, cmd, eff, prm, mix, hcoef, k2)
+        derivative(xt, cmd, eff, prm, mix, hcoef, k2, wg[0], wg[1], wg[2])
         for j in range(N_DYNAMIC):
             xt[j] = x0[j] + 0.5 * h * k2[j]
-        derivative(xt, cmd, eff, prm, mix, hcoef, k3)
+        derivative(xt, cmd, eff, prm, mix, hcoef, k3, wg[0], wg[1], wg[2])
         for j in range(N_DYNAMIC):
             xt[j] = x0[j] + h * k3[j]
-        derivative(xt, cmd, eff, prm, mix, hcoef, k4)
+        derivative(xt, cmd, eff, prm, mix, hcoef, k4, wg[0], wg[1], wg[2])
         for j in range(N_DYNAMIC):
             x[j] = x0[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
@@ -382,7 +447,9 @@ def state_derivative(state: Sequence[float], rotor_command: Sequence[float],
                      effectiveness: Sequence[float], vehicle: VehicleParams,
                      gyroscopic_model: GyroscopicModel | str = GyroscopicModel.PAPER,
                      motor_time_constant_s: float = 0.0,
-                     motor_rate_limit_rad_s2: float = math.inf) -> np.ndarray:
+                     motor_rate_limit_rad_s2: float = math.inf,
+                     air_drag_coefficients_n_s_m: Sequence[float] = (0.0, 0.0, 0.0),
+                     wind_velocity_mps: Sequence[float] = (0.0, 0.0, 0.0)) -> np.ndarray:
     """
     Time derivative (17,) of a flying state (17 or 18 entries, layout IDX_*) under (1), (3).
 
@@ -395,7 +462,9 @@ def state_derivative(state: Sequence[float], rotor_command: Sequence[float],
     x[:s.size] = s
     cmd = np.clip(np.asarray(rotor_command, dtype=float), 0.0, vehicle.max_rotor_speed_rad_s)
     prm, mix, hcoef = pack_parameters(vehicle, gyroscopic_model, motor_time_constant_s,
-                                      motor_rate_limit_rad_s2)
+                                      motor_rate_limit_rad_s2,
+                                      air_drag_coefficients_n_s_m=air_drag_coefficients_n_s_m,
+                                      wind_velocity_mps=wind_velocity_mps)
     out = np.zeros(N_DYNAMIC)
     derivative(x, cmd, np.asarray(effectiveness, dtype=float), prm, mix, hcoef, out)
     return out

@@ -38,7 +38,17 @@ SIM_PARAMETERS = (
                   'about each body axis (case B: 3e-4)', 'rad^2', 0.0, 1.0),
     ParameterSpec('noise.angular_velocity_variance_rad2_s2', 0.0, 'measured body-rate noise '
                   'variance (case B: 2.7e-3)', 'rad^2/s^2', 0.0, 1.0),
-    ParameterSpec('seed', 0, 'seed of the sensor noise', '', 0, 2**31 - 1),
+    ParameterSpec('seed', 0, 'seed of the sensor noise and of the wind gusts', '', 0,
+                  2**31 - 1),
+    ParameterSpec('air_drag_coefficients_n_s_m', [0.0, 0.0, 0.0],
+                  'translational air friction per base_link axis, on the velocity relative '
+                  'to the air (0 = none, as the paper)', 'N s/m', 0.0, 100.0, length=3),
+    ParameterSpec('wind.velocity_mps', [0.0, 0.0, 0.0], 'steady wind in odom', 'm/s', -50.0,
+                  50.0, length=3),
+    ParameterSpec('wind.gust_std_mps', [0.0, 0.0, 0.0], 'RMS gust speed per odom axis '
+                  '(0 = no gusts)', 'm/s', 0.0, 20.0, length=3),
+    ParameterSpec('wind.gust_time_constant_s', 1.0, 'correlation time of the gusts '
+                  '(first-order spectrum)', 's', 0.01, 100.0),
     ParameterSpec('initial.position_m', [0.0, 0.0, 1.0], 'initial position in odom', 'm',
                   -1e4, 1e4, length=3),
     ParameterSpec('initial.velocity_mps', [0.0, 0.0, 0.0], 'initial velocity in odom', 'm/s',
@@ -120,7 +130,11 @@ def simulation_from_parameters(values: dict) -> SimulationSetup:
             motor_time_constant_s=values['motor_time_constant_s'],
             motor_rate_limit_rad_s2=values['motor_rate_limit_rad_s2'] or math.inf,
             ground_enabled=values['ground_enabled'],
-            ground_height_m=values['ground_height_m'], noise=noise, seed=values['seed'])
+            ground_height_m=values['ground_height_m'], noise=noise, seed=values['seed'],
+            air_drag_coefficients_n_s_m=tuple(values['air_drag_coefficients_n_s_m']),
+            wind_velocity_mps=tuple(values['wind.velocity_mps']),
+            wind_gust_std_mps=tuple(values['wind.gust_std_mps']),
+            wind_gust_time_constant_s=values['wind.gust_time_constant_s'])
         initial = InitialState(
             position_m=tuple(values['initial.position_m']),
             velocity_mps=tuple(values['initial.velocity_mps']),

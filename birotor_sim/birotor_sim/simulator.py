@@ -14,6 +14,9 @@ odom (z up) / base_link (FLU) as docs/conventions.md says, with
   geometry). Contact while descending records a `Touchdown` at the interpolated crossing, then
   the vehicle rests: z clamped, velocity and body rates zeroed, attitude kept as it was at the
   contact (not levelled). It lifts off when T R33 > m g at the start of a step;
+* wind: a steady wind plus seeded gusts (birotor_sim.wind) in odom; the air friction
+  (air_drag_coefficients_n_s_m, base_link axes, 0 = off as in the paper) acts on the velocity
+  relative to the air, so without it the wind exerts no force;
 * sensors: `measure()` returns ground truth plus seeded white Gaussian noise (`NoiseConfig`).
 
 Time is kept as a whole number of physics steps, so time_s = steps * physics_dt_s exactly.
@@ -27,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from birotor_sim import dynamics
+from birotor_sim import dynamics, wind
 from birotor_sim.dynamics import GyroscopicModel
 from birotor_sim.rotations import (
     euler_rpy_from_rotation_matrix,
@@ -101,7 +104,11 @@ class SimConfig:
 
     physics_dt_s in (0, 0.02]; gyroscopic_model 'paper' or 'consistent' (conventions.md);
     motor_time_constant_s 0 (off) or >= physics_dt_s (RK4 stability of the lag);
-    motor_rate_limit_rad_s2 > 0 (inf = off); seed an integer >= 0 for the sensor noise.
+    motor_rate_limit_rad_s2 > 0 (inf = off); seed an integer >= 0 for the sensor noise and
+    the gusts. air_drag_coefficients_n_s_m: translational air friction per base_link axis
+    (N s/m, >= 0, 0 = none as in the paper); wind_velocity_mps: steady wind in odom (m/s);
+    wind_gust_std_mps: RMS gust speed per odom axis (m/s, >= 0); wind_gust_time_constant_s:
+    the gusts' correlation time (s, > 0).
     """
 
     physics_dt_s: float = 0.001
@@ -112,6 +119,10 @@ class SimConfig:
     ground_height_m: float = 0.0
     noise: NoiseConfig = NoiseConfig()
     seed: int = 0
+    air_drag_coefficients_n_s_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    wind_velocity_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    wind_gust_std_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    wind_gust_time_constant_s: float = 1.0
 
     def __post_init__(self) -> None:
         dt = check_real('physics_dt_s', self.physics_dt_s, f'in (0, {MAX_PHYSICS_DT_S}]',
@@ -139,6 +150,14 @@ class SimConfig:
             raise ValueError(f'noise must be a NoiseConfig, got {self.noise!r}')
         if not isinstance(self.seed, Integral) or isinstance(self.seed, bool) or self.seed < 0:
             raise ValueError(f'seed must be an integer >= 0, got {self.seed!r}')
+        for name, valid, ok in (('air_drag_coefficients_n_s_m', _NON_NEG, _finite_non_negative),
+                                ('wind_velocity_mps', 'each finite', _finite),
+                                ('wind_gust_std_mps', _NON_NEG, _finite_non_negative)):
+            object.__setattr__(self, name, check_real_tuple(name, getattr(self, name), 3,
+                                                            valid, ok))
+        object.__setattr__(self, 'wind_gust_time_constant_s', check_real(
+            'wind_gust_time_constant_s', self.wind_gust_time_constant_s, 'a finite number > 0',
+            lambda v: math.isfinite(v) and v > 0.0))
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any]) -> 'SimConfig':
@@ -283,7 +302,10 @@ class Simulator:
         self._dt = cfg.physics_dt_s
         self._prm, self._mix, self._hcoef = dynamics.pack_parameters(
             self.vehicle, cfg.gyroscopic_model, cfg.motor_time_constant_s,
-            cfg.motor_rate_limit_rad_s2, cfg.ground_enabled, cfg.ground_height_m)
+            cfg.motor_rate_limit_rad_s2, cfg.ground_enabled, cfg.ground_height_m,
+            cfg.air_drag_coefficients_n_s_m, cfg.wind_velocity_mps)
+        self._gust = wind.gust_table(cfg.wind_gust_std_mps, cfg.wind_gust_time_constant_s,
+                                     cfg.seed)
 
         x = np.zeros(dynamics.STATE_SIZE)
         x[0:3] = initial.position_m
@@ -316,7 +338,7 @@ class Simulator:
         self._td = np.zeros(dynamics.N_TOUCHDOWN)
         # compile (or load from the cache) now: a zero-step call
         dynamics.integrate(self._x, 0, self._dt, self._cmd, np.ones(N_ROTORS), self._prm,
-                           self._mix, self._hcoef, self._td)
+                           self._mix, self._hcoef, self._td, 0.0, self._gust)
 
     # ----------------------------------------------------------------------- properties
     @property
@@ -446,7 +468,7 @@ class Simulator:
         while done < n:
             t_call = t0 + done * h
             done += dynamics.integrate(self._x, n - done, h, self._cmd, eff, self._prm,
-                                       self._mix, self._hcoef, self._td)
+                                       self._mix, self._hcoef, self._td, t_call, self._gust)
             td = self._td
             if td[0] > 0.5:
                 new.append(Touchdown(time_s=float(t_call + td[1]),
@@ -454,6 +476,13 @@ class Simulator:
                                      vertical_speed_mps=float(td[5]),
                                      horizontal_speed_mps=float(td[6]),
                                      tilt_rad=float(td[7]), spin_rate_rad_s=float(td[8])))
+
+    def wind_velocity_mps(self, time_s: float | None = None) -> np.ndarray:
+        """The wind (odom, m/s, (3,)) at time_s (default now): steady wind plus gusts."""
+        t = self.time_s if time_s is None else float(time_s)
+        gust = np.zeros(3)
+        dynamics.gust_velocity(t, self._gust, gust)
+        return np.asarray(self.config.wind_velocity_mps) + gust
 
     # ------------------------------------------------------------------------ outputs
     def truth(self) -> State:

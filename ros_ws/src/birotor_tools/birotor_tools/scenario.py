@@ -18,7 +18,18 @@ Top-level keys (units in the names; see ros_ws/scenarios/*.yaml for commented ex
   seed                      -- sensor-noise seed
   physics                   -- physics_dt_s, control_period_s, gyroscopic_model (paper |
                                consistent), motor_time_constant_s, motor_rate_limit_rad_s2,
-                               ground_enabled, ground_height_m
+                               ground_enabled, ground_height_m, air_drag_coefficients_n_s_m
+                               (translational air friction per base_link axis, N s/m; 0 =
+                               none, as the paper; the simulator's only)
+  wind                      -- velocity_mps (steady, odom), gust_std_mps (RMS per odom axis),
+                               gust_time_constant_s; seeded by `seed`; acts through the air
+                               friction only, so it needs physics.air_drag_coefficients_n_s_m
+  mismatch                  -- plant/model mismatch: the simulator's vehicle differs from the
+                               controller's (the vehicle file) by these factors: mass_factor,
+                               inertia_factor, arm_length_factor, thrust_coefficient_factor,
+                               drag_torque_coefficient_factor, rotor_inertia_factor (1 = none;
+                               the motor lag the controller does not model is
+                               physics.motor_time_constant_s)
   noise                     -- 'none', 'paper_case_b', or a mapping of the four variances
   initial                   -- position_m, velocity_mps, roll_rad, pitch_rad, yaw_rad,
                                angular_velocity_rad_s, rotor_speeds_rad_s (or 'hover')
@@ -72,7 +83,13 @@ SCHEMA: dict[str, Any] = {
         'physics_dt_s': _NUMBER, 'control_period_s': _NUMBER,
         'gyroscopic_model': {'paper', 'consistent'}, 'motor_time_constant_s': _NUMBER,
         'motor_rate_limit_rad_s2': _NUMBER, 'ground_enabled': bool, 'ground_height_m': _NUMBER,
+        'air_drag_coefficients_n_s_m': _VECTOR3,
     },
+    'wind': {'velocity_mps': _VECTOR3, 'gust_std_mps': _VECTOR3,
+             'gust_time_constant_s': _NUMBER},
+    'mismatch': {f'{name}_factor': _NUMBER for name in (
+        'mass', 'inertia', 'arm_length', 'thrust_coefficient', 'drag_torque_coefficient',
+        'rotor_inertia')},
     'noise': _ANY,
     'initial': {
         'position_m': _VECTOR3, 'velocity_mps': _VECTOR3, 'roll_rad': _NUMBER,
@@ -116,6 +133,12 @@ NOISE_PRESETS = {
 }
 
 NODES = ('mode_manager', 'planner', 'controller', 'simulator')
+
+# mismatch.<name>_factor -> the simulator's vehicle parameter it scales
+MISMATCH_PARAMETERS = {'mass': 'mass_kg', 'inertia': 'inertia_kg_m2',
+                       'arm_length': 'arm_length_m', 'thrust_coefficient': 'thrust_coefficient',
+                       'drag_torque_coefficient': 'drag_torque_coefficient',
+                       'rotor_inertia': 'rotor_inertia_kg_m2'}
 
 
 @dataclass(frozen=True)
@@ -212,7 +235,24 @@ def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
     sim: dict[str, Any] = {'lockstep': lockstep, 'end_time_s': duration, 'seed': seed,
                            'real_time_factor': float(data.get('real_time_factor', 1.0))}
     for key, value in physics.items():
-        sim[key] = value if isinstance(value, (bool, str)) else float(value)
+        sim[key] = value if isinstance(value, (bool, str)) else (
+            _floats(value) if isinstance(value, list) else float(value))
+    wind = dict(data.get('wind', {}))
+    for key, value in wind.items():
+        sim[f'wind.{key}'] = _floats(value) if isinstance(value, list) else float(value)
+    if 'gust_time_constant_s' in wind and not float(wind['gust_time_constant_s']) > 0.0:
+        raise ScenarioError(f"wind.gust_time_constant_s: {wind['gust_time_constant_s']} must "
+                            'be > 0')
+    for key in ('gust_std_mps',):
+        if key in wind and min(wind[key]) < 0.0:
+            raise ScenarioError(f'wind.{key}: {wind[key]} must be >= 0')
+    drag = physics.get('air_drag_coefficients_n_s_m', [0.0, 0.0, 0.0])
+    if min(drag) < 0.0:
+        raise ScenarioError(f'physics.air_drag_coefficients_n_s_m: {drag} must be >= 0')
+    windy = any(v != 0.0 for k in ('velocity_mps', 'gust_std_mps') for v in wind.get(k, ()))
+    if windy and not any(drag):
+        raise ScenarioError('wind: has no effect without air friction: give '
+                            'physics.air_drag_coefficients_n_s_m')
     noise = data.get('noise', 'none')
     if isinstance(noise, str):
         if noise not in NOISE_PRESETS:
@@ -305,6 +345,18 @@ def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
     vehicle_file = repo_root / data.get('vehicle_file', 'birotor_sim/config/pelican.yaml')
     if not vehicle_file.is_file():
         raise ScenarioError(f'vehicle_file: {vehicle_file} does not exist')
+    mismatch = dict(data.get('mismatch', {}))
+    if mismatch:
+        vehicle = vehicle_parameters(vehicle_file)
+        for key, factor in mismatch.items():
+            if not 0.0 < float(factor) <= 10.0:
+                raise ScenarioError(f'mismatch.{key}: {factor} is not in (0, 10]')
+            name = MISMATCH_PARAMETERS[key.removesuffix('_factor')]
+            if name not in vehicle:
+                raise ScenarioError(f'mismatch.{key}: the vehicle file has no {name}')
+            value = vehicle[name]
+            sim[f'vehicle.{name}'] = ([float(v) * float(factor) for v in value]
+                                      if isinstance(value, list) else float(value) * factor)
 
     success = dict(data.get('success', {}))
     record = dict(data.get('record', {}))
