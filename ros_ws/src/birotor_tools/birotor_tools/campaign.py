@@ -17,14 +17,19 @@ list indices (``initial.position_m[2]``, ``mission.waypoints_m[1][2]``)::
     grid:                           # optional full-factorial keys
       controller.emergency_law: [paper, momentum]
 
+A key may name several scenario keys, separated by commas, that take the same value
+(``initial.position_m[2], mission.waypoints_m[0][2]``: start and hold at the drawn altitude).
 Distributions: ``uniform: [low, high]``, ``loguniform: [low, high]`` (low > 0), ``normal:
 [mean, std]``, ``integers: [low, high]`` (high exclusive, as numpy's), ``choice: [v, ...]``.
 Unknown keys and bad ranges are errors naming the key.
 
 Reproducible samples: sample ``i`` (0-based over grid cells x samples; its id ``s000042``)
-draws its values from ``numpy.random.SeedSequence(seed, spawn_key=(i,))`` (the i-th child of
-the campaign seed), so a sample id and the file give its scenario, whatever ran it and in which
-order. Its run id adds a hash of the scenario, so a resumed campaign never mixes two files.
+is draw ``k = i mod samples`` of grid cell ``i div samples``; it draws its values from
+``numpy.random.SeedSequence(seed, spawn_key=(k,))`` (the k-th child of the campaign seed), so a
+sample id and the file give its scenario, whatever ran it and in which order. Every grid cell
+sees the same draws (common random numbers): two cells differ only in their grid keys, which
+makes comparisons between them (e.g. two laws on the same 100 noise seeds) paired. A
+sample's run id adds a hash of its scenario, so a resumed campaign never mixes two files.
 
 Running (python-adaptive's runner shape): one executor seam, `ensure_executor`, takes a
 concurrent.futures.Executor or a distributed.Client; at most 2 x cores samples are in flight;
@@ -97,8 +102,18 @@ def parse_key(key: str) -> list[str | int]:
     return path
 
 
-def check_key(key: str) -> list[str | int]:
-    """Parse a dotted key and check its names against the scenario SCHEMA."""
+def targets(key: str) -> list[str]:
+    """The scenario keys a campaign key sets: one, or several separated by commas."""
+    return [part.strip() for part in key.split(',')] if isinstance(key, str) else [key]
+
+
+def check_key(key: str) -> None:
+    """Check a campaign key (one or several dotted keys) against the scenario SCHEMA."""
+    for target in targets(key):
+        _check_one_key(target)
+
+
+def _check_one_key(key: str) -> list[str | int]:
     path = parse_key(key)
     spec: Any = SCHEMA
     for i, part in enumerate(path):
@@ -267,8 +282,9 @@ class Campaign:
 
     @property
     def keys(self) -> list[str]:
-        """The grid keys then the varied keys (the row's value columns)."""
-        return [k for k, _ in self.grid] + [d.key for d in self.vary]
+        """The row's value columns: the grid keys then the varied keys (the first scenario
+        key of a key that names several)."""
+        return [targets(k)[0] for k, _ in self.grid] + [targets(d.key)[0] for d in self.vary]
 
     @property
     def digest(self) -> str:
@@ -281,7 +297,8 @@ class Campaign:
         if not 0 <= index < self.size:
             raise IndexError(f'sample {index} is outside 0..{self.size - 1}')
         cell = self.cells[index // self.samples]
-        rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(index,)))
+        draw = index % self.samples
+        rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(draw,)))
         values = dict(cell)
         for dist in self.vary:
             values[dist.key] = dist.draw(rng)
@@ -294,10 +311,9 @@ class Campaign:
     def scenario_data(self, values: Mapping[str, Any], sample_id: str = 'check') -> dict:
         """The base scenario with `set`, then `values` applied; name <campaign>-<sample_id>."""
         data = copy.deepcopy(self.base_data)
-        for key, value in self.fixed.items():
-            set_key(data, key, copy.deepcopy(value))
-        for key, value in values.items():
-            set_key(data, key, copy.deepcopy(value))
+        for key, value in [*self.fixed.items(), *values.items()]:
+            for target in targets(key):
+                set_key(data, target, copy.deepcopy(value))
         data['name'] = f'{self.name}-{sample_id}'
         return data
 
@@ -725,7 +741,7 @@ def _tasks(campaign: Campaign, todo: Iterable[int]) -> Iterator[tuple[tuple, dic
     for index in todo:
         sample = campaign.sample(index)
         yield (sample.run_id, sample.sample_id, sample.data, str(campaign.base_path),
-               str(campaign.repo_root)), dict(sample.values)
+               str(campaign.repo_root)), {targets(k)[0]: v for k, v in sample.values.items()}
 
 
 class _TerminatedError(Exception):
