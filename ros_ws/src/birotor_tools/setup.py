@@ -19,7 +19,8 @@ setup(
     maintainer_email='maintainers@birotor-project.org',
     description=(
         'Workspace tools: MCAP recorder and player in the rosbag2 layout, scenario '
-        'launcher, report, and a minimal ros2 command for environments without ros2cli.'
+        'launcher, report, campaigns (many runs on a process pool or Dask), and a minimal ros2 '
+        'command for environments without ros2cli.'
     ),
     license='Apache-2.0',
     entry_points={
@@ -28,7 +29,8 @@ setup(
             'play = birotor_tools.play_node:main',
             'report = birotor_tools.report:main',
             'scenario = birotor_tools.launcher:main',
-            'container = birotor_tools.container:main'
+            'container = birotor_tools.container:main',
+            'campaign = birotor_tools.campaign:main',
         ],
     },
 )

@@ -769,15 +769,15 @@ def prepare_output(campaign: Campaign, out_dir: Path) -> None:
 def run_campaign(campaign: Campaign, out_dir: Path, executor: Any = None, *,
                  workers: int | None = None, worker: Callable[[tuple], dict] = run_sample,
                  progress: bool = True, limit: int | None = None,
-                 executor_description: str | None = None) -> dict:
+                 executor_description: str | None = None, report: bool = True) -> dict:
     """
     Run the samples not yet in out_dir (resume = set difference), write rows as they finish.
 
     executor: None (a process pool of `workers`, shut down at the end), a
     concurrent.futures.Executor or a distributed.Client. At most 2 x its cores samples are in
     flight. limit: run at most this many new samples (benchmarks, tests). Returns the summary
-    (also written to summary.json, with report/ and failing/). Ctrl-C and SIGTERM stop it
-    after writing every finished row; the same call resumes.
+    (also written to summary.json, with failing/ and, unless report is False, report/).
+    Ctrl-C and SIGTERM stop it after writing every finished row; the same call resumes.
     """
     out_dir = Path(out_dir)
     prepare_output(campaign, out_dir)
@@ -849,7 +849,7 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor: Any = None, *,
             bar.close()
         wall = previous_wall + time.perf_counter() - start
         state_file.write_text(json.dumps({'wall_time_s': wall}))
-    summary = finish(campaign, out_dir, read_rows(out_dir), wall, description)
+    summary = finish(campaign, out_dir, read_rows(out_dir), wall, description, report)
     summary['interrupted'] = interrupted
     if interrupted:
         raise KeyboardInterrupt(f'campaign stopped: {len(rows)} of {campaign.size} samples '
@@ -873,14 +873,16 @@ def _row(future: cf.Future, values: dict, campaign: Campaign) -> dict:
 
 
 def finish(campaign: Campaign, out_dir: Path, rows: list[dict], wall: float,
-           executor: str) -> dict:
-    """summary.json, report/ and failing/ from every row on disk."""
+           executor: str, report: bool = True) -> dict:
+    """summary.json, failing/ and report/ (unless report is False) from every row on disk."""
     rows.sort(key=lambda r: r['sample_id'])
     summary = summarize(campaign, rows, wall, executor)
     (out_dir / 'summary.json').write_text(json.dumps(summary, indent=2, default=str))
     for row in rows:
         if not recovered(row):
             write_failing(out_dir, campaign, row)
+    if not report:
+        return summary
     try:
         from birotor_tools.campaign_report import write_report
         write_report(out_dir / 'report', campaign, rows)
