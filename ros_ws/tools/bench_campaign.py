@@ -1,0 +1,107 @@
+"""Campaign throughput: main-demo runs per second by executor and worker count. Prints numbers.
+
+    python ros_ws/tools/bench_campaign.py [--runs N] [--full N] [--rows pool1,pool2,dask1,dask2]
+
+Each row runs N samples of the main demo (ros_ws/scenarios/demo_inflight_failure.yaml, the
+failure time drawn in [6.5, 7.5] s so that no two runs are the same) through
+birotor_tools.campaign.run_campaign into a fresh directory, with the in-process engine: the
+local process pool (the default executor) with 1 and 2 workers, and a Dask LocalCluster on
+127.0.0.1 with 1 and 2 workers. It prints, per row, the wall time including the executor's
+start (what a user waits for), the runs per second over it, and each run's time in its worker
+(and the real-time factor of the flight there). Then the 2-worker speed-up of each
+executor and the Dask overhead (1 - Dask rate / pool rate at equal workers). ``--full N``
+adds one run of N samples with the default executor (the target: 1,000 in at most 2 min).
+
+Timings on a shared machine are noisy: the load average is printed with them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+import sys
+import tempfile
+import time
+
+ROOT = Path(__file__).resolve().parents[2]
+
+CAMPAIGN = """\
+name: bench_main_demo
+base: demo_inflight_failure
+seed: 1
+samples: {samples}
+vary:
+  fault.onset_time_s: {{uniform: [6.5, 7.5]}}
+"""
+
+
+def measure(samples: int, workers: int, dask: str | None, folder: Path) -> dict:
+    """One row: run `samples` main demos; times and rates."""
+    from birotor_tools.campaign import load_campaign, make_executor, run_campaign
+
+    path = folder / f'bench-{dask or "pool"}-{workers}-{samples}.yaml'
+    path.write_text(CAMPAIGN.format(samples=samples))
+    campaign = load_campaign(path, ROOT)
+    start = time.perf_counter()
+    handle = make_executor(workers, dask)
+    try:
+        summary = run_campaign(campaign, folder / path.stem, handle.executor,
+                               progress=False, report=False,
+                               executor_description=handle.description)
+    finally:
+        handle.close()
+    wall = time.perf_counter() - start
+    return {'executor': handle.description, 'runs': summary['runs'], 'wall_s': wall,
+            'runs_per_s': summary['runs'] / wall, 'errors': summary['errors'],
+            'recovered': summary['recovered'], 'sim_time_s': summary['sim_time_s'],
+            'sample_wall_s': summary['sample_wall_time_s']}
+
+
+def _print(row: dict) -> None:
+    rtf = row['sim_time_s'] / row['sample_wall_s'] if row['sample_wall_s'] else float('nan')
+    print(f"  {row['executor']:<34} {row['runs']:5d} runs  {row['wall_s']:7.1f} s  "
+          f"{row['runs_per_s']:6.2f} runs/s  per run {row['sample_wall_s'] / row['runs']:.3f} s"
+          f" of a worker ({rtf:.0f}x real time)  errors {row['errors']}", flush=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--runs', type=int, default=100, help='samples per row')
+    parser.add_argument('--full', type=int, default=0,
+                        help='also N samples with the default executor (2 workers)')
+    parser.add_argument('--rows', default='pool1,pool2,dask1,dask2')
+    args = parser.parse_args(argv)
+    from birotor_tools import engine  # noqa: F401  (warm before the pool forks)
+
+    print(f'campaign throughput, main demo, {args.runs} runs per row, {os.cpu_count()} CPUs, '
+          f'load average {os.getloadavg()[0]:.2f} (shared machines: noisy)', flush=True)
+    rows = {}
+    with tempfile.TemporaryDirectory(prefix='bench_campaign_') as tmp:
+        folder = Path(tmp)
+        # one warm-up run (numba's cache, imports) that is not counted
+        measure(2, 1, None, folder)
+        for name in args.rows.split(','):
+            kind, workers = name[:-1], int(name[-1])
+            rows[name] = measure(args.runs, workers, 'local' if kind == 'dask' else None,
+                                 folder)
+            _print(rows[name])
+        for kind in ('pool', 'dask'):
+            if f'{kind}1' in rows and f'{kind}2' in rows:
+                print(f"  {kind}: 2 workers / 1 worker = "
+                      f"{rows[f'{kind}2']['runs_per_s'] / rows[f'{kind}1']['runs_per_s']:.2f}x")
+        for n in (1, 2):
+            if f'pool{n}' in rows and f'dask{n}' in rows:
+                overhead = 1.0 - rows[f'dask{n}']['runs_per_s'] / rows[f'pool{n}']['runs_per_s']
+                print(f'  Dask overhead at {n} worker(s): {100 * overhead:+.1f} % of the pool '
+                      'rate')
+        if args.full:
+            row = measure(args.full, 2, None, folder)
+            _print(row)
+            print(f"  {args.full} runs with the default executor in {row['wall_s']:.1f} s "
+                  f"(target <= 120 s), load average {os.getloadavg()[0]:.2f}")
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
