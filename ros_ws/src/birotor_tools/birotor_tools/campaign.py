@@ -80,6 +80,8 @@ DISTRIBUTIONS = ('uniform', 'loguniform', 'normal', 'integers', 'choice')
 # The row's metric columns, in this order, then any further scalar summary keys.
 METRICS = ('landed', 'landed_within_tolerance', 'landing_error_m', 'touchdown_speed_mps',
            'max_tilt_deg', 'max_tracking_error_m', 'detection_time_s', 'min_altitude_m')
+#: Columns that measure the machine, not the flight: they differ between runs of a sample.
+TIMING_COLUMNS = ('wall_time_s', 'real_time_factor')
 RESULTS_DIR = 'results.parquet'
 FLUSH_PERIOD_S = 1.0
 
@@ -662,13 +664,19 @@ def _bins(values: list[float], n: int) -> list[tuple[float, float]]:
     return [(float(a), float(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
 
 
+def _label(value: Any) -> str:
+    if isinstance(value, float):
+        return f'{value:.4g}'
+    return value if isinstance(value, str) else json.dumps(value)
+
+
 def groups(values: list[Any], n_bins: int = 4) -> list[tuple[str, Callable[[Any], bool]]]:
     """(label, membership test) per distinct value, or per equal-width bin for many numbers."""
     present = [v for v in values if v is not None]
     distinct = sorted({json.dumps(v, sort_keys=True) for v in present})
     numeric = present and all(_number(v) for v in present)
     if not numeric or len(distinct) <= max(n_bins, 6):
-        return [(d.strip('"'), lambda v, d=d: json.dumps(v, sort_keys=True) == d)
+        return [(_label(json.loads(d)), lambda v, d=d: json.dumps(v, sort_keys=True) == d)
                 for d in distinct]
     bins = _bins(present, n_bins)
     last = len(bins) - 1

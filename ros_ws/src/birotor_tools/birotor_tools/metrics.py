@@ -14,6 +14,8 @@ touchdown_speed_mps         |v| at impact (sqrt(vertical^2 + horizontal^2)) from
 touchdown_vertical_speed_mps, touchdown_horizontal_speed_mps, touchdown_tilt_deg
 max_tilt_deg                max angle between body z and world z (odometry/ground_truth)
                             from the start to touchdown
+min_altitude_m              lowest odom z of odometry/ground_truth from the start to
+                            touchdown (the touchdown height when it touched down)
 max_abs_roll_deg            max |roll| of controller/state (paper convention) in the window
 rms_tracking_error_m        RMS of controller/state.position_error_norm in the window
 max_tracking_error_m        max of the same
@@ -325,7 +327,7 @@ def compute_summary(run: RunData) -> dict:
         'landing_error_m': None, 'landing_error_3d_m': None,
         'touchdown_speed_mps': None, 'touchdown_vertical_speed_mps': None,
         'touchdown_horizontal_speed_mps': None, 'touchdown_tilt_deg': None,
-        'max_tilt_deg': None, 'max_abs_roll_deg': None,
+        'max_tilt_deg': None, 'max_abs_roll_deg': None, 'min_altitude_m': None,
         'rms_tracking_error_m': None, 'max_tracking_error_m': None, 'tracking_window': None,
         'rms_hold_error_m': None, 'max_hold_error_m': None,
         'saturation_fraction': None,
@@ -366,6 +368,10 @@ def compute_summary(run: RunData) -> dict:
         mask = run.odom['t'] <= t_stop + 1e-9
         tilt = tilt_rad(run.odom['quaternion'][mask])
         summary['max_tilt_deg'] = math.degrees(float(np.max(tilt))) if tilt.size else None
+        z = run.odom['position'][mask][:, 2] if tilt.size else np.empty(0)
+        if td is not None:
+            z = np.append(z, td['position'][2])
+        summary['min_altitude_m'] = float(np.min(z)) if z.size else None
 
     emergency = mode_intervals(run, MODE_EMERGENCY_LANDING, t_end + 1e-9)
     if run.has('controller'):
