@@ -56,6 +56,7 @@ import os
 from pathlib import Path
 import platform
 import re
+import shutil
 import signal
 import sys
 import time
@@ -586,7 +587,12 @@ def _schema(rows: list[dict], keys: list[str]):
 
 
 def write_batch(out_dir: Path, rows: list[dict], keys: list[str], batch: int) -> None:
-    """Append one batch as a new Parquet file (write_dataset, fresh basename per batch)."""
+    """
+    Append one batch as a new Parquet file (write_dataset, a fresh basename per batch).
+
+    The file is written under .incoming/ and renamed into results.parquet/ once complete, so a
+    kill while writing leaves no partial file among the results.
+    """
     if not rows:
         return
     import pyarrow as pa
@@ -601,9 +607,14 @@ def write_batch(out_dir: Path, rows: list[dict], keys: list[str], batch: int) ->
         columns[name] = values
     table = pa.table(columns, schema=schema)
     stamp = f'{time.time_ns()}-{os.getpid()}-{batch:05d}'
-    ds.write_dataset(table, out_dir / RESULTS_DIR, format='parquet',
+    incoming = out_dir / '.incoming' / stamp
+    ds.write_dataset(table, incoming, format='parquet',
                      basename_template=f'part-{stamp}-{{i}}.parquet',
                      existing_data_behavior='overwrite_or_ignore')
+    (out_dir / RESULTS_DIR).mkdir(exist_ok=True)
+    for part in incoming.glob('*.parquet'):
+        part.rename(out_dir / RESULTS_DIR / part.name)
+    incoming.rmdir()
 
 
 # ----------------------------------------------------------------------------- summary
@@ -789,6 +800,7 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor: Any = None, *,
     """
     out_dir = Path(out_dir)
     prepare_output(campaign, out_dir)
+    shutil.rmtree(out_dir / '.incoming', ignore_errors=True)  # a batch cut short by a kill
     rows = read_rows(out_dir)
     for row in rows:  # stable run ids: a row of another scenario is never taken as done
         if row['run_id'] != campaign.sample(int(row['sample_id'][1:])).run_id:
@@ -939,6 +951,7 @@ def main(argv: list[str] | None = None) -> int:
                         help='resume the campaign in DIR (its stored campaign file)')
     parser.add_argument('--limit', type=int, default=None, help='run at most N new samples')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+    parser.add_argument('--no-report', action='store_true', help='no report/ figures')
     args = parser.parse_args(argv)
     root = Path(os.environ.get('BIROTOR_ROOT', os.getcwd())).resolve()
     if args.workers is not None and args.workers < 1:
@@ -967,7 +980,7 @@ def main(argv: list[str] | None = None) -> int:
           f'writing {out}', flush=True)
     try:
         summary = run_campaign(campaign, out, handle.executor, limit=args.limit,
-                               progress=not args.no_progress,
+                               progress=not args.no_progress, report=not args.no_report,
                                executor_description=handle.description)
     except KeyboardInterrupt as stop:
         print(f'\ncampaign: {stop}', file=sys.stderr)

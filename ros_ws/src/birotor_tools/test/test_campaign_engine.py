@@ -91,40 +91,35 @@ def test_the_parquet_rows_match_summary_json(reference):
     assert table['sim_time_s'].gt(0).all()
 
 
-def test_a_killed_campaign_resumes_to_the_same_rows(reference):
-    campaign, folder, _summary = reference
-    path, out = folder / 'short.yaml', folder / 'killed'
-    process = _cli(path, out)
+def _wait_for_rows(process: subprocess.Popen, out: Path, more_than: int) -> None:
     deadline = time.monotonic() + 120
-    while not list((out / 'results.parquet').glob('*.parquet')):
+    while not (out / 'results.parquet').is_dir() or len(read_table(out)) <= more_than:
         assert process.poll() is None, process.stdout.read()
-        assert time.monotonic() < deadline, 'no batch written in 120 s'
+        assert time.monotonic() < deadline, f'not more than {more_than} rows in 120 s'
         time.sleep(0.05)
+
+
+def test_a_killed_or_interrupted_campaign_resumes_to_the_same_rows(reference):
+    """SIGKILL after the first batch, Ctrl-C (SIGINT) after the next, then the same command
+    finishes the campaign: the rows of an uninterrupted run."""
+    _campaign, folder, _summary = reference
+    path, out = folder / 'short.yaml', folder / 'killed'
+    process = _cli(path, out, '--no-report')
+    _wait_for_rows(process, out, 0)
     process.send_signal(signal.SIGKILL)
     process.wait(30)
-    partial = len(read_table(out))
-    assert 1 <= partial < SAMPLES
-    process = _cli(path, out)
-    output, _ = process.communicate(timeout=300)
-    assert process.returncode == 0, output
-    pd.testing.assert_frame_equal(_rows(out), _rows(folder / 'pool'))
-
-
-def test_ctrl_c_stops_and_the_same_command_resumes(reference):
-    _campaign, folder, _summary = reference
-    path, out = folder / 'short.yaml', folder / 'interrupted'
-    process = _cli(path, out)
-    deadline = time.monotonic() + 120
-    while not list((out / 'results.parquet').glob('*.parquet')):
-        assert process.poll() is None and time.monotonic() < deadline
-        time.sleep(0.05)
+    killed_at = len(read_table(out))
+    assert 1 <= killed_at < SAMPLES
+    process = _cli(path, out, '--no-report')
+    _wait_for_rows(process, out, killed_at)
     process.send_signal(signal.SIGINT)
     output, _ = process.communicate(timeout=120)
-    assert process.returncode == 130, output
-    assert 'resumes' in output
+    if process.returncode != 0:  # it may have finished before the signal arrived
+        assert process.returncode == 130 and 'resumes' in output, output
     process = _cli(path, out)
     output, _ = process.communicate(timeout=300)
     assert process.returncode == 0, output
+    assert 'recovered' in output and str(out / 'report') in output
     pd.testing.assert_frame_equal(_rows(out), _rows(folder / 'pool'))
 
 
