@@ -351,12 +351,13 @@ def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
         for key, factor in mismatch.items():
             if not 0.0 < float(factor) <= 10.0:
                 raise ScenarioError(f'mismatch.{key}: {factor} is not in (0, 10]')
-            name = MISMATCH_PARAMETERS[key.removesuffix('_factor')]
-            if name not in vehicle:
-                raise ScenarioError(f'mismatch.{key}: the vehicle file has no {name}')
-            value = vehicle[name]
-            sim[f'vehicle.{name}'] = ([float(v) * float(factor) for v in value]
-                                      if isinstance(value, list) else float(value) * factor)
+            parameter = MISMATCH_PARAMETERS[key.removesuffix('_factor')]
+            if parameter not in vehicle:
+                raise ScenarioError(f'mismatch.{key}: the vehicle file has no {parameter}')
+            value = vehicle[parameter]
+            sim[f'vehicle.{parameter}'] = ([float(v) * float(factor) for v in value]
+                                           if isinstance(value, list)
+                                           else float(value) * factor)
 
     success = dict(data.get('success', {}))
     record = dict(data.get('record', {}))

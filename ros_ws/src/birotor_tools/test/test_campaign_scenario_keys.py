@@ -47,6 +47,7 @@ def test_mismatch_scales_the_simulators_vehicle_only():
                'thrust_coefficient_factor': 0.95, 'drag_torque_coefficient_factor': 1.2,
                'rotor_inertia_factor': 0.5}
     scenario, setup = _simulator_setup(_demo(mismatch=factors))
+    assert scenario.name == 'demo_inflight_failure'
     nominal = vehicle_parameters(scenario.vehicle_file)
     truth = setup.vehicle
     assert truth.mass_kg == pytest.approx(1.1 * nominal['mass_kg'], rel=1e-12)
