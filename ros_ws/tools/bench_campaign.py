@@ -7,8 +7,9 @@ failure time drawn in [6.5, 7.5] s so that no two runs are the same) through
 birotor_tools.campaign.run_campaign into a fresh directory, with the in-process engine: the
 local process pool (the default executor) with 1 and 2 workers, and a Dask LocalCluster on
 127.0.0.1 with 1 and 2 workers. It prints, per row, the wall time including the executor's
-start (what a user waits for), the runs per second over it, and each run's time in its worker
-(and the real-time factor of the flight there). Then the 2-worker speed-up of each
+start (what a user waits for), the runs per second over it, each run's CPU time in its worker
+(which the machine's load does not inflate) with the flight's real-time factor on that CPU,
+and the load average before and after the row. Then the 2-worker speed-up of each
 executor and the Dask overhead (1 - Dask rate / pool rate at equal workers). ``--full N``
 adds one run of N samples with the default executor (the target: 1,000 in at most 2 min).
 
@@ -43,6 +44,7 @@ def measure(samples: int, workers: int, dask: str | None, folder: Path) -> dict:
     path = folder / f'bench-{dask or "pool"}-{workers}-{samples}.yaml'
     path.write_text(CAMPAIGN.format(samples=samples))
     campaign = load_campaign(path, ROOT)
+    load = os.getloadavg()[0]
     start = time.perf_counter()
     handle = make_executor(workers, dask)
     try:
@@ -55,14 +57,18 @@ def measure(samples: int, workers: int, dask: str | None, folder: Path) -> dict:
     return {'executor': handle.description, 'runs': summary['runs'], 'wall_s': wall,
             'runs_per_s': summary['runs'] / wall, 'errors': summary['errors'],
             'recovered': summary['recovered'], 'sim_time_s': summary['sim_time_s'],
-            'sample_wall_s': summary['sample_wall_time_s']}
+            'sample_wall_s': summary['sample_wall_time_s'],
+            'sample_cpu_s': summary['sample_cpu_time_s'],
+            'load': (load, os.getloadavg()[0])}
 
 
 def _print(row: dict) -> None:
-    rtf = row['sim_time_s'] / row['sample_wall_s'] if row['sample_wall_s'] else float('nan')
-    print(f"  {row['executor']:<34} {row['runs']:5d} runs  {row['wall_s']:7.1f} s  "
-          f"{row['runs_per_s']:6.2f} runs/s  per run {row['sample_wall_s'] / row['runs']:.3f} s"
-          f" of a worker ({rtf:.0f}x real time)  errors {row['errors']}", flush=True)
+    cpu = row['sample_cpu_s'] / row['runs']
+    rtf = row['sim_time_s'] / row['sample_cpu_s'] if row['sample_cpu_s'] else float('nan')
+    print(f"  {row['executor']:<30} {row['runs']:5d} runs {row['wall_s']:7.1f} s "
+          f"{row['runs_per_s']:6.2f} runs/s | CPU per run {cpu:.3f} s ({rtf:.0f}x real time) "
+          f"| load {row['load'][0]:.1f} -> {row['load'][1]:.1f} | errors {row['errors']}",
+          flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -82,7 +82,7 @@ DISTRIBUTIONS = ('uniform', 'loguniform', 'normal', 'integers', 'choice')
 METRICS = ('landed', 'landed_within_tolerance', 'landing_error_m', 'touchdown_speed_mps',
            'max_tilt_deg', 'max_tracking_error_m', 'detection_time_s', 'min_altitude_m')
 #: Columns that measure the machine, not the flight: they differ between runs of a sample.
-TIMING_COLUMNS = ('wall_time_s', 'real_time_factor')
+TIMING_COLUMNS = ('wall_time_s', 'cpu_time_s', 'real_time_factor')
 RESULTS_DIR = 'results.parquet'
 FLUSH_PERIOD_S = 1.0
 
@@ -438,13 +438,13 @@ def run_sample(task: tuple, runner: Callable | None = None) -> dict:
     Fly one sample in this process (a top-level function, so pools can pickle it).
 
     task = (run_id, sample_id, scenario data, base path, repo root). Returns the row: the
-    engine's scalar summary keys, sim_time_s, wall_time_s, and error (None, or the traceback
-    when the run raised: a failure is data). Floating-point errors raise (np.seterr) instead of
-    producing NaNs that would pass for results.
+    engine's scalar summary keys, sim_time_s, wall_time_s, cpu_time_s, and error (None, or
+    the traceback when the run raised: a failure is data). Floating-point errors raise
+    (np.seterr) instead of producing NaNs that would pass for results.
     """
     run_id, sample_id, data, base_path, repo_root = task
     np.seterr(all='raise')
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     row: dict[str, Any] = {'run_id': run_id, 'sample_id': sample_id, 'error': None}
     try:
         scenario = build_scenario(data, Path(base_path), Path(repo_root))
@@ -460,6 +460,7 @@ def run_sample(task: tuple, runner: Callable | None = None) -> dict:
         row['landed'] = False
         row['landed_within_tolerance'] = False
     row['wall_time_s'] = time.perf_counter() - start
+    row['cpu_time_s'] = time.process_time() - cpu_start  # the worker's CPU, whatever the load
     return row
 
 
@@ -580,7 +581,8 @@ def _schema(rows: list[dict], keys: list[str]):
         names += [k for k in row if k not in names]
     fixed = {'sample_id': pa.string(), 'run_id': pa.string(), 'error': pa.string(),
              'landed': pa.bool_(), 'landed_within_tolerance': pa.bool_(),
-             'seed': pa.int64(), 'wall_time_s': pa.float64(), 'sim_time_s': pa.float64()}
+             'seed': pa.int64(), 'wall_time_s': pa.float64(), 'cpu_time_s': pa.float64(),
+             'sim_time_s': pa.float64()}
     fixed.update({m: pa.float64() for m in METRICS if m not in fixed})
     return pa.schema([(n, fixed.get(n) or _column_type([r.get(n) for r in rows]))
                       for n in names])
@@ -662,6 +664,7 @@ def summarize(campaign: Campaign, rows: list[dict], wall_time_s: float,
         'sim_time_s': sim, 'wall_time_s': wall_time_s,
         'runs_per_s': runs / wall_time_s if wall_time_s > 0 else None,
         'sample_wall_time_s': float(sum(r.get('wall_time_s') or 0.0 for r in rows)),
+        'sample_cpu_time_s': float(sum(r.get('cpu_time_s') or 0.0 for r in rows)),
         'executor': executor, 'package_versions': package_versions(),
         'tables': recovery_tables(campaign, rows),
     }
