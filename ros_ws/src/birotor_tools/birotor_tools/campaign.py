@@ -45,6 +45,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Iterator, Mapping
 import concurrent.futures as cf
 import copy
+import dataclasses
 from dataclasses import dataclass, field
 import datetime as _dt
 import hashlib
@@ -291,8 +292,9 @@ class Campaign:
 
     @property
     def digest(self) -> str:
-        """Hash of what decides the samples (file text and base scenario)."""
-        blob = json.dumps([self.text, self.base_data], sort_keys=True, default=str)
+        """Hash of what decides the samples (file text, base scenario, samples per cell)."""
+        blob = json.dumps([self.text, self.base_data, self.samples], sort_keys=True,
+                          default=str)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
     def sample(self, index: int) -> Sample:
@@ -952,6 +954,9 @@ def main(argv: list[str] | None = None) -> int:
                              'existing one of the same campaign is resumed')
     parser.add_argument('--resume', default=None, metavar='DIR',
                         help='resume the campaign in DIR (its stored campaign file)')
+    parser.add_argument('--samples', type=int, default=None,
+                        help="samples per grid cell instead of the file's (a smaller run of "
+                             'the same draws: sample k of a cell is the same scenario)')
     parser.add_argument('--limit', type=int, default=None, help='run at most N new samples')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
     parser.add_argument('--no-report', action='store_true', help='no report/ figures')
@@ -971,6 +976,10 @@ def main(argv: list[str] | None = None) -> int:
         file, out = args.file, Path(args.out) if args.out else None
     try:
         campaign = load_campaign(file, root)
+        if args.samples is not None:
+            if args.samples < 1:
+                raise CampaignError(f'--samples: at least 1, got {args.samples}')
+            campaign = dataclasses.replace(campaign, samples=args.samples)
         out = out or default_out_dir(campaign, root)
         prepare_output(campaign, out)
     except CampaignError as error:
