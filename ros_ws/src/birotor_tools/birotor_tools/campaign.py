@@ -786,7 +786,8 @@ def prepare_output(campaign: Campaign, out_dir: Path) -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / 'campaign.yaml').write_text(campaign.text)
     meta.write_text(json.dumps({'name': campaign.name, 'file': str(campaign.path),
-                                'digest': campaign.digest, 'base': str(campaign.base_path),
+                                'samples': campaign.samples, 'digest': campaign.digest,
+                                'base': str(campaign.base_path),
                                 'repo_root': str(campaign.repo_root)}, indent=2))
 
 
@@ -969,7 +970,10 @@ def main(argv: list[str] | None = None) -> int:
         meta = out / 'campaign.json'
         if not meta.is_file():
             parser.error(f'--resume: {out} holds no campaign (campaign.json)')
-        file = args.file or json.loads(meta.read_text())['file']
+        stored = json.loads(meta.read_text())
+        file = args.file or stored['file']
+        if args.samples is None:
+            args.samples = stored.get('samples')
     else:
         if not args.file:
             parser.error('a campaign FILE (or --resume DIR) is required')
