@@ -578,7 +578,7 @@ def _column_type(values: list[Any]):
 def _schema(rows: list[dict], keys: list[str]):
     """Column order and types: ids, values, seed, metrics, extra summary keys, times, error."""
     import pyarrow as pa
-    names: list[str] = ['sample_id', *keys, 'seed', *METRICS]
+    names: list[str] = list(dict.fromkeys(['sample_id', *keys, 'seed', *METRICS]))
     for row in rows:
         names += [k for k in row if k not in names]
     fixed = {'sample_id': pa.string(), 'run_id': pa.string(), 'error': pa.string(),

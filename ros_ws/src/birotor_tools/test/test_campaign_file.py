@@ -13,6 +13,7 @@ import pandas as pd
 import pytest
 
 from birotor_tools.campaign import (
+    TIMING_COLUMNS,
     CampaignError,
     ensure_executor,
     load_campaign,
@@ -33,6 +34,7 @@ vary:
   fault.detection_latency_s: {uniform: [0.0, 0.3]}
   initial.position_m[2], mission.waypoints_m[0][2]: {uniform: [1.0, 2.0]}
   fault.motor: {choice: [1, 2, 3, 4]}
+  seed: {integers: [0, 1000]}
 grid:
   controller.emergency_law: [paper, momentum]
 """
@@ -155,7 +157,7 @@ def test_resume_is_a_set_difference(tmp_path):
                      progress=False, report=False)
     assert len(seen) == 7  # only the samples not on disk
     def columns(t):
-        return t.drop(columns=['wall_time_s']).sort_values('sample_id').reset_index(
+        return t.drop(columns=list(TIMING_COLUMNS), errors='ignore').sort_values('sample_id').reset_index(
             drop=True)
     whole = columns(read_table(tmp_path / 'whole').to_pandas())
     parts = columns(read_table(tmp_path / 'parts').to_pandas())
