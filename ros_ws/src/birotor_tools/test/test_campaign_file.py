@@ -156,9 +156,10 @@ def test_resume_is_a_set_difference(tmp_path):
         run_campaign(campaign, tmp_path / 'parts', pool, worker=counting_worker,
                      progress=False, report=False)
     assert len(seen) == 7  # only the samples not on disk
+
     def columns(t):
-        return t.drop(columns=list(TIMING_COLUMNS), errors='ignore').sort_values('sample_id').reset_index(
-            drop=True)
+        t = t.drop(columns=list(TIMING_COLUMNS), errors='ignore')
+        return t.sort_values('sample_id').reset_index(drop=True)
     whole = columns(read_table(tmp_path / 'whole').to_pandas())
     parts = columns(read_table(tmp_path / 'parts').to_pandas())
     pd.testing.assert_frame_equal(whole, parts[whole.columns])
