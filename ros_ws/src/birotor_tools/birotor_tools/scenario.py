@@ -18,9 +18,11 @@ Top-level keys (units in the names; see ros_ws/scenarios/*.yaml for commented ex
   seed                      -- sensor-noise seed
   physics                   -- physics_dt_s, control_period_s, gyroscopic_model (paper |
                                consistent), motor_time_constant_s, motor_rate_limit_rad_s2,
-                               ground_enabled, ground_height_m, air_drag_coefficients_n_s_m
-                               (translational air friction per base_link axis, N s/m; 0 =
-                               none, as the paper; the simulator's only)
+                               ground_enabled, ground_height_m, command_delay_periods
+                               (transport delay of the rotor commands, control periods),
+                               air_drag_coefficients_n_s_m (translational air friction per
+                               base_link axis, N s/m; 0 = none, as the paper; the simulator's
+                               only)
   wind                      -- velocity_mps (steady, odom), gust_std_mps (RMS per odom axis),
                                gust_time_constant_s; seeded by `seed`; acts through the air
                                friction only, so it needs physics.air_drag_coefficients_n_s_m
@@ -83,7 +85,7 @@ SCHEMA: dict[str, Any] = {
         'physics_dt_s': _NUMBER, 'control_period_s': _NUMBER,
         'gyroscopic_model': {'paper', 'consistent'}, 'motor_time_constant_s': _NUMBER,
         'motor_rate_limit_rad_s2': _NUMBER, 'ground_enabled': bool, 'ground_height_m': _NUMBER,
-        'air_drag_coefficients_n_s_m': _VECTOR3,
+        'command_delay_periods': int, 'air_drag_coefficients_n_s_m': _VECTOR3,
     },
     'wind': {'velocity_mps': _VECTOR3, 'gust_std_mps': _VECTOR3,
              'gust_time_constant_s': _NUMBER},
@@ -133,6 +135,8 @@ NOISE_PRESETS = {
 }
 
 NODES = ('mode_manager', 'planner', 'controller', 'simulator')
+# physics keys whose simulator parameter is an integer
+_INTEGER_PHYSICS = frozenset({'command_delay_periods'})
 
 # mismatch.<name>_factor -> the simulator's vehicle parameter it scales
 MISMATCH_PARAMETERS = {'mass': 'mass_kg', 'inertia': 'inertia_kg_m2',
@@ -235,7 +239,7 @@ def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
     sim: dict[str, Any] = {'lockstep': lockstep, 'end_time_s': duration, 'seed': seed,
                            'real_time_factor': float(data.get('real_time_factor', 1.0))}
     for key, value in physics.items():
-        sim[key] = value if isinstance(value, (bool, str)) else (
+        sim[key] = value if isinstance(value, (bool, str)) or key in _INTEGER_PHYSICS else (
             _floats(value) if isinstance(value, list) else float(value))
     wind = dict(data.get('wind', {}))
     for key, value in wind.items():
