@@ -24,4 +24,5 @@ vary:
   seed: {integers: [0, 2147483647]}
 grid:
   controller.emergency_law: [paper, momentum]
-  physics.gyroscopic_model: [paper, consistent]
+  # the plant's gyroscopic term, and the momentum law's design model with it
+  physics.gyroscopic_model, controller.momentum.gyroscopic_setting: [paper, consistent]

@@ -7,6 +7,9 @@ description: the paper's case B over 100 noise seeds, paper law and momentum law
 base: paper_case_b
 seed: 2
 samples: 100
+set:
+  # the momentum law's design model follows the plant (the paper's printed term here)
+  controller.momentum.gyroscopic_setting: paper
 vary:
   seed: {integers: [0, 2147483647]}
 grid:
