@@ -702,20 +702,21 @@ def groups(values: list[Any], n_bins: int = 4) -> list[tuple[str, Callable[[Any]
             for i, (a, b) in enumerate(bins)]
 
 
+def rate_table(rows: list[dict], key: str, n_bins: int = 4) -> list[dict]:
+    """Runs, recovered, rate and Wilson interval per value (or bin) of one key."""
+    table = []
+    for label, member in groups([r.get(key) for r in rows], n_bins):
+        chosen = [r for r in rows if member(r.get(key))]
+        ok = sum(recovered(r) for r in chosen)
+        table.append({'value': label, 'runs': len(chosen), 'recovered': ok,
+                      'recovery_rate': ok / len(chosen) if chosen else None,
+                      'recovery_rate_ci95': wilson_interval(ok, len(chosen))})
+    return table
+
+
 def recovery_tables(campaign: Campaign, rows: list[dict]) -> dict[str, list[dict]]:
-    """Per varied or grid key: runs, recovered, rate, Wilson interval per value or bin."""
-    tables = {}
-    for key in campaign.keys:
-        values = [r.get(key) for r in rows]
-        table = []
-        for label, member in groups(values):
-            chosen = [r for r in rows if member(r.get(key))]
-            ok = sum(recovered(r) for r in chosen)
-            table.append({'value': label, 'runs': len(chosen), 'recovered': ok,
-                          'recovery_rate': ok / len(chosen) if chosen else None,
-                          'recovery_rate_ci95': wilson_interval(ok, len(chosen))})
-        tables[key] = table
-    return tables
+    """Per varied or grid key, the rate_table."""
+    return {key: rate_table(rows, key) for key in campaign.keys}
 
 
 def format_tables(summary: dict) -> str:

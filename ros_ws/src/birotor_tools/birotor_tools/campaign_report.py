@@ -24,8 +24,8 @@ import numpy as np  # noqa: E402
 from birotor_tools.campaign import (  # noqa: E402
     Campaign,
     groups,
+    rate_table,
     recovered,
-    wilson_interval,
 )
 
 WORST = 20
@@ -37,18 +37,16 @@ def _file_key(key: str) -> str:
 
 def _rate_plot(path: Path, key: str, rows: list[dict]) -> None:
     labels, rates, low, high, counts = [], [], [], [], []
-    for label, member in groups([r.get(key) for r in rows], n_bins=8):
-        chosen = [r for r in rows if member(r.get(key))]
-        ok = sum(recovered(r) for r in chosen)
-        if not chosen:
+    for entry in rate_table(rows, key, n_bins=8):
+        if not entry['runs']:
             continue
-        a, b = wilson_interval(ok, len(chosen))
-        rate = ok / len(chosen)
-        labels.append(label)
+        rate = entry['recovery_rate']
+        a, b = entry['recovery_rate_ci95']
+        labels.append(entry['value'])
         rates.append(100 * rate)
         low.append(max(0.0, 100 * (rate - a)))
         high.append(max(0.0, 100 * (b - rate)))
-        counts.append(len(chosen))
+        counts.append(entry['runs'])
     fig, ax = plt.subplots(figsize=(7, 3.6))
     x = np.arange(len(labels))
     ax.bar(x, rates, yerr=[low, high], capsize=3, color='tab:blue', alpha=0.8)
