@@ -189,3 +189,16 @@ def test_wilson_interval():
     assert wilson_interval(0, 10) == pytest.approx([0.0, 0.27753], abs=1e-5)
     assert wilson_interval(5, 10) == pytest.approx([0.23659, 0.76341], abs=1e-5)
     assert wilson_interval(10, 10) == pytest.approx([0.72247, 1.0], abs=1e-5)
+
+
+def test_fewer_samples_per_cell_are_the_same_draws(tmp_path):
+    """campaign --samples N: draw k of a cell is the same scenario as in the whole file."""
+    import dataclasses
+    whole = _load(tmp_path)
+    small = dataclasses.replace(whole, samples=2)
+    assert small.size == 4 and small.digest != whole.digest
+    for cell in range(2):
+        for k in range(2):
+            assert small.sample(cell * 2 + k).data == {
+                **whole.sample(cell * 6 + k).data,
+                'name': f't-s{cell * 2 + k:06d}'}
