@@ -922,6 +922,7 @@ def _progress(enabled: bool, total: int, initial: int, name: str):
     if not enabled:
         return None
     from tqdm import tqdm
+    tqdm.monitor_interval = 0  # no monitor thread: the process pool forks this process
     return tqdm(total=total, initial=initial, desc=name, unit='run', dynamic_ncols=True)
 
 
