@@ -876,7 +876,9 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor: Any = None, *,
             bar.close()
         wall = previous_wall + time.perf_counter() - start
         state_file.write_text(json.dumps({'wall_time_s': wall}))
-    summary = finish(campaign, out_dir, read_rows(out_dir), wall, description, report)
+    # stopped: the numbers and failing/ now, the figures when the campaign is complete
+    summary = finish(campaign, out_dir, read_rows(out_dir), wall, description,
+                     report and not interrupted)
     summary['interrupted'] = interrupted
     if interrupted:
         raise KeyboardInterrupt(f'campaign stopped: {len(rows)} of {campaign.size} samples '
