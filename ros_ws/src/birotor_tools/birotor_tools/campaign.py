@@ -663,6 +663,7 @@ def summarize(campaign: Campaign, rows: list[dict], wall_time_s: float,
         'runs': runs, 'recovered': ok, 'errors': sum(r.get('error') is not None for r in rows),
         'recovery_rate': ok / runs if runs else None,
         'recovery_rate_ci95': wilson_interval(ok, runs),
+        **landing_error_stats(rows),
         'sim_time_s': sim, 'wall_time_s': wall_time_s,
         'runs_per_s': runs / wall_time_s if wall_time_s > 0 else None,
         'sample_wall_time_s': float(sum(r.get('wall_time_s') or 0.0 for r in rows)),
@@ -702,15 +703,25 @@ def groups(values: list[Any], n_bins: int = 4) -> list[tuple[str, Callable[[Any]
             for i, (a, b) in enumerate(bins)]
 
 
+def landing_error_stats(rows: list[dict]) -> dict[str, float | None]:
+    """Median and 95th percentile of the landing error (m) of the rows that touched down."""
+    errors = [r['landing_error_m'] for r in rows if r.get('landing_error_m') is not None]
+    if not errors:
+        return {'landing_error_median_m': None, 'landing_error_p95_m': None}
+    return {'landing_error_median_m': float(np.median(errors)),
+            'landing_error_p95_m': float(np.percentile(errors, 95))}
+
+
 def rate_table(rows: list[dict], key: str, n_bins: int = 4) -> list[dict]:
-    """Runs, recovered, rate and Wilson interval per value (or bin) of one key."""
+    """Runs, recovered, rate, Wilson interval and landing error per value (or bin) of a key."""
     table = []
     for label, member in groups([r.get(key) for r in rows], n_bins):
         chosen = [r for r in rows if member(r.get(key))]
         ok = sum(recovered(r) for r in chosen)
         table.append({'value': label, 'runs': len(chosen), 'recovered': ok,
                       'recovery_rate': ok / len(chosen) if chosen else None,
-                      'recovery_rate_ci95': wilson_interval(ok, len(chosen))})
+                      'recovery_rate_ci95': wilson_interval(ok, len(chosen)),
+                      **landing_error_stats(chosen)})
     return table
 
 
@@ -727,14 +738,18 @@ def format_tables(summary: dict) -> str:
              + (f' = {100 * rate:.1f} % (95 % CI {100 * lo:.1f}-{100 * hi:.1f} %)'
                 if rate is not None else '')
              + (f", {summary['errors']} errors" if summary['errors'] else '')]
+    lines.append(f"  {'':>26}recovered          rate   95 % CI          landing error "
+                 'median / p95 (m)')
     for key, table in summary['tables'].items():
         lines.append(f'  {key}:')
         for entry in table:
             r = entry['recovery_rate']
             a, b = entry['recovery_rate_ci95']
+            median, p95 = entry['landing_error_median_m'], entry['landing_error_p95_m']
             lines.append(f"    {entry['value']:>24}  {entry['recovered']:5d}/{entry['runs']:<5d}"
                          + (f'  {100 * r:5.1f} %  [{100 * a:5.1f}, {100 * b:5.1f}]'
-                            if r is not None else ''))
+                            if r is not None else '')
+                         + (f'  {median:.4f} / {p95:.4f}' if median is not None else ''))
     lines.append(f"  {summary['runs']} runs in {summary['wall_time_s']:.1f} s "
                  f"({summary['runs_per_s'] or 0:.2f} runs/s, {summary['executor']}), "
                  f"{summary['sim_time_s']:.0f} s of flight")
