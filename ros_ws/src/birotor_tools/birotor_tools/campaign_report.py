@@ -36,23 +36,20 @@ def _file_key(key: str) -> str:
 
 
 def _rate_plot(path: Path, key: str, rows: list[dict]) -> None:
-    labels, rates, low, high, counts = [], [], [], [], []
+    labels, rates, low, high = [], [], [], []
     for entry in rate_table(rows, key, n_bins=8):
         if not entry['runs']:
             continue
         rate = entry['recovery_rate']
         a, b = entry['recovery_rate_ci95']
-        labels.append(entry['value'])
+        labels.append(f"{entry['value']}\nn={entry['runs']}")
         rates.append(100 * rate)
         low.append(max(0.0, 100 * (rate - a)))
         high.append(max(0.0, 100 * (b - rate)))
-        counts.append(entry['runs'])
     fig, ax = plt.subplots(figsize=(7, 3.6))
     x = np.arange(len(labels))
     ax.bar(x, rates, yerr=[low, high], capsize=3, color='tab:blue', alpha=0.8)
     ax.set_xticks(x, labels, rotation=30, ha='right', fontsize=8)
-    for xi, n in zip(x, counts, strict=True):
-        ax.text(xi, 2, f'n={n}', ha='center', fontsize=7, color='white')
     ax.set_ylim(0, 105)
     ax.set_ylabel('recovered (%)')
     ax.set_xlabel(key)
