@@ -770,8 +770,12 @@ def write_failing(out_dir: Path, campaign: Campaign, row: Mapping[str, Any]) -> 
               f'# The campaign measured: {json.dumps(numbers, default=str)}']
     if row.get('error'):
         header.append('# The run raised: ' + row['error'].strip().splitlines()[-1][:200])
-    header.append('# Fly it through the graph: ros2 run birotor_tools scenario '
-                  f'{path.relative_to(out_dir)}')
+    try:
+        shown = path.resolve().relative_to(campaign.repo_root.resolve())
+    except ValueError:
+        shown = path.resolve()
+    header.append('# Fly it through the graph (from the repository root): '
+                  f'ros2 run birotor_tools scenario {shown}')
     path.write_text('\n'.join(header) + '\n' + yaml.safe_dump(sample.data, sort_keys=False))
     return path
 
