@@ -101,3 +101,22 @@ def test_onset_state_is_the_initial_state_when_the_failure_starts_the_run():
 def test_bad_keys_are_refused_naming_the_key(changes, key):
     with pytest.raises(ScenarioError, match=key.replace('.', r'\.')):
         build_scenario(_demo(**changes), DEMO, ROOT)
+
+
+def test_the_engine_flies_the_mismatched_and_windy_plant():
+    """2 s of the demo's hover: a heavier plant sags, a wind with air friction drifts it."""
+    from birotor_tools.engine import run_scenario
+
+    def fly(**changes):
+        data = _demo(duration_s=2.0, **changes)
+        del data['fault']
+        scenario = build_scenario(data, DEMO, ROOT)
+        resolve_hover(scenario)
+        return run_scenario(scenario, keep_run_data=True).run_data.odom['position'][-1]
+
+    nominal = fly()
+    heavy = fly(mismatch={'mass_factor': 1.1})
+    windy = fly(physics__air_drag_coefficients_n_s_m=[0.3, 0.3, 0.1],
+                wind={'velocity_mps': [3.0, 0.0, 0.0]})
+    assert heavy[2] < nominal[2] - 1e-3
+    assert windy[0] > nominal[0] + 1e-3
