@@ -874,8 +874,9 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor: Any = None, *,
                 rows.append(row)
                 ok += recovered(row)
                 if bar is not None:
+                    bar.set_postfix_str(f'recovered {100 * ok / len(rows):.1f} %',
+                                        refresh=False)
                     bar.update(1)
-                    bar.set_postfix_str(f'recovered {100 * ok / len(rows):.1f} %')
             if buffer and time.perf_counter() - last_flush >= FLUSH_PERIOD_S:
                 batch += 1
                 write_batch(out_dir, buffer, campaign.keys, batch)
