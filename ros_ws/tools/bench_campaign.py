@@ -6,8 +6,10 @@ Each row runs N samples of the main demo (ros_ws/scenarios/demo_inflight_failure
 failure time drawn in [6.5, 7.5] s so that no two runs are the same) through
 birotor_tools.campaign.run_campaign into a fresh directory, with the in-process engine: the
 local process pool (the default executor) with 1 and 2 workers, and a Dask LocalCluster on
-127.0.0.1 with 1 and 2 workers. It prints, per row, the wall time including the executor's
-start (what a user waits for), the runs per second over it, each run's CPU time in its worker
+127.0.0.1 with 1 and 2 workers. It prints, per row, the executor's start-up (the pool or
+cluster started and every worker's engine imported), the wall time of the samples after it and
+the runs per second they give (the steady rate), the same including the start-up (what a user
+waits for), each run's CPU time in its worker
 (which the machine's load does not inflate) with the flight's real-time factor on that CPU,
 and the load average before and after the row. Then the 2-worker speed-up of each
 executor and the Dask overhead (1 - Dask rate / pool rate at equal workers). ``--full N``
@@ -37,6 +39,23 @@ vary:
 """
 
 
+def _import_engine() -> int:
+    from birotor_tools import engine  # noqa: F401
+    return os.getpid()
+
+
+def _warm(handle, workers: int) -> None:
+    """Start every worker and import the engine in it (Dask: on each worker)."""
+    from concurrent.futures import wait
+
+    from birotor_tools.campaign import ensure_executor
+    if hasattr(handle.executor, 'run'):  # a distributed.Client
+        handle.executor.run(_import_engine)
+        return
+    executor, _owned = ensure_executor(handle.executor)
+    wait([executor.submit(_import_engine) for _ in range(workers)])
+
+
 def measure(samples: int, workers: int, dask: str | None, folder: Path) -> dict:
     """One row: run `samples` main demos; times and rates."""
     from birotor_tools.campaign import load_campaign, make_executor, run_campaign
@@ -48,14 +67,19 @@ def measure(samples: int, workers: int, dask: str | None, folder: Path) -> dict:
     start = time.perf_counter()
     handle = make_executor(workers, dask)
     try:
+        _warm(handle, workers)
+        started = time.perf_counter()
         summary = run_campaign(campaign, folder / path.stem, handle.executor,
                                progress=False, report=False,
                                executor_description=handle.description)
     finally:
         handle.close()
-    wall = time.perf_counter() - start
+    end = time.perf_counter()
+    wall, steady = end - start, end - started
     return {'executor': handle.description, 'runs': summary['runs'], 'wall_s': wall,
-            'runs_per_s': summary['runs'] / wall, 'errors': summary['errors'],
+            'startup_s': started - start, 'steady_s': steady,
+            'runs_per_s': summary['runs'] / steady, 'with_startup': summary['runs'] / wall,
+            'errors': summary['errors'],
             'recovered': summary['recovered'], 'sim_time_s': summary['sim_time_s'],
             'sample_wall_s': summary['sample_wall_time_s'],
             'sample_cpu_s': summary['sample_cpu_time_s'],
@@ -65,10 +89,11 @@ def measure(samples: int, workers: int, dask: str | None, folder: Path) -> dict:
 def _print(row: dict) -> None:
     cpu = row['sample_cpu_s'] / row['runs']
     rtf = row['sim_time_s'] / row['sample_cpu_s'] if row['sample_cpu_s'] else float('nan')
-    print(f"  {row['executor']:<30} {row['runs']:5d} runs {row['wall_s']:7.1f} s "
-          f"{row['runs_per_s']:6.2f} runs/s | CPU per run {cpu:.3f} s ({rtf:.0f}x real time) "
-          f"| load {row['load'][0]:.1f} -> {row['load'][1]:.1f} | errors {row['errors']}",
-          flush=True)
+    print(f"  {row['executor']:<30} start-up {row['startup_s']:5.1f} s, {row['runs']} runs in "
+          f"{row['steady_s']:6.1f} s = {row['runs_per_s']:5.2f} runs/s "
+          f"({row['with_startup']:5.2f} with the start-up) | CPU per run {cpu:.3f} s "
+          f"({rtf:.0f}x real time) | load {row['load'][0]:.1f} -> {row['load'][1]:.1f} | "
+          f"errors {row['errors']}", flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -105,7 +130,8 @@ def main(argv: list[str] | None = None) -> int:
             row = measure(args.full, 2, None, folder)
             _print(row)
             print(f"  {args.full} runs with the default executor in {row['wall_s']:.1f} s "
-                  f"(target <= 120 s), load average {os.getloadavg()[0]:.2f}")
+                  f"with the start-up (target <= 120 s), load average "
+                  f"{os.getloadavg()[0]:.2f}")
     return 0
 
 
