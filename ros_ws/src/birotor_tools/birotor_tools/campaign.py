@@ -67,7 +67,13 @@ from typing import Any
 import numpy as np
 import yaml
 
-from birotor_tools.scenario import SCHEMA, ScenarioError, build_scenario, resolve_hover
+from birotor_tools.scenario import (
+    SCHEMA,
+    ScenarioError,
+    build_scenario,
+    find_scenario,
+    resolve_hover,
+)
 
 __all__ = ['Campaign', 'CampaignError', 'Sample', 'ensure_executor', 'format_tables',
            'load_campaign', 'make_executor', 'run_campaign', 'run_sample', 'wilson_interval']
@@ -324,15 +330,18 @@ class Campaign:
 
 
 def find_base(base: str, campaign_path: Path, repo_root: Path) -> Path:
-    """A shipped scenario's name (ros_ws/scenarios/[studies/]NAME.yaml) or a path."""
-    scenarios = repo_root / 'ros_ws' / 'scenarios'
-    candidates = [scenarios / f'{base}.yaml', scenarios / 'studies' / f'{base}.yaml',
-                  campaign_path.parent / base, repo_root / base, Path(base)]
-    for candidate in candidates:
-        if candidate.is_file():
-            return candidate.resolve()
-    raise CampaignError(f'base: {base!r} is neither a shipped scenario (ros_ws/scenarios/) '
-                        'nor a scenario file')
+    """A path relative to the campaign file, or what scenario.find_scenario finds (a path,
+    or a shipped scenario's name)."""
+    beside = campaign_path.parent / base
+    if beside.is_file():
+        return beside.resolve()
+    try:
+        path = find_scenario(base, repo_root)
+    except ScenarioError as error:
+        raise CampaignError(f'base: {error}') from None
+    if not path.is_file():
+        raise CampaignError(f'base: {base!r} is neither a shipped scenario nor a file')
+    return path.resolve()
 
 
 def load_campaign(path: str | Path, repo_root: str | Path) -> Campaign:
