@@ -829,7 +829,8 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor: Any = None, *,
 
     executor: None (a process pool of `workers`, shut down at the end), a
     concurrent.futures.Executor or a distributed.Client. At most 2 x its cores samples are in
-    flight. limit: run at most this many new samples (benchmarks, tests). Returns the summary
+    flight; samples go out draw by draw across the grid cells. limit: run at most this many
+    new samples (benchmarks, tests). Returns the summary
     (also written to summary.json, with failing/ and, unless report is False, report/).
     Ctrl-C and SIGTERM stop it after writing every finished row; the same call resumes.
     """
@@ -842,7 +843,9 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor: Any = None, *,
             raise CampaignError(f"{out_dir}: row {row['sample_id']} does not match this "
                                 'campaign file')
     done = {r['sample_id'] for r in rows}
-    todo = [i for i in range(campaign.size) if f's{i:06d}' not in done]
+    # draw by draw across the grid cells, so that a partial campaign covers every cell
+    todo = sorted((i for i in range(campaign.size) if f's{i:06d}' not in done),
+                  key=lambda i: (i % campaign.samples, i // campaign.samples))
     if limit is not None:
         todo = todo[:limit]
     state_file = out_dir / 'state.json'
