@@ -36,6 +36,7 @@ setup(
             'scenario = birotor_tools.launcher:main',
             'container = birotor_tools.container:main',
             'campaign = birotor_tools.campaign:main',
+            'bag_recover = birotor_tools.bag_recover:main',
         ],
     },
 )
