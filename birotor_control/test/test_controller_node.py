@@ -21,7 +21,7 @@ from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import odometry_cdr, odometry_message, setpoint_message
 from birotor_msgs_py.executor import PASSIVE_ATTRIBUTE
 from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
-from birotor_msgs_py.testing import NodeProcess, RosTestNode, in_process_node
+from birotor_testing import NodeProcess, RosTestNode, in_process_node
 
 PERIOD_NS = 10_000_000
 MODEL = ModelParams()

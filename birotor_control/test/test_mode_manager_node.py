@@ -22,7 +22,7 @@ from birotor_msgs_py.conversions import (
     odometry_message,
 )
 from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
-from birotor_msgs_py.testing import NodeProcess, RosTestNode, in_process_node
+from birotor_testing import NodeProcess, RosTestNode, in_process_node
 
 PERIOD_NS = 10_000_000
 

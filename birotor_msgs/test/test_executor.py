@@ -26,7 +26,7 @@ from birotor_msgs_py.executor import (
     set_passive,
     take_queued,
 )
-from birotor_msgs_py.testing import ensure_test_environment
+from birotor_testing import ensure_test_environment
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 

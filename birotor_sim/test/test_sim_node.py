@@ -1,6 +1,6 @@
 """The simulator node over real DDS: lock-step, real time, bad input, faults, exit codes.
 
-Each test runs `simulator` as a subprocess (birotor_msgs_py.testing.NodeProcess) and talks to it
+Each test runs `simulator` as a subprocess (birotor_testing.NodeProcess) and talks to it
 from a node of its own rclpy Context, created once the simulator is up (RosTestNode(after=...):
 quick discovery); DDS stays on loopback and on the run's ROS_DOMAIN_ID.
 Waits poll a condition with a timeout; the few fixed windows (`observe`) are the checks that
@@ -22,8 +22,8 @@ from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import rotor_speed_message
 from birotor_msgs_py.node_support import set_parameters_refusal, set_parameters_request
 from birotor_msgs_py.stamps import from_seconds, to_nanoseconds
-from birotor_msgs_py.testing import NodeProcess, RosTestNode
 from birotor_sim.vehicle import VehicleParams
+from birotor_testing import NodeProcess, RosTestNode
 
 PERIOD_NS = 10_000_000  # the default control_period_s, 10 ms
 HOVER_RAD_S = VehicleParams().hover_rotor_speed_rad_s(4)
@@ -389,8 +389,8 @@ def test_markers_are_built_once_then_restamped_and_recoloured():
 
     import numpy as np
 
-    from birotor_msgs_py.testing import in_process_node
     from birotor_sim.sim_node import _MOTOR_COLOURS, SimulatorNode
+    from birotor_testing import in_process_node
 
     with in_process_node(SimulatorNode, lockstep=True) as node:
         truth = node._sim.truth()

@@ -5,7 +5,7 @@ import re
 import subprocess
 import sys
 
-from birotor_msgs_py.testing import child_environment
+from birotor_testing import child_environment
 
 SCRIPT = Path(__file__).resolve().parents[3] / 'tools' / 'bench_floor.py'
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from birotor_msgs_py.testing import NodeProcess, executable_path
+from birotor_testing import NodeProcess, executable_path
 from birotor_tools import container
 
 

@@ -183,7 +183,7 @@ def receive_main() -> int:
 
 # ---- the test ---------------------------------------------------------------------------
 def _process(role: str):
-    from birotor_msgs_py.testing import NodeProcess
+    from birotor_testing import NodeProcess
 
     return NodeProcess('birotor_tools', f'two_process_{role}',
                        command=[sys.executable, __file__, role])

@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from birotor_msgs_py.testing import child_environment
+from birotor_testing import child_environment
 
 ROOT = Path(__file__).resolve().parents[4]
 PROFILE = ROOT / 'ros_ws' / 'config' / 'fastdds_discovery.xml'

@@ -30,7 +30,7 @@ from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import odometry_cdr
 from birotor_msgs_py.node_support import reset_signals_in_child
 from birotor_msgs_py.stamps import NS_PER_S, to_nanoseconds
-from birotor_msgs_py.testing import NodeProcess, RosTestNode, child_environment
+from birotor_testing import NodeProcess, RosTestNode, child_environment
 
 ROOT = Path(__file__).resolve().parents[4]
 VEHICLE_FILE = ROOT / 'birotor_sim' / 'config' / 'pelican.yaml'

@@ -11,7 +11,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
-from birotor_msgs_py.testing import ensure_test_environment
+from birotor_testing import ensure_test_environment
 from birotor_tools.launcher import LaunchError, Monitor, _release_simulator
 
 

@@ -6,7 +6,7 @@ import signal
 import subprocess
 import sys
 
-from birotor_msgs_py.testing import NodeProcess, child_environment
+from birotor_testing import NodeProcess, child_environment
 
 
 def ros2(*args: str) -> subprocess.CompletedProcess:
@@ -121,7 +121,7 @@ def test_topic_pub_once_and_times_reach_a_subscriber():
 
     from birotor_msgs.msg import FlightMode
     from birotor_msgs_py import topics
-    from birotor_msgs_py.testing import RosTestNode
+    from birotor_testing import RosTestNode
     with RosTestNode('pub_listener') as ros:
         numbers = ros.collect(Int32, '/motor_failure/motor_number', 10)
         # a latched subscription (the mode heartbeat's QoS) matches only a latched publisher

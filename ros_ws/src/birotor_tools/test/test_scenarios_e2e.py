@@ -291,7 +291,7 @@ def test_a_foreign_publisher_on_the_domain_refuses_the_run(tmp_path):
     from std_msgs.msg import Float64MultiArray
 
     from birotor_msgs_py import topics
-    from birotor_msgs_py.testing import RosTestNode
+    from birotor_testing import RosTestNode
     with RosTestNode('foreign_controller') as ros:
         ros.node.create_publisher(Float64MultiArray, topics.ROTOR_SPEEDS_COMMAND,
                                   topics.QOS_STREAM)

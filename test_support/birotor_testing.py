@@ -3,10 +3,10 @@
 * `NodeProcess`: a node executable (`<prefix>/lib/<package>/<executable>`, what `ros2 run`
   starts) as a subprocess with `--ros-args`, its stdout and stderr in files that can be read
   while it runs, stopped with SIGINT (or SIGTERM) and checked: exit code, no Traceback.
-* `RosTestNode`: the test's own rclpy Context, node and executor (shared/STYLE.md, Tests),
-  torn down in reverse order; `wait_for` spins the executor until a condition holds or a
-  timeout expires (never a guessed sleep); `observe` spins for a stated window, for the checks
-  that something does *not* happen.
+* `RosTestNode`: the test's own rclpy Context, node and executor (as rclpy's and
+  rosbag2_py's own tests do), torn down in reverse order; `wait_for` spins the executor
+  until a condition holds or a timeout expires (never a guessed sleep); `observe` spins for
+  a stated window, for the checks that something does *not* happen.
 
 DDS stays on loopback (`ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`; anything else is refused)
 and on the run's `ROS_DOMAIN_ID` (`make test` sets one per run). Without one, a domain is
