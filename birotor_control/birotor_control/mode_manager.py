@@ -13,7 +13,9 @@ Modes (an explicit enum, like rpg's autopilot states; mapped 1:1 onto the MODE_*
 birotor_msgs/msg/FlightMode.msg), with the reason of every transition (REASON_*)::
 
     NOMINAL --fault detected--> FAILURE_DETECTED --one period--> EMERGENCY_LANDING
-    EMERGENCY_LANDING or NOMINAL --touchdown--> LANDED --disarm_delay_s--> DISARMED
+    with recovery_enabled: FAILURE_DETECTED --one period--> RECOVERY --recovered (or
+    recovery_timeout_s)--> EMERGENCY_LANDING
+    EMERGENCY_LANDING, RECOVERY or NOMINAL --touchdown--> LANDED --disarm_delay_s--> DISARMED
     any mode --operator--> DISARMED; in flight, no valid odometry for failsafe_disarm_s
     --> DISARMED
 
@@ -28,9 +30,10 @@ Behaviour choices (the node wraps these; the tests pin them down):
   ``t >= onset - control_period_s``, so the simulator holds it before the onset step. It is
   detected on the first step with ``t >= onset + detection_latency_s``. Effectiveness strictly
   below ``failure_effectiveness_threshold`` is a failure: NOMINAL -> FAILURE_DETECTED, which
-  lasts exactly one period (failed motor commanded off, law switching), then
-  EMERGENCY_LANDING (failed motor and its opposite off, ``plan_request`` True on that step
-  only). Effectiveness at or above the threshold is a partial loss the nominal law tolerates:
+  lasts exactly one period (the failed motor and its opposite both off from the detection
+  on: the opposite rotor's torque is what tumbles the vehicle, the law switching), then
+  EMERGENCY_LANDING (``plan_request`` True on that step only). Effectiveness at or above
+  the threshold is a partial loss the nominal law tolerates:
   recorded with reason FAULT_DETECTED, no switch. A second failure in the birotor is recorded;
   on the opposite motor it changes nothing (already off); on a motor of the other axis it is
   outside the paper's scope (two motors not on one axis, Sec. II) and the birotor law goes on,
@@ -46,6 +49,17 @@ Behaviour choices (the node wraps these; the tests pin them down):
   the ground are recorded without a mode switch; run-time injection is refused. A touchdown
   during the one FAILURE_DETECTED period is latched and lands on the step after the law switch
   (the switch and the plan request are not skipped).
+* Recovery (``recovery_enabled``): after a late detection the vehicle is tilted and tumbling;
+  a landing planned from that state starts metres off. So FAILURE_DETECTED goes to RECOVERY
+  (``hold_request`` True on that step: the planner holds the position of the switch at zero
+  velocity, the birotor law rights the vehicle and stops the fall), and RECOVERY ends in
+  EMERGENCY_LANDING with ``plan_request`` (the landing planned from the state of that step)
+  when the odometry has shown, on valid samples spanning ``recovery_dwell_s``, the thrust
+  axis within ``recovery_max_tilt_rad`` of the vertical, the tilting body rates (p, q) below
+  ``recovery_max_tilt_rate_rad_s`` and the speed below ``recovery_max_speed_mps`` (reason
+  RECOVERED), or after ``recovery_timeout_s`` in any case (reason RECOVERY_TIMEOUT: a plan
+  from an imperfect state beats no plan). A sample without attitude or body rates is judged
+  on its speed alone.
 * Odometry failsafes (the mode stays; the controller holds its last valid command): no new
   sample (time_s newer than the last one) for ``odometry_timeout_periods`` steps ->
   FAILSAFE_STALE_ODOMETRY; a non-finite sample or a jump from the last valid sample larger than
@@ -87,6 +101,7 @@ class FlightModeId(enum.IntEnum):
     EMERGENCY_LANDING = 2  # birotor: opposite motor off, tracking the landing trajectory
     LANDED = 3  # touchdown confirmed, motors still commanded by the law
     DISARMED = 4  # all motors at zero
+    RECOVERY = 5  # birotor law, holding the switch position until tilt, rates, speed are small
 
     def __str__(self) -> str:
         return self.name
@@ -103,6 +118,8 @@ class TransitionReason(enum.IntEnum):
     FAILSAFE_STALE_ODOMETRY = 5
     FAILSAFE_INVALID_ODOMETRY = 6
     OPERATOR = 7
+    RECOVERED = 8
+    RECOVERY_TIMEOUT = 9
 
     def __str__(self) -> str:
         return self.name
@@ -228,6 +245,12 @@ class ModeManagerConfig:
     max_position_jump_m: float = 0.5  # > 0, m per control period
     max_velocity_jump_mps: float = 2.0  # > 0, m/s per control period
     failsafe_disarm_s: float = 1.0  # > 0 (inf: never), s without valid odometry in flight
+    recovery_enabled: bool = False  # FAILURE_DETECTED -> RECOVERY -> EMERGENCY_LANDING
+    recovery_max_tilt_rad: float = 0.26  # > 0, rad: thrust axis from the vertical (15 deg)
+    recovery_max_tilt_rate_rad_s: float = 1.5  # > 0, rad/s: |(p, q)|, body (not the spin)
+    recovery_max_speed_mps: float = 0.5  # > 0, m/s
+    recovery_dwell_s: float = 0.1  # >= 0, s all three hold before RECOVERED
+    recovery_timeout_s: float = 3.0  # > 0, s in RECOVERY -> EMERGENCY_LANDING anyway
 
     def __post_init__(self) -> None:
         pos, nonneg = 'a finite number > 0', 'a finite number >= 0'
@@ -242,6 +265,11 @@ class ModeManagerConfig:
             ('disarm_delay_s', nonneg + ' s', lambda x: x >= 0.0),
             ('max_position_jump_m', pos + ' m', lambda x: x > 0.0),
             ('max_velocity_jump_mps', pos + ' m/s', lambda x: x > 0.0),
+            ('recovery_max_tilt_rad', 'a number in (0, pi] rad', lambda x: 0.0 < x <= math.pi),
+            ('recovery_max_tilt_rate_rad_s', pos + ' rad/s', lambda x: x > 0.0),
+            ('recovery_max_speed_mps', pos + ' m/s', lambda x: x > 0.0),
+            ('recovery_dwell_s', nonneg + ' s', lambda x: x >= 0.0),
+            ('recovery_timeout_s', pos + ' s', lambda x: x > 0.0),
         )
         for name, valid, ok in checks:
             object.__setattr__(self, name, _check_real(name, getattr(self, name), valid, ok))
@@ -252,6 +280,8 @@ class ModeManagerConfig:
         if not _is_int(periods) or periods < 1:
             raise ValueError(f'odometry_timeout_periods must be an integer >= 1, got {periods!r}')
         object.__setattr__(self, 'odometry_timeout_periods', int(periods))
+        if not isinstance(self.recovery_enabled, bool):
+            raise ValueError(f'recovery_enabled must be a bool, got {self.recovery_enabled!r}')
 
         faults = self.scheduled_faults
         if isinstance(faults, (str, bytes)) or not isinstance(faults, Sequence):
@@ -288,12 +318,16 @@ class OdometrySample:
     time_s: stamp, s; position_m: (3,) in odom (z up); velocity_mps: (3,) in odom. The node
     rotates the base_link twist into odom: the speed is frame-independent, the jump check is
     not (the birotor spins about z at tens of rad/s and a body-frame velocity turns with it).
+    orientation_wxyz: (4,) base_link in odom, angular_velocity_rad_s: (3,) in base_link
+    (FLU), both optional (None: not known; the recovery is then judged on the speed alone).
     Non-finite values are allowed here and reported by :meth:`is_finite`.
     """
 
     time_s: float
     position_m: tuple[float, float, float]
     velocity_mps: tuple[float, float, float]
+    orientation_wxyz: tuple[float, float, float, float] | None = None
+    angular_velocity_rad_s: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         if not _is_real(self.time_s):
@@ -302,6 +336,18 @@ class OdometrySample:
         object.__setattr__(self, 'position_m', _check_vector3('position_m', self.position_m))
         object.__setattr__(self, 'velocity_mps',
                            _check_vector3('velocity_mps', self.velocity_mps))
+        if self.orientation_wxyz is not None:
+            try:
+                q = tuple(float(v) for v in self.orientation_wxyz)
+            except (TypeError, ValueError):
+                raise ValueError('orientation_wxyz must be None or 4 numbers (w, x, y, z), '
+                                 f'got {self.orientation_wxyz!r}') from None
+            if len(q) != 4:
+                raise ValueError(f'orientation_wxyz must have 4 numbers (w, x, y, z), got {q}')
+            object.__setattr__(self, 'orientation_wxyz', q)
+        if self.angular_velocity_rad_s is not None:
+            object.__setattr__(self, 'angular_velocity_rad_s', _check_vector3(
+                'angular_velocity_rad_s', self.angular_velocity_rad_s))
 
     def is_finite(self) -> bool:
         """True if time, position and velocity are all finite."""
@@ -341,7 +387,9 @@ class ModeStatus:
     motors_off[i] is motor i + 1. reason/detail/transition_time_s are those of the last
     history entry. The node acts on: faults_to_inject (publish each on fault/injected now,
     ahead of its onset), plan_request (True once, when EMERGENCY_LANDING starts: plan the
-    landing from the current state). new_transitions: history entries since the last step.
+    landing from the current state), hold_request (True once, when RECOVERY starts: hold the
+    position of the current state at zero velocity). new_transitions: history entries since
+    the last step.
     """
 
     time_s: float
@@ -355,6 +403,7 @@ class ModeStatus:
     plan_request: bool = False
     odometry_failsafe: TransitionReason | None = None
     new_transitions: tuple[ModeTransition, ...] = ()
+    hold_request: bool = False
 
     @property
     def fault_to_inject(self) -> ScheduledFault | None:
@@ -363,7 +412,7 @@ class ModeStatus:
 
 
 _IN_FLIGHT = (FlightModeId.NOMINAL, FlightModeId.FAILURE_DETECTED,
-              FlightModeId.EMERGENCY_LANDING)
+              FlightModeId.EMERGENCY_LANDING, FlightModeId.RECOVERY)
 
 
 class ModeManager:
@@ -405,6 +454,8 @@ class ModeManager:
         self._airborne = False
         self._dwell_start_s: float | None = None
         self._touchdown_pending: str | None = None
+        # recovery: start of the run of valid samples that show the vehicle recovered
+        self._recovered_since_s: float | None = None
         self._status = ModeStatus(
             time_s=math.nan, mode=self._mode, failed_motor=self._failed_motor,
             motors_off=self._motors_off(), reason=TransitionReason.STARTUP,
@@ -528,7 +579,7 @@ class ModeManager:
         released = self._release_faults(t)
 
         cfg = self._config
-        plan_request = False
+        plan_request = hold_request = False
         if self._mode in _IN_FLIGHT and self._failsafe is not None and self._valid_age_s(
                 t) >= cfg.failsafe_disarm_s - self._eps_s:
             self._change(t, FlightModeId.DISARMED, self._failsafe,
@@ -538,13 +589,18 @@ class ModeManager:
         elif self._mode == FlightModeId.FAILURE_DETECTED:
             m = self._failed_motor
             self._birotor = True
-            self._change(t, FlightModeId.EMERGENCY_LANDING, TransitionReason.LAW_SWITCHED,
-                         f'birotor law active: motors {min(m, opposite_motor(m))} and '
-                         f'{max(m, opposite_motor(m))} off (failed motor {m} and its opposite '
-                         f'{opposite_motor(m)}); landing plan requested from the current state')
-            self._plan_pending = True
+            off = (f'birotor law active: motors {min(m, opposite_motor(m))} and '
+                   f'{max(m, opposite_motor(m))} off (failed motor {m} and its opposite '
+                   f'{opposite_motor(m)}); ')
+            if cfg.recovery_enabled:
+                self._start_recovery(t, off)
+                hold_request = True
+            else:
+                self._change(t, FlightModeId.EMERGENCY_LANDING, TransitionReason.LAW_SWITCHED,
+                             off + 'landing plan requested from the current state')
+                self._plan_pending = True
         elif self._touchdown_pending is not None and self._mode in (
-                FlightModeId.NOMINAL, FlightModeId.EMERGENCY_LANDING):
+                FlightModeId.NOMINAL, FlightModeId.EMERGENCY_LANDING, FlightModeId.RECOVERY):
             detail = self._touchdown_pending
             cancelled = self._cancel_queued()
             if cancelled:
@@ -555,14 +611,61 @@ class ModeManager:
             self._change(t, FlightModeId.DISARMED, TransitionReason.DISARM_AFTER_LANDING,
                          f'landed for {t - self._mode_since_s:.3f} s (disarm delay '
                          f'{cfg.disarm_delay_s:.3f} s): all motors off')
+        elif self._mode == FlightModeId.RECOVERY:
+            self._end_recovery_if_done(t)
         if self._mode == FlightModeId.EMERGENCY_LANDING and self._plan_pending:
             plan_request = True
             self._plan_pending = False
         self._detect_faults(t)
 
         new = tuple(self._history[self._reported:])
-        self._status = self._make_status(t, released, plan_request, new)
+        self._status = self._make_status(t, released, plan_request, new,
+                                         hold_request=hold_request)
         return self._status
+
+    # --- recovery (module docstring, 'Recovery') -------------------------------------------
+
+    def _start_recovery(self, t: float, detail: str) -> None:
+        cfg = self._config
+        self._recovered_since_s = None
+        self._change(t, FlightModeId.RECOVERY, TransitionReason.LAW_SWITCHED,
+                     detail + 'RECOVERY: holding the position of this step at zero velocity '
+                     f'until tilt < {math.degrees(cfg.recovery_max_tilt_rad):.1f} deg, tilt '
+                     f'rate < {cfg.recovery_max_tilt_rate_rad_s:.2f} rad/s, speed < '
+                     f'{cfg.recovery_max_speed_mps:.2f} m/s for {cfg.recovery_dwell_s:.3f} s '
+                     f'(at most {cfg.recovery_timeout_s:.2f} s)')
+
+    def _end_recovery_if_done(self, t: float) -> None:
+        """RECOVERY -> EMERGENCY_LANDING (plan requested) when recovered or timed out."""
+        cfg = self._config
+        in_recovery = t - self._mode_since_s
+        since = self._recovered_since_s
+        sample = self._last_valid
+        if since is not None and sample is not None and (
+                sample.time_s - since >= cfg.recovery_dwell_s - self._eps_s):
+            self._change(t, FlightModeId.EMERGENCY_LANDING, TransitionReason.RECOVERED,
+                         f'recovered after {in_recovery:.3f} s: {recovery_summary(sample)} '
+                         f'for {sample.time_s - since:.3f} s; landing plan requested from '
+                         'the current state')
+        elif in_recovery >= cfg.recovery_timeout_s - self._eps_s:
+            state = recovery_summary(sample) if sample is not None else 'no valid odometry'
+            self._change(t, FlightModeId.EMERGENCY_LANDING, TransitionReason.RECOVERY_TIMEOUT,
+                         f'not recovered within {cfg.recovery_timeout_s:.3f} s ({state}); '
+                         'landing plan requested from the current state anyway')
+        else:
+            return
+        self._plan_pending = True
+
+    def _update_recovery_from_state(self, sample: OdometrySample) -> None:
+        """Start or reset the run of recovered samples (called on every valid sample)."""
+        if self._mode != FlightModeId.RECOVERY:
+            self._recovered_since_s = None
+            return
+        if is_recovered(sample, self._config):
+            if self._recovered_since_s is None:
+                self._recovered_since_s = sample.time_s
+        else:
+            self._recovered_since_s = None
 
     # --- internals ------------------------------------------------------------------------
 
@@ -596,7 +699,8 @@ class ModeManager:
         self._change(t, self._mode, reason, detail)
 
     def _make_status(self, t: float, released: tuple[ScheduledFault, ...], plan_request: bool,
-                     new: tuple[ModeTransition, ...], reported: bool = True) -> ModeStatus:
+                     new: tuple[ModeTransition, ...], reported: bool = True,
+                     hold_request: bool = False) -> ModeStatus:
         if reported:
             self._reported = len(self._history)
         last = self._history[-1]
@@ -604,7 +708,7 @@ class ModeManager:
             time_s=t, mode=self._mode, failed_motor=self._failed_motor,
             motors_off=self._motors_off(), reason=last.reason, detail=last.detail,
             transition_time_s=last.time_s, faults_to_inject=released, plan_request=plan_request,
-            odometry_failsafe=self._failsafe, new_transitions=new)
+            odometry_failsafe=self._failsafe, new_transitions=new, hold_request=hold_request)
 
     def _motors_off(self) -> tuple[bool, bool, bool, bool]:
         if self._mode == FlightModeId.DISARMED:
@@ -612,7 +716,7 @@ class ModeManager:
         off = [False] * N_MOTORS
         if self._failed_motor != MOTOR_NONE:
             off[self._failed_motor - 1] = True
-            if self._birotor:
+            if self._birotor or self._mode == FlightModeId.FAILURE_DETECTED:
                 off[opposite_motor(self._failed_motor) - 1] = True
         return tuple(off)
 
@@ -715,6 +819,7 @@ class ModeManager:
         self._last_valid = odometry
         self._last_valid_step_s = t
         self._update_touchdown_from_state(odometry)
+        self._update_recovery_from_state(odometry)
 
     def _enter_failsafe(self, t: float, reason: TransitionReason, detail: str) -> None:
         if self._failsafe is None:
@@ -747,7 +852,8 @@ class ModeManager:
     def _latch_touchdown(self, detail: str) -> None:
         if self._touchdown_pending is not None:
             return
-        if self._mode in (FlightModeId.FAILURE_DETECTED, FlightModeId.EMERGENCY_LANDING) or (
+        if self._mode in (FlightModeId.FAILURE_DETECTED, FlightModeId.EMERGENCY_LANDING,
+                          FlightModeId.RECOVERY) or (
                 self._mode == FlightModeId.NOMINAL and self._airborne):
             self._touchdown_pending = detail
 
@@ -769,3 +875,40 @@ class ModeManager:
                     f'{cfg.touchdown_dwell_s:.3f} s)')
         else:
             self._dwell_start_s = None
+
+
+def tilt_and_rates(sample: OdometrySample) -> tuple[float | None, float | None]:
+    """(tilt of the thrust axis from the vertical [rad], |(p, q)| [rad/s]); None if unknown.
+
+    The tilt is acos(R33) of base_link in odom, R33 = 1 - 2 (x^2 + y^2) for a unit quaternion
+    (the body z axis's vertical component); (p, q) are the tilting body rates (FLU), not the
+    birotor's spin r.
+    """
+    tilt = rates = None
+    if sample.orientation_wxyz is not None:
+        w, x, y, z = sample.orientation_wxyz
+        norm2 = w * w + x * x + y * y + z * z
+        if math.isfinite(norm2) and norm2 > 0.0:
+            r33 = 1.0 - 2.0 * (x * x + y * y) / norm2
+            tilt = math.acos(max(-1.0, min(1.0, r33)))
+    if sample.angular_velocity_rad_s is not None:
+        p, q, _ = sample.angular_velocity_rad_s
+        if math.isfinite(p) and math.isfinite(q):
+            rates = math.hypot(p, q)
+    return tilt, rates
+
+
+def is_recovered(sample: OdometrySample, config: ModeManagerConfig) -> bool:
+    """True if the sample shows the vehicle recovered (tilt, tilt rate, speed all small)."""
+    tilt, rates = tilt_and_rates(sample)
+    return (sample.speed_mps() < config.recovery_max_speed_mps
+            and (tilt is None or tilt < config.recovery_max_tilt_rad)
+            and (rates is None or rates < config.recovery_max_tilt_rate_rad_s))
+
+
+def recovery_summary(sample: OdometrySample) -> str:
+    """'tilt 3.1 deg, tilt rate 0.40 rad/s, speed 0.12 m/s' (unknown parts left out)."""
+    tilt, rates = tilt_and_rates(sample)
+    parts = [] if tilt is None else [f'tilt {math.degrees(tilt):.1f} deg']
+    parts += [] if rates is None else [f'tilt rate {rates:.2f} rad/s']
+    return ', '.join(parts + [f'speed {sample.speed_mps():.2f} m/s'])

@@ -92,6 +92,20 @@ PARAMETERS = (
     ParameterSpec('lookahead_periods', 2,
                   'the mode decided on the odometry of step k applies from step k + this; the '
                   'planner must use the same value', '', 1, 10),
+    ParameterSpec('recovery.enabled', True,
+                  'after the failure, right the vehicle holding the switch position '
+                  '(RECOVERY) before planning the landing from the recovered state'),
+    ParameterSpec('recovery.max_tilt_rad', _DEFAULTS.recovery_max_tilt_rad,
+                  'recovered: thrust axis within this of the vertical', 'rad', 1e-3, math.pi),
+    ParameterSpec('recovery.max_tilt_rate_rad_s', _DEFAULTS.recovery_max_tilt_rate_rad_s,
+                  'recovered: tilting body rates |(p, q)| below this', 'rad/s', 1e-3, 100.0),
+    ParameterSpec('recovery.max_speed_mps', _DEFAULTS.recovery_max_speed_mps,
+                  'recovered: speed below this', 'm/s', 1e-3, 100.0),
+    ParameterSpec('recovery.dwell_s', _DEFAULTS.recovery_dwell_s,
+                  'recovered: the three conditions hold this long', 's', 0.0, 10.0),
+    ParameterSpec('recovery.timeout_s', _DEFAULTS.recovery_timeout_s,
+                  'RECOVERY ends after this even if not recovered (landing planned anyway)',
+                  's', 1e-3, 60.0),
     ParameterSpec('failsafe_disarm_s', _DEFAULTS.failsafe_disarm_s,
                   'in flight without valid odometry this long -> DISARMED (0 = never)', 's',
                   0.0, 1e6),
@@ -128,7 +142,13 @@ def config_from_parameters(values: dict) -> ModeManagerConfig:
             odometry_timeout_periods=values['odometry_timeout_periods'],
             max_position_jump_m=values['max_position_jump_m'],
             max_velocity_jump_mps=values['max_velocity_jump_mps'],
-            failsafe_disarm_s=values['failsafe_disarm_s'] or math.inf)
+            failsafe_disarm_s=values['failsafe_disarm_s'] or math.inf,
+            recovery_enabled=values['recovery.enabled'],
+            recovery_max_tilt_rad=values['recovery.max_tilt_rad'],
+            recovery_max_tilt_rate_rad_s=values['recovery.max_tilt_rate_rad_s'],
+            recovery_max_speed_mps=values['recovery.max_speed_mps'],
+            recovery_dwell_s=values['recovery.dwell_s'],
+            recovery_timeout_s=values['recovery.timeout_s'])
     except ValueError as error:
         raise ParameterError(str(error)) from None
 
@@ -176,7 +196,9 @@ class ModeManagerNode(Node):
             sample = odometry_sample(message)
             stamp_ns = sample.stamp_ns
             odometry = OdometrySample(sample.time_s, tuple(sample.position_m),
-                                      tuple(sample.velocity_mps))
+                                      tuple(sample.velocity_mps),
+                                      orientation_wxyz=tuple(sample.orientation_wxyz),
+                                      angular_velocity_rad_s=tuple(sample.angular_velocity_rad_s))
         except InvalidMessageError as error:
             if error.stamp_ns is None:
                 # no stamp to step on: the stale-odometry failsafe covers a stream of these

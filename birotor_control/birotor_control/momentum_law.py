@@ -78,7 +78,6 @@ from scipy.linalg import expm, solve_discrete_are
 
 from birotor_control.allocation import PITCH_PAIR, ROLL_PAIR, birotor_squared_speeds
 from birotor_control.birotor_law import (
-    MIN_COS_CONFIGURATION,
     BirotorController,
     BirotorOutput,
     BirotorPair,
@@ -291,6 +290,22 @@ def design_attitude_lqr(model: ModelParams, weights: LqrWeights, axis: Controlle
     return AttitudeDesign(eq, A, B, Ad, Bd, K, P)
 
 
+def tilt_error(n: np.ndarray) -> tuple[float, float]:
+    """
+    The reduced-attitude error (nx, ny) scaled to the tilt angle: (nx, ny) * a / sin(a), with
+    a = acos(nz) the angle between the thrust axis and z_d (PX4 AttitudeControl's tilt error
+    is the same axis-angle, not its sine). Equal to (nx, ny) to second order near n = e3, it
+    keeps growing up to a = pi, so the restoring torque does not fade past 90 deg; exactly
+    inverted (nx = ny = 0, nz = -1) the axis is undefined and body x is taken.
+    """
+    nx, ny, nz = (float(v) for v in n)
+    s = math.hypot(nx, ny)
+    angle = math.atan2(s, nz)
+    if s < 1e-9:
+        return (angle, 0.0) if nz < 0.0 else (nx, ny)
+    return nx * angle / s, ny * angle / s
+
+
 class MomentumAwareController(BirotorPair):
     """
     Reduced-attitude LQR emergency law (module docstring); the interface of BirotorController.
@@ -353,10 +368,7 @@ class MomentumAwareController(BirotorPair):
             raise ValueError('momentum law: non-finite state')
         if not reference.is_finite():
             raise ValueError('momentum law: non-finite reference')
-        phi, theta, psi = (float(v) for v in state.eta)
-        if math.cos(phi) < MIN_COS_CONFIGURATION or math.cos(theta) < MIN_COS_CONFIGURATION:
-            raise ValueError(f'momentum law: attitude (phi={phi:.3f}, theta={theta:.3f}) '
-                             'outside the configuration space Q')
+        psi = float(state.eta[2])
         m = self._model.mass_kg
         a, e = self.desired_acceleration(state, reference)
         z_d, f_norm = self.thrust_direction(a)
@@ -365,7 +377,8 @@ class MomentumAwareController(BirotorPair):
         # thrust: the projection of the desired thrust vector on the actual thrust axis
         u = max(m * f_norm * float(n[2]), m * self._gains.min_vertical_accel_mps2)
         p, q, r = (float(v) for v in state.omega_body)
-        x = np.array([p, q, float(n[0]), float(n[1])])
+        ex, ey = tilt_error(n)
+        x = np.array([p, q, ex, ey])
         K = self._K
         tau = -float(K @ x)
         speeds, saturated, tau_applied = self._allocate(u, tau)

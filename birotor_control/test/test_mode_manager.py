@@ -110,7 +110,8 @@ def test_full_nominal_path_exact_steps(latency_periods):
     assert first_step(statuses, MODE.FAILURE_DETECTED) == k_fd
     assert statuses[k_fd - 1].mode == MODE.NOMINAL
     fd = statuses[k_fd]
-    assert (fd.reason, fd.failed_motor, fd.motors_off) == (REASON.FAULT_DETECTED, 2, off(2))
+    # the opposite motor is cut at the detection, not one period later
+    assert (fd.reason, fd.failed_motor, fd.motors_off) == (REASON.FAULT_DETECTED, 2, off(2, 4))
     assert fd.transition_time_s == pytest.approx(t_of(k_fd))
     assert first_step(statuses, MODE.EMERGENCY_LANDING) == k_el  # exactly one period in FD
     el = statuses[k_el]
@@ -147,7 +148,8 @@ def test_failed_motor_and_its_opposite_off(motor, expected_off):
     manager = make(scheduled_faults=(ScheduledFault(motor, 0.0, 0.2),))
     statuses = run(manager, 40)
     k_el = first_step(statuses, MODE.EMERGENCY_LANDING)
-    assert statuses[k_el - 1].motors_off == off(motor)  # FAILURE_DETECTED: failed motor only
+    assert statuses[k_el - 1].mode == MODE.FAILURE_DETECTED
+    assert statuses[k_el - 1].motors_off == expected_off  # both cut at the detection
     assert statuses[k_el].failed_motor == motor
     assert statuses[k_el].motors_off == expected_off
 

@@ -8,10 +8,11 @@
 std_msgs/Header header            # stamp: time (sim time in simulation) the mode applies from
 
 uint8 MODE_NOMINAL = 0            # four rotors, nominal mission
-uint8 MODE_FAILURE_DETECTED = 1   # a motor failure is detected; switching to the birotor law
+uint8 MODE_FAILURE_DETECTED = 1   # a motor failure is detected: it and its opposite off, law switching
 uint8 MODE_EMERGENCY_LANDING = 2  # birotor: opposite motor off, tracking the landing trajectory
 uint8 MODE_LANDED = 3             # touchdown confirmed, motors still commanded by the law
 uint8 MODE_DISARMED = 4           # all motors at zero
+uint8 MODE_RECOVERY = 5           # birotor: righting the vehicle, holding the switch position
 uint8 mode
 
 uint8 MOTOR_NONE = 0
@@ -26,6 +27,8 @@ uint8 REASON_DISARM_AFTER_LANDING = 4 # landed for the disarm delay
 uint8 REASON_FAILSAFE_STALE_ODOMETRY = 5    # no odometry for the configured number of periods
 uint8 REASON_FAILSAFE_INVALID_ODOMETRY = 6  # non-finite or implausibly jumping odometry
 uint8 REASON_OPERATOR = 7             # requested at run time (service or topic)
+uint8 REASON_RECOVERED = 8            # tilt, tilt rate and speed small: landing planned from here
+uint8 REASON_RECOVERY_TIMEOUT = 9     # not recovered in time: landing planned from here anyway
 uint8 reason                      # why the last transition happened
 string detail                     # human-readable detail of the last transition
 builtin_interfaces/Time transition_stamp  # when the last transition happened

@@ -12,5 +12,6 @@ float64 yaw                        # rad, REP 103 yaw of base_link; used only by
 uint8 PHASE_NOMINAL = 0            # nominal mission
 uint8 PHASE_EMERGENCY_LANDING = 1  # emergency landing trajectory
 uint8 PHASE_HOLD = 2               # trajectory ended; holding its final point
+uint8 PHASE_RECOVERY = 3           # recovery: holding the position of the switch, zero velocity
 uint8 phase
 uint32 plan_id                     # increments with every new plan

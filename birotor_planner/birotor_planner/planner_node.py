@@ -6,7 +6,9 @@ is ready one period before the controller needs it and the lock-step graph stays
 deterministic. Before the failure the setpoints come from the nominal mission (a hover point
 or waypoints). When the mode becomes EMERGENCY_LANDING the landing is planned from the
 measured odometry the mode manager decided on (stamped s - lookahead; the node waits for
-that exact sample), or, for the
+that exact sample); when it becomes RECOVERY (a late detection) the position of that
+odometry is held at zero velocity until the mode manager declares the vehicle recovered
+(EMERGENCY_LANDING: the landing is then planned from the recovered state), or, for the
 paper's case studies (`landing.trajectory: case_a | case_b | case_c`), the given trajectory
 starts. Each new plan is published as nav_msgs/Path (latched) for Foxglove. The
 `plan_landing` service (birotor_msgs/PlanLanding) re-plans to a new landing point from the
@@ -48,6 +50,7 @@ from birotor_planner.schedule import ReferenceSchedule
 
 _LIMITS = LandingLimits()
 _EMERGENCY_LANDING = 2  # FlightMode.MODE_EMERGENCY_LANDING
+_RECOVERY = 5  # FlightMode.MODE_RECOVERY
 
 PARAMETERS = (
     ParameterSpec('control_period_s', 0.01, 'control period', 's', 1e-3, 0.1),
@@ -140,6 +143,7 @@ class PlannerNode(Node):
         self._schedule = ReferenceSchedule(mission, limits, self._landing_point)
         self._mode = None
         self._pending_plan_stamp_ns: int | None = None
+        self._pending_is_hold = False  # the pending plan is the recovery's hold
         self._queued_stamps_ns: list[int] = []
         # Odometry as received (raw CDR), by stamp: read only when a plan needs it.
         self._odometry: dict[int, Odometry | bytes] = {}
@@ -175,7 +179,7 @@ class PlannerNode(Node):
         for stamp in [s for s in self._odometry if s < stamp_ns - 50 * self._period_ns]:
             del self._odometry[stamp]
         if self._pending_plan_stamp_ns is not None:
-            self._plan_and_publish(self._pending_plan_stamp_ns)
+            self._plan_and_publish(self._pending_plan_stamp_ns, self._pending_is_hold)
 
     def _read_odometry(self, message: Odometry | bytes | None) -> OdometrySample | None:
         """The sample of a kept odometry; None (and a warning) for none or an invalid one."""
@@ -197,19 +201,21 @@ class PlannerNode(Node):
         stamp_ns = heartbeat.stamp_ns
         starts_landing = (heartbeat.mode == _EMERGENCY_LANDING
                           and self._mode != _EMERGENCY_LANDING)
+        starts_recovery = heartbeat.mode == _RECOVERY and self._mode != _RECOVERY
         self._mode = heartbeat.mode
         if self._pending_plan_stamp_ns is not None:
             # Still waiting for the odometry of the switch: these setpoints follow the plan.
             self._queued_stamps_ns.append(stamp_ns)
             return
-        if starts_landing:
-            self._plan_and_publish(stamp_ns)
+        if starts_landing or (starts_recovery and self._case is None):
+            self._plan_and_publish(stamp_ns, hold=starts_recovery)
         else:
             self._publish_setpoint(stamp_ns)
 
     # ---- planning -------------------------------------------------------------------------
-    def _plan_and_publish(self, stamp_ns: int) -> None:
-        """Start the landing at the step stamped stamp_ns, then publish its setpoint."""
+    def _plan_and_publish(self, stamp_ns: int, hold: bool = False) -> None:
+        """Start the landing (hold: the recovery's hold) at the step stamped stamp_ns, then
+        publish its setpoint."""
         if self._case is not None:
             self._pending_plan_stamp_ns = None
             self._schedule.use_landing_trajectory(self._case, stamp_ns * 1e-9)
@@ -225,21 +231,30 @@ class PlannerNode(Node):
             state = self._read_odometry(self._latest_odometry)
         if state is None:
             self._pending_plan_stamp_ns = stamp_ns
+            self._pending_is_hold = hold
             set_passive(self._odometry_sub, False)
             return
         self._pending_plan_stamp_ns = None
         set_passive(self._odometry_sub, True)
-        report = self._schedule.plan_landing(state.time_s, state.position_m, state.velocity_mps,
-                                             duration_s=self._landing_duration)
-        fallback = f' (fallback: {report.fallback})' if report.fallback else ''
-        line = (f'landing planned at t = {state.time_s:.3f} s from '
-                f'{np.round(state.position_m, 3)} m, {np.round(state.velocity_mps, 3)} m/s: '
-                f'{report.duration_s:.2f} s, limited by {report.limiting_factor}{fallback}')
-        # One call site per severity: rclpy refuses a call site whose severity changes.
-        if report.fallback:
-            self.get_logger().warning(line)
+        if hold:
+            self._schedule.hold_recovery(stamp_ns * 1e-9, state.position_m)
+            self.get_logger().info(
+                f'recovery: holding {np.round(state.position_m, 3)} m (the state at t = '
+                f'{state.time_s:.3f} s, {np.round(state.velocity_mps, 3)} m/s) until recovered')
         else:
-            self.get_logger().info(line)
+            report = self._schedule.plan_landing(state.time_s, state.position_m,
+                                                 state.velocity_mps,
+                                                 duration_s=self._landing_duration)
+            fallback = f' (fallback: {report.fallback})' if report.fallback else ''
+            line = (f'landing planned at t = {state.time_s:.3f} s from '
+                    f'{np.round(state.position_m, 3)} m, {np.round(state.velocity_mps, 3)} '
+                    f'm/s: {report.duration_s:.2f} s, limited by {report.limiting_factor}'
+                    f'{fallback}')
+            # One call site per severity: rclpy refuses a call site whose severity changes.
+            if report.fallback:
+                self.get_logger().warning(line)
+            else:
+                self.get_logger().info(line)
         self._publish_path()
         self._publish_setpoint(stamp_ns)
         for queued in self._queued_stamps_ns:  # heartbeats that came while waiting

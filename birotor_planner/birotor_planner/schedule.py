@@ -4,8 +4,11 @@ Plain Python (no ROS); the planner node calls it once per control period. A `Ref
 holds the active trajectory with the time it started (absolute, s), its phase and a plan id:
 
 * the nominal mission (a hover point or waypoints) from t = 0;
-* the emergency landing, planned at the mode switch from the state of that moment
-  (`plan_landing`), or a fixed trajectory given up front (the paper's case studies);
+* the recovery after a late detection (`hold_recovery`): the position of the switch held at
+  zero velocity while the birotor law rights the vehicle, until the landing is planned;
+* the emergency landing, planned at the mode switch (or at the end of the recovery) from the
+  state of that moment (`plan_landing`), or a fixed trajectory given up front (the paper's
+  case studies);
 * after a trajectory ends its final point is held (phase HOLD once a landing has ended).
 
 `plan_landing` never leaves the vehicle without a reference: when the plan within the limits
@@ -29,7 +32,7 @@ from birotor_planner.landing import (
     LandingLimits,
     plan_emergency_landing,
 )
-from birotor_planner.trajectory import Trajectory, TrajectoryPoint
+from birotor_planner.trajectory import HoldTrajectory, Trajectory, TrajectoryPoint
 
 
 class Phase(enum.IntEnum):
@@ -38,6 +41,7 @@ class Phase(enum.IntEnum):
     NOMINAL = 0
     EMERGENCY_LANDING = 1
     HOLD = 2
+    RECOVERY = 3
 
 
 @dataclass(frozen=True)
@@ -108,6 +112,13 @@ class ReferenceSchedule:
     def use_landing_trajectory(self, trajectory: Trajectory, start_s: float) -> None:
         """Fly a landing trajectory given up front (the paper's cases), from start_s."""
         self._set(trajectory, start_s, Phase.EMERGENCY_LANDING)
+
+    def hold_recovery(self, t0_s: float, position: ArrayLike) -> None:
+        """Hold position (odom, m) at zero velocity from t0_s on (phase RECOVERY)."""
+        point = np.asarray(position, dtype=float)
+        if point.shape != (3,) or not np.all(np.isfinite(point)):
+            raise ValueError(f'hold_recovery: position must be 3 finite numbers, got {position!r}')
+        self._set(HoldTrajectory(point), t0_s, Phase.RECOVERY)
 
     def plan_landing(self, t0_s: float, position: ArrayLike, velocity: ArrayLike,
                      acceleration: ArrayLike = (0.0, 0.0, 0.0),

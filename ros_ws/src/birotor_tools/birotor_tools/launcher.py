@@ -73,7 +73,7 @@ from birotor_tools.scenario import (
 )
 
 MODE_NAMES = {0: 'NOMINAL', 1: 'FAILURE_DETECTED', 2: 'EMERGENCY_LANDING', 3: 'LANDED',
-              4: 'DISARMED'}
+              4: 'DISARMED', 5: 'RECOVERY'}
 _EXECUTABLES = {
     'simulator': ('birotor_sim', 'simulator'),
     'mode_manager': ('birotor_control', 'mode_manager'),

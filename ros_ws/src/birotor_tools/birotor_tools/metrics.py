@@ -52,7 +52,7 @@ TOPIC_FAULT = '/fault/injected'
 TOPIC_ROTOR_APPLIED = '/rotor_speeds/applied'
 
 MODE_NAMES = {0: 'NOMINAL', 1: 'FAILURE_DETECTED', 2: 'EMERGENCY_LANDING', 3: 'LANDED',
-              4: 'DISARMED'}
+              4: 'DISARMED', 5: 'RECOVERY'}
 MODE_EMERGENCY_LANDING = 2
 MODE_LANDED = 3
 MODE_DISARMED = 4
