@@ -94,3 +94,40 @@ def clamp_squared_speeds(model: ModelParams, squared_speeds,
             w_sq = w_max_sq
         speeds[i] = math.sqrt(w_sq)
     return speeds, tuple(saturated)
+
+
+def desaturated_quadrotor_squared_speeds(model: ModelParams, thrust_n: float,
+                                         torque_frd_n_m) -> np.ndarray:
+    """
+    (3) inverted with priorities when a rotor would leave [0, w_max^2], after PX4's
+    ControlAllocationSequentialDesaturation (roll and pitch first, then yaw, the thrust
+    giving way to both):
+
+    1. roll, pitch and thrust: w^2 = b. If b leaves the range, the same squared speed c is
+       added to every rotor (thrust changes, roll/pitch/yaw torques do not), c the value
+       nearest 0 in [-min b, w_max^2 - max b]; if that interval is empty (roll/pitch alone
+       need more than the range), the roll/pitch part is scaled down until it fits.
+    2. yaw: w^2 = b + c + k y, y the squared speeds of the yaw torque alone, k in [0, 1] the
+       largest that keeps every rotor in range (yaw is given up first: it is the weakest
+       axis, c / (l rho) ~ 1/20 of roll/pitch, and the least needed to stay upright).
+
+    Returns squared speeds of motors 1..4 within [0, w_max^2] (up to rounding; clamp after).
+    """
+    w2max = model.max_rotor_speed_sq
+    tau_phi, tau_theta, tau_psi = (float(v) for v in torque_frd_n_m)
+    tilt = quadrotor_squared_speeds(model, 0.0, (tau_phi, tau_theta, 0.0))
+    collective = thrust_n / (4.0 * model.thrust_coefficient)
+    spread = float(np.max(tilt) - np.min(tilt))
+    if spread > w2max:
+        tilt = tilt * (w2max / spread)
+    base = tilt + collective
+    low, high = -float(np.min(base)), w2max - float(np.max(base))
+    base = base + min(max(0.0, low), high)
+    yaw = quadrotor_squared_speeds(model, 0.0, (0.0, 0.0, tau_psi))
+    k = 1.0
+    for b, y in zip(base, yaw, strict=True):
+        if y > 0.0:
+            k = min(k, (w2max - b) / y)
+        elif y < 0.0:
+            k = min(k, -b / y)
+    return base + max(0.0, k) * yaw

@@ -248,7 +248,7 @@ class ModeManagerConfig:
     recovery_enabled: bool = False  # FAILURE_DETECTED -> RECOVERY -> EMERGENCY_LANDING
     recovery_max_tilt_rad: float = 0.26  # > 0, rad: thrust axis from the vertical (15 deg)
     recovery_max_tilt_rate_rad_s: float = 1.5  # > 0, rad/s: |(p, q)|, body (not the spin)
-    recovery_max_speed_mps: float = 0.5  # > 0, m/s
+    recovery_max_speed_mps: float = 1.0  # > 0, m/s (the landing plans from a moving state)
     recovery_dwell_s: float = 0.1  # >= 0, s all three hold before RECOVERED
     recovery_timeout_s: float = 3.0  # > 0, s in RECOVERY -> EMERGENCY_LANDING anyway
 

@@ -120,7 +120,12 @@ class LqrWeights:
 
     Bryson weights (Q = diag(1 / max^2), R = 1 / max^2):
     rate_max_rad_s: acceptable tilting body rate p, q [rad/s].
-    direction_max: acceptable thrust-direction error nx, ny [-] (sin of the tilt error).
+    direction_max: acceptable thrust-direction error nx, ny [-] (the tilt error, rad). 0.3
+      (was 0.05, a small-error design): weights for large errors. With 0.05 the gain on the
+      direction is so high that the torque saturates for any tilt of tens of degrees and a
+      roll rate of the uncontrolled axis of ~7 rad/s at 11 deg tilt is the most it catches;
+      0.3 catches 10 rad/s there (the region-of-attraction test) at the price of a slower
+      attitude (the main demo's tracking: docs/late_detection.md).
     torque_max_n_m: acceptable controlled torque [N m] (the pair gives ~0.5 N m at hover).
     Planar outer loop (the altitude uses BirotorGains.k_pz, k_dz):
     k_p_xy [1/s^2], k_d_xy [1/s]: a_xy = a_d,xy + k_d_xy e_dot_xy + k_p_xy e_xy. The default
@@ -129,21 +134,27 @@ class LqrWeights:
     yaw_friction_n_m_s: F_o,z of (1b) [N m s] (paper IV-A: 0.07); sets r_bar.
     tilt_friction_n_m_s: (F_o,x, F_o,y) [N m s] (paper: 0).
     gyroscopic_setting: sign of the rotor momentum (GyroscopicSetting; default consistent).
+    motor_time_constant_s: first-order lag T of the rotor speeds [s] (0: none, the paper).
+      With T > 0 the design state gains the applied torque tau_a, tau_a_dot = (tau - tau_a)/T
+      (w^2 lags as w does to first order: d(w^2) = 2 w dw), and the law runs that model on
+      its own commands to estimate tau_a (it is not measured).
     """
 
-    rate_max_rad_s: float = 4.0
-    direction_max: float = 0.05
+    rate_max_rad_s: float = 10.0
+    direction_max: float = 0.3
     torque_max_n_m: float = 0.3
     k_p_xy: float = 1.44
     k_d_xy: float = 2.4
     yaw_friction_n_m_s: float = 7e-2
     tilt_friction_n_m_s: tuple[float, float] = (0.0, 0.0)
     gyroscopic_setting: GyroscopicSetting = GyroscopicSetting.CONSISTENT
+    motor_time_constant_s: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ('rate_max_rad_s', 'direction_max', 'torque_max_n_m', 'k_p_xy', 'k_d_xy',
                      'yaw_friction_n_m_s'):
             _check(name, float(getattr(self, name)))
+        _check('motor_time_constant_s', float(self.motor_time_constant_s), positive=False)
         tilt = tuple(float(v) for v in self.tilt_friction_n_m_s)
         if len(tilt) != 2:
             raise ValueError(f'tilt_friction_n_m_s must have 2 entries, got {tilt}')
@@ -245,12 +256,29 @@ def zero_order_hold(A: np.ndarray, B: np.ndarray, period_s: float
     return E[:n, :n], E[:n, n:]
 
 
+def with_motor_lag(A: np.ndarray, B: np.ndarray, time_constant_s: float
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) of (x, tau_a): the torque reaches the body through tau_a_dot = (u - tau_a) / T."""
+    n = A.shape[0]
+    A5 = np.zeros((n + 1, n + 1))
+    A5[:n, :n] = A
+    A5[:n, n] = B[:, 0]
+    A5[n, n] = -1.0 / time_constant_s
+    B5 = np.zeros((n + 1, 1))
+    B5[n, 0] = 1.0 / time_constant_s
+    return A5, B5
+
+
 def lqr_cost(weights: LqrWeights) -> tuple[np.ndarray, np.ndarray]:
-    """Bryson weights (Q (4, 4), R (1, 1))."""
+    """Bryson weights (Q (4, 4), or (5, 5) with the applied torque weighted as the input,
+    R (1, 1))."""
     q_rate = 1.0 / weights.rate_max_rad_s**2
     q_dir = 1.0 / weights.direction_max**2
-    return (np.diag([q_rate, q_rate, q_dir, q_dir]),
-            np.array([[1.0 / weights.torque_max_n_m**2]]))
+    q_torque = 1.0 / weights.torque_max_n_m**2
+    diagonal = [q_rate, q_rate, q_dir, q_dir]
+    if weights.motor_time_constant_s > 0.0:
+        diagonal.append(q_torque)
+    return np.diag(diagonal), np.array([[q_torque]])
 
 
 def discrete_lqr(Ad: np.ndarray, Bd: np.ndarray, Q: np.ndarray, R: np.ndarray
@@ -284,6 +312,8 @@ def design_attitude_lqr(model: ModelParams, weights: LqrWeights, axis: Controlle
     """Linearise (1) about the steady spin, discretise (ZOH), solve the discrete LQR."""
     eq = spin_equilibrium(model, weights, axis, spin_rate_rad_s)
     A, B = tilt_dynamics(model, weights, axis, eq)
+    if weights.motor_time_constant_s > 0.0:
+        A, B = with_motor_lag(A, B, weights.motor_time_constant_s)
     Ad, Bd = zero_order_hold(A, B, period_s)
     Q, R = lqr_cost(weights)
     K, P = discrete_lqr(Ad, Bd, Q, R)
@@ -332,6 +362,10 @@ class MomentumAwareController(BirotorPair):
         Q, R = lqr_cost(self._weights)
         self._Q, self._R = Q, R
         self._K = self._design.K[0]
+        lag = self._weights.motor_time_constant_s
+        # tau_a of the lag model, advanced over each period by the torque applied in it
+        self._lag_decay = math.exp(-period / lag) if lag > 0.0 else 0.0
+        self._tau_applied = 0.0
 
     @property
     def design(self) -> AttitudeDesign:
@@ -339,7 +373,8 @@ class MomentumAwareController(BirotorPair):
         return self._design
 
     def reset(self) -> None:
-        """Nothing to reset: the law has no internal state (kept for the interface)."""
+        """Zero the estimate of the applied torque (the only state, with a motor lag)."""
+        self._tau_applied = 0.0
 
     def desired_acceleration(self, state: PaperState, reference: PaperReference
                              ) -> tuple[np.ndarray, np.ndarray]:
@@ -378,10 +413,12 @@ class MomentumAwareController(BirotorPair):
         u = max(m * f_norm * float(n[2]), m * self._gains.min_vertical_accel_mps2)
         p, q, r = (float(v) for v in state.omega_body)
         ex, ey = tilt_error(n)
-        x = np.array([p, q, ex, ey])
+        x = np.array([p, q, ex, ey, self._tau_applied][:self._K.size])
         K = self._K
         tau = -float(K @ x)
         speeds, saturated, tau_applied = self._allocate(u, tau)
+        decay = self._lag_decay
+        self._tau_applied = decay * self._tau_applied + (1.0 - decay) * tau_applied
         # the desired angle about the controlled axis, as the paper's (7b) / Remark 1 define it
         c_psi, s_psi = math.cos(psi), math.sin(psi)
         zh = np.array([c_psi * z_d[0] + s_psi * z_d[1], -s_psi * z_d[0] + c_psi * z_d[1],

@@ -11,7 +11,10 @@ so the law is written as in their paper:
     e_R = vee(R_d^T R - R^T R_d) / 2, e_W = W (the desired body rate is taken as 0),
     M = -K_R e_R - K_W e_W + W x J W,
 
-then (3) inverted (allocation.py) and clamped at the rotor limit. Setting Omega_d = 0 is exact
+then (3) inverted (allocation.py) with roll/pitch before yaw before thrust when a rotor
+saturates (desaturated_quadrotor_squared_speeds, after PX4's sequential desaturation), and
+clamped at the rotor limit. The roll/pitch gains are as stiff as the rotors allow, capped for
+the motor lag (NominalGains.lag_limited_gains). Setting Omega_d = 0 is exact
 for a setpoint and a small lag on slow trajectories (left out: Omega_d from the jerk).
 """
 
@@ -20,7 +23,11 @@ import math
 
 import numpy as np
 
-from birotor_control.allocation import clamp_squared_speeds, quadrotor_squared_speeds
+from birotor_control.allocation import (
+    clamp_squared_speeds,
+    desaturated_quadrotor_squared_speeds,
+    quadrotor_squared_speeds,
+)
 from birotor_control.frames import PaperReference, PaperState, cross3
 from birotor_control.params import ModelParams, NominalGains
 
@@ -56,8 +63,9 @@ class NominalController:
         self._k_i = m * gains.position_integral_gain
         J = np.asarray(model.inertia_kg_m2)
         self._J = J
-        self._K_R = J * np.asarray(gains.attitude_gain)
-        self._K_W = J * np.asarray(gains.angular_rate_gain)
+        attitude_gain, angular_rate_gain = gains.lag_limited_gains()
+        self._K_R = J * np.asarray(attitude_gain)
+        self._K_W = J * np.asarray(angular_rate_gain)
         self._int_ex = np.zeros(3)
 
     def reset(self) -> None:
@@ -98,8 +106,11 @@ class NominalController:
         e_R = 0.5 * _vee(R_d.T @ R - R.T @ R_d)
         W = state.omega_body
         M = -self._K_R * e_R - self._K_W * W + cross3(W, self._J * W)
-        squared = quadrotor_squared_speeds(self._model, f, M)
-        speeds, saturated = clamp_squared_speeds(self._model, squared)
+        # saturated: the rotors whose unprioritised command left the range
+        _, saturated = clamp_squared_speeds(self._model,
+                                            quadrotor_squared_speeds(self._model, f, M))
+        speeds, _ = clamp_squared_speeds(
+            self._model, desaturated_quadrotor_squared_speeds(self._model, f, M))
         speeds.flags.writeable = False
         M.flags.writeable = False
         return NominalOutput(rotor_speeds_rad_s=speeds, thrust_n=f, torque_n_m=M,

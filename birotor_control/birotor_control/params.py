@@ -18,6 +18,10 @@ from typing import Any
 # neglects the air friction F_o of (1b)).
 SIM_ONLY_KEYS = frozenset({'friction_coefficients'})
 
+# Roll/pitch natural frequency of the nominal law at most this over the motor time constant
+# (NominalGains.motor_time_constant_s): measured stable with 30 ms (27 rad/s), not 40 rad/s.
+LAG_BANDWIDTH_FACTOR = 0.9
+
 
 def _check_positive(name: str, value: float) -> None:
     if not (math.isfinite(value) and value > 0.0):
@@ -181,9 +185,17 @@ class NominalGains:
 
     The position gains are per unit mass (k_x = m * position_gain), the attitude gains per
     unit inertia (k_R = J * attitude_gain, element-wise), so they read as natural frequencies:
-    position 3 rad/s (9 /s^2) with damping 0.9 (5.4 /s); roll/pitch 20 rad/s (400 /s^2) with
-    damping 0.8 (32 /s); yaw 6 rad/s (36 /s^2, 9.6 /s): the yaw torque authority c/(l rho) is
-    ~20 times smaller than the tilt authority.
+    position 3 rad/s (9 /s^2) with damping 0.9 (5.4 /s); roll/pitch 40 rad/s (1600 /s^2) with
+    damping 0.8 (64 /s); yaw 6 rad/s (36 /s^2, 9.6 /s): the yaw torque authority c/(l rho) is
+    ~20 times smaller than the tilt authority. Roll/pitch are as stiff as the rotors allow
+    because a lost rotor is not known at once: until it is announced the nominal law alone
+    fights its ~180 rad/s^2 of roll torque, and a stiffer loop tumbles more slowly (announced
+    50 ms late, 32 deg of tilt at 40 rad/s against 51 deg at 20 rad/s; docs/late_detection.md).
+    The limit is the sampling (10 ms: 40 rad/s keeps 0.4 rad of phase per period) and the
+    motor lag:
+    motor_time_constant_s [s]: first-order lag T of the rotor speeds (0: none). With T > 0 the
+      roll/pitch natural frequency is capped at 0.9 / T, the damping kept (measured: 40 rad/s
+      diverges with a 30 ms lag, 30 rad/s holds).
     position_integral_gain [1/s^3] with its clamp integral_limit_m_s [m s]: 4 puts the poles of
     s^3 + 5.4 s^2 + 9 s + 4 at -0.70 and -2.35 +- 0.43j (a smaller gain leaves a slow pole: 1
     gives -0.12, i.e. an integrator that unwinds in ~8 s after a transient).
@@ -195,10 +207,11 @@ class NominalGains:
     velocity_gain: float = 5.4
     position_integral_gain: float = 4.0
     integral_limit_m_s: float = 0.5
-    attitude_gain: tuple[float, float, float] = (400.0, 400.0, 36.0)
-    angular_rate_gain: tuple[float, float, float] = (32.0, 32.0, 9.6)
+    attitude_gain: tuple[float, float, float] = (1600.0, 1600.0, 36.0)
+    angular_rate_gain: tuple[float, float, float] = (64.0, 64.0, 9.6)
     max_tilt_rad: float = 0.6
     control_period_s: float = 0.01
+    motor_time_constant_s: float = 0.0
 
     def __post_init__(self) -> None:
         _check_positive('position_gain', self.position_gain)
@@ -214,6 +227,20 @@ class NominalGains:
             object.__setattr__(self, name, values)
         _check_range('max_tilt_rad', self.max_tilt_rad, 1e-3, 1.4)
         _check_positive('control_period_s', self.control_period_s)
+        _check_non_negative('motor_time_constant_s', self.motor_time_constant_s)
+
+    def lag_limited_gains(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """(attitude_gain, angular_rate_gain) with roll/pitch capped for the motor lag: the
+        natural frequency sqrt(k) at most LAG_BANDWIDTH_FACTOR / T, the damping kept."""
+        k_r, k_w = list(self.attitude_gain), list(self.angular_rate_gain)
+        if self.motor_time_constant_s > 0.0:
+            cap = LAG_BANDWIDTH_FACTOR / self.motor_time_constant_s
+            for i in (0, 1):
+                wn = math.sqrt(k_r[i])
+                if wn > cap:
+                    k_w[i] *= cap / wn
+                    k_r[i] = cap * cap
+        return tuple(k_r), tuple(k_w)
 
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any]) -> 'NominalGains':

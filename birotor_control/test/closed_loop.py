@@ -293,3 +293,147 @@ def run_paper_case(case: PaperCase, **kwargs) -> RunResult:
     """run() on a PaperCase."""
     return run(case.sim_config, case.initial_state, case.trajectory, case.failed_motor,
                case.duration_s, **kwargs)
+
+
+@dataclass(frozen=True)
+class LateDetectionCase:
+    """
+    A propeller lost in flight and announced late, flown by the flight software's cores.
+
+    start: 'hover' (at height_m) or 'forward' (forward_speed_mps along +x at height_m: the
+    mission is a straight leg at that speed, the fault mid-leg). latency_s: onset -> detection.
+    motor_lag_s: the simulator's motor_time_constant_s. recovery: the RECOVERY phase on.
+    """
+
+    latency_s: float = 0.05
+    start: str = 'hover'
+    height_m: float = 1.5
+    forward_speed_mps: float = 1.0
+    motor: int = 2
+    motor_lag_s: float = 0.0
+    recovery: bool = True
+    onset_s: float = 3.0
+    duration_s: float = 20.0
+
+
+def run_late_detection(case: LateDetectionCase, lqr=None, nominal_gains=None,
+                       stop_on_touchdown: bool = True) -> dict:
+    """
+    Fly a LateDetectionCase with the real cores in the graph's order: every control period the
+    mode manager steps on the measured odometry, the planner's schedule answers the mode
+    (hold at RECOVERY, plan at EMERGENCY_LANDING, both from that odometry), the supervisor
+    computes the command from the same odometry and the simulator advances one period.
+    (The graph's lookahead only shifts when a decision is made, not what it is made on.)
+    Returns the run's numbers: landed, landing_error_m, touchdown_speed_mps, max_tilt_deg,
+    altitude_lost_m, time_to_recover_s (switch -> landing planned), modes [(t, name)].
+    """
+    from birotor_control.mode_manager import (
+        FlightModeId,
+        ModeManager,
+        ModeManagerConfig,
+        OdometrySample,
+        ScheduledFault,
+    )
+    from birotor_control.momentum_law import emergency_controller_factory
+    from birotor_control.supervisor import FlightControlSupervisor, LawId, ModeInput
+    from birotor_planner.mission import nominal_mission
+    from birotor_planner.schedule import ReferenceSchedule
+    from birotor_sim.simulator import GyroscopicModel
+
+    vehicle = VehicleParams()
+    model = ModelParams.from_mapping({f: getattr(vehicle, f) for f in
+                                      vehicle.__dataclass_fields__})
+    limits = LandingLimits(max_speed_mps=0.5, max_acceleration_mps2=0.5)
+    h, v = case.height_m, case.forward_speed_mps
+    if case.start == 'hover':
+        start = (0.0, 0.0, h)
+        mission = nominal_mission(np.array(start))
+        velocity = (0.0, 0.0, 0.0)
+        landing_point = (0.0, 0.0, 0.0)
+    elif case.start == 'forward':
+        from birotor_planner.trajectory import Trajectory
+
+        class Line(Trajectory):
+            """Straight flight at v along +x from (-v onset, 0, h)."""
+
+            duration_s = 1e6
+            start_position = np.array([-v * case.onset_s, 0.0, h])
+            end_position = start_position
+
+            def _evaluate(self, times_s):
+                out = np.zeros((5, times_s.shape[0], 3))
+                out[0, :, 0] = -v * case.onset_s + v * times_s
+                out[0, :, 2] = h
+                out[1, :, 0] = v
+                return out
+
+        mission = Line()
+        start = tuple(Line.start_position)
+        velocity = (v, 0.0, 0.0)
+        landing_point = (0.0, 0.0, 0.0)
+    else:
+        raise ValueError(f'start must be hover or forward, got {case.start!r}')
+    schedule = ReferenceSchedule(mission, limits, landing_point)
+    manager = ModeManager(ModeManagerConfig(
+        detection_latency_s=case.latency_s, recovery_enabled=case.recovery,
+        scheduled_faults=(ScheduledFault(case.motor, 0.0, case.onset_s),)))
+    supervisor = FlightControlSupervisor(
+        model, BirotorGains(), nominal_gains or NominalGains(), LawId.BIROTOR_LQR,
+        emergency_controller_factory('momentum_lqr', lqr))
+    w = vehicle.hover_rotor_speed_rad_s(4)
+    sim = Simulator(vehicle, SimConfig(gyroscopic_model=GyroscopicModel.CONSISTENT,
+                                       motor_time_constant_s=case.motor_lag_s),
+                    InitialState(position_m=start, velocity_mps=velocity,
+                                 rotor_speeds_rad_s=(w,) * 4))
+    modes, max_tilt, min_z, switch_z = [], 0.0, math.inf, math.nan
+    switch_t = plan_t = math.nan
+    plan_state = None
+    last_mode = None
+    for k in range(int(round(case.duration_s / CONTROL_PERIOD_S))):
+        t = k * CONTROL_PERIOD_S
+        meas = sim.measure()
+        sample = OdometrySample(t, tuple(meas.position_m), tuple(meas.velocity_mps),
+                                tuple(meas.orientation_wxyz),
+                                tuple(meas.angular_velocity_rad_s))
+        status = manager.step(t, sample, touchdown_reported=sim.touchdown is not None)
+        for fault in status.faults_to_inject:
+            sim.add_fault(MotorFault(fault.motor, fault.effectiveness, fault.onset_time_s))
+        if status.hold_request:
+            schedule.hold_recovery(t, meas.position_m)
+        if status.plan_request:
+            schedule.plan_landing(t, meas.position_m, meas.velocity_mps)
+            plan_t, plan_state = t, sample
+        if status.mode != last_mode:
+            modes.append((round(t, 3), status.mode.name))
+            if status.mode == FlightModeId.FAILURE_DETECTED:
+                switch_t, switch_z = t, float(meas.position_m[2])
+            last_mode = status.mode
+        point = schedule.sample(t).point
+        state = paper_state_from_rep103(meas.position_m, meas.velocity_mps,
+                                        meas.orientation_wxyz, meas.angular_velocity_rad_s)
+        reference = paper_reference_from_rep103(point.position, point.velocity,
+                                                point.acceleration, point.jerk)
+        result = supervisor.step(t, state, reference, 0.0, ModeInput(
+            status.mode, status.failed_motor, status.motors_off))
+        truth = sim.truth()
+        R = truth.rotation_matrix()
+        if t >= case.onset_s:
+            max_tilt = max(max_tilt, math.degrees(math.acos(max(-1.0, min(1.0, R[2, 2])))))
+            if math.isnan(plan_t) or t <= plan_t:
+                min_z = min(min_z, float(truth.position_m[2]))
+        sim.set_rotor_command(result.rotor_speeds_rad_s)
+        sim.advance(CONTROL_PERIOD_S)
+        if stop_on_touchdown and sim.touchdown is not None:
+            break
+        if status.mode == FlightModeId.DISARMED and t > manager.history[-1].time_s + 2.0:
+            break  # disarmed above the ground (touchdown seen in the state) and no contact
+    td = sim.touchdown
+    error = (math.nan if td is None else
+             float(np.linalg.norm(np.asarray(td.position_m)[:2] - np.asarray(landing_point)[:2])))
+    return dict(
+        landed=td is not None, landing_error_m=error,
+        touchdown_speed_mps=math.nan if td is None else math.hypot(
+            td.vertical_speed_mps, td.horizontal_speed_mps),
+        max_tilt_deg=max_tilt, altitude_lost_m=switch_z - min_z,
+        time_to_recover_s=plan_t - switch_t, modes=modes, plan_state=plan_state,
+        switch_time_s=switch_t, plan_time_s=plan_t, touchdown=td)

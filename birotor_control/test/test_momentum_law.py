@@ -103,7 +103,7 @@ def test_design_for_the_wrong_momentum_sign_is_unstable(flown, designed):
     vehicle = VehicleParams()
     step = sa.lqr_full_map(vehicle, flown, designed, 2)
     eig = sa.discrete_eigenvalues(step, sa.lqr_equilibrium(vehicle, 2, full=True))
-    assert np.max(np.abs(eig)) > 1.1
+    assert np.max(np.abs(eig)) > 1.02  # 1.04 and 1.12 with the large-error weights
 
 
 def test_paper_angle_loop_eigenvalues_per_setting():

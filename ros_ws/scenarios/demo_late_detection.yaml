@@ -1,0 +1,42 @@
+# A late detection: the quadrotor hovers 1.5 m above the ground and loses propeller 2, but the
+# loss is announced only 50 ms later. By then the roll torque the lost rotor leaves has tilted
+# the vehicle and set it rolling; motors 2 and 4 are cut at the detection, the birotor law
+# (momentum-aware LQR, large-error weights) rights it in the RECOVERY mode while holding the
+# position of the switch, and the landing is planned from the recovered state, not from the
+# tumbling one. It lands at the origin of odom, on the ground, and disarms.
+name: demo_late_detection
+description: propeller 2 lost in hover at 1.5 m, announced 50 ms late, recovered, then landed
+vehicle_file: birotor_sim/config/pelican.yaml
+duration_s: 30.0
+lockstep: true
+seed: 7
+physics:
+  physics_dt_s: 0.001
+  control_period_s: 0.01
+  gyroscopic_model: consistent   # docs/conventions.md; the momentum-aware law flies it
+  ground_height_m: 0.0
+noise: none
+initial:
+  position_m: [0.0, 0.0, 1.5]
+  rotor_speeds_rad_s: hover
+mission:
+  waypoints_m: [[0.0, 0.0, 1.5]]
+fault:
+  motor: 2
+  effectiveness: 0.0      # propeller lost
+  onset_time_s: 3.0
+  detection_latency_s: 0.05
+mode_manager:
+  recovery.enabled: true  # RECOVERY: right the vehicle, then plan the landing from there
+landing:
+  point_m: [0.0, 0.0, 0.0]
+  trajectory: plan
+  duration_s: 0.0         # the shortest within the limits
+limits:
+  max_speed_mps: 0.5
+  max_acceleration_mps2: 0.5
+controller:
+  emergency_law: momentum
+success:
+  landing_tolerance_m: 0.1
+  max_touchdown_speed_mps: 0.3
