@@ -377,9 +377,13 @@ def run_late_detection(case: LateDetectionCase, lqr=None, nominal_gains=None,
     manager = ModeManager(ModeManagerConfig(
         detection_latency_s=case.latency_s, recovery_enabled=case.recovery,
         scheduled_faults=(ScheduledFault(case.motor, 0.0, case.onset_s),)))
+    # The motor lag is part of the design: both laws are told the simulator's time constant.
+    from birotor_control.momentum_law import LqrWeights
+    lag = case.motor_lag_s
     supervisor = FlightControlSupervisor(
-        model, BirotorGains(), nominal_gains or NominalGains(), LawId.BIROTOR_LQR,
-        emergency_controller_factory('momentum_lqr', lqr))
+        model, BirotorGains(), nominal_gains or NominalGains(motor_time_constant_s=lag),
+        LawId.BIROTOR_LQR, emergency_controller_factory(
+            'momentum_lqr', lqr or LqrWeights(motor_time_constant_s=lag)))
     w = vehicle.hover_rotor_speed_rad_s(4)
     sim = Simulator(vehicle, SimConfig(gyroscopic_model=GyroscopicModel.CONSISTENT,
                                        motor_time_constant_s=case.motor_lag_s),
@@ -388,6 +392,8 @@ def run_late_detection(case: LateDetectionCase, lqr=None, nominal_gains=None,
     modes, max_tilt, min_z, switch_z = [], 0.0, math.inf, math.nan
     switch_t = plan_t = math.nan
     plan_state = None
+    hold = switch_position = landing_start = None
+    recovery_reason = ''
     last_mode = None
     for k in range(int(round(case.duration_s / CONTROL_PERIOD_S))):
         t = k * CONTROL_PERIOD_S
@@ -400,13 +406,18 @@ def run_late_detection(case: LateDetectionCase, lqr=None, nominal_gains=None,
             sim.add_fault(MotorFault(fault.motor, fault.effectiveness, fault.onset_time_s))
         if status.hold_request:
             schedule.hold_recovery(t, meas.position_m)
+            hold = schedule.trajectory.sample(0.0).position
         if status.plan_request:
             schedule.plan_landing(t, meas.position_m, meas.velocity_mps)
             plan_t, plan_state = t, sample
+            landing_start = schedule.trajectory.sample(0.0).position
+            if last_mode == FlightModeId.RECOVERY:
+                recovery_reason = status.reason.name
         if status.mode != last_mode:
             modes.append((round(t, 3), status.mode.name))
             if status.mode == FlightModeId.FAILURE_DETECTED:
                 switch_t, switch_z = t, float(meas.position_m[2])
+                switch_position = np.array(meas.position_m)
             last_mode = status.mode
         point = schedule.sample(t).point
         state = paper_state_from_rep103(meas.position_m, meas.velocity_mps,
@@ -436,4 +447,6 @@ def run_late_detection(case: LateDetectionCase, lqr=None, nominal_gains=None,
             td.vertical_speed_mps, td.horizontal_speed_mps),
         max_tilt_deg=max_tilt, altitude_lost_m=switch_z - min_z,
         time_to_recover_s=plan_t - switch_t, modes=modes, plan_state=plan_state,
-        switch_time_s=switch_t, plan_time_s=plan_t, touchdown=td)
+        switch_time_s=switch_t, plan_time_s=plan_t, touchdown=td, hold_m=hold,
+        switch_position_m=switch_position, landing_start_m=landing_start,
+        recovery_reason=recovery_reason)
