@@ -122,6 +122,23 @@ def test_shipped_scenario_lands(scenario, tmp_path):
     assert summary['messages_recorded'] > 1000
 
 
+def test_late_detection_recovers_before_the_landing(tmp_path):
+    """Announced 50 ms late: RECOVERY between the switch and the landing, ended by RECOVERED,
+    the landing planned after it, and the vehicle lands within tolerance."""
+    scenario = ROOT / 'ros_ws/scenarios/demo_late_detection.yaml'
+    result = _launch(scenario, tmp_path)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    summary = _summary(tmp_path)
+    modes = [(m['mode'], m['reason']) for m in summary['mode_transitions']]
+    assert [m for m, _r in modes][:5] == ['NOMINAL', 'FAILURE_DETECTED', 'RECOVERY',
+                                          'EMERGENCY_LANDING', 'LANDED']
+    assert modes[3][1] == 'RECOVERED'
+    assert summary['landing_error_m'] <= 0.1 and summary['touchdown_speed_mps'] <= 0.3
+    assert summary['max_tilt_deg'] < 60.0
+    planner_log = next(tmp_path.glob('*/logs/planner.log')).read_text()
+    assert 'recovery: holding' in planner_log and 'landing planned at t = ' in planner_log
+
+
 def test_same_seed_same_summary(tmp_path):
     scenario = ROOT / 'ros_ws/scenarios/demo_inflight_failure.yaml'
     summaries = []
