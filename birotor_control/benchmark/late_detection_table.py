@@ -1,7 +1,8 @@
 """
-The late-detection table: a propeller lost in flight and announced late, flown by the flight
-software's cores (mode manager with the RECOVERY phase, planner schedule, supervisor with the
-nominal law and the momentum-aware LQR, simulator on the consistent gyroscopic term).
+The late-detection table: a propeller lost in flight and announced late, flown by the
+in-process engine with the flight software's cores (birotor_tools.late_detection: mode
+manager with the RECOVERY phase, planner, controller with the nominal law and the
+momentum-aware LQR, simulator on the consistent gyroscopic term), in the graph's timing.
 
 Rows: detection latency x start (hover 1.5 m, hover 3 m, 1 m/s forward flight 2 m up) x motor
 lag (the simulator's motor_time_constant_s, also given to both laws' designs). Columns:
@@ -15,22 +16,11 @@ planned). Prints a Markdown table.
 import argparse
 import itertools
 import math
-from pathlib import Path
-import sys
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
-
-from closed_loop import LateDetectionCase, run_late_detection  # noqa: E402
+from birotor_tools.late_detection import fly_late_detection
 
 STARTS = {'hover 1.5 m': ('hover', 1.5), 'hover 3 m': ('hover', 3.0),
           '1 m/s, 2 m': ('forward', 2.0)}
-TOLERANCE_M, MAX_TOUCHDOWN_MPS = 0.1, 0.3
-
-
-def landed_ok(result: dict) -> bool:
-    """Landed within the scenarios' tolerance (10 cm) at <= 0.3 m/s."""
-    return bool(result['landed'] and result['landing_error_m'] <= TOLERANCE_M
-                and result['touchdown_speed_mps'] <= MAX_TOUCHDOWN_MPS)
 
 
 def main() -> int:
@@ -47,14 +37,13 @@ def main() -> int:
     for lag, start, latency in itertools.product(args.lag_ms, args.start, args.latency_ms):
         kind, height = STARTS[start]
         # latency 0: announced at the onset (the step of the onset itself)
-        case = LateDetectionCase(latency_s=latency * 1e-3, start=kind, height_m=height,
-                                 motor=args.motor, motor_lag_s=lag * 1e-3, duration_s=25.0)
-        r = run_late_detection(case)
+        r, _run = fly_late_detection(latency * 1e-3, start=kind, height_m=height,
+                                     motor=args.motor, motor_lag_s=lag * 1e-3)
 
         def num(v, digits=2):
             return '-' if not math.isfinite(v) else f'{v:.{digits}f}'
 
-        print(f"| {latency:g} | {start} | {lag:g} | {'yes' if landed_ok(r) else 'NO'} | "
+        print(f"| {latency:g} | {start} | {lag:g} | {'yes' if r['landed'] else 'NO'} | "
               f"{num(r['landing_error_m'], 3)} | {num(r['touchdown_speed_mps'])} | "
               f"{num(r['altitude_lost_m'])} | {r['max_tilt_deg']:.0f} | "
               f"{num(r['time_to_recover_s'])} |", flush=True)

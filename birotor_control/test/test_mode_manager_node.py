@@ -111,14 +111,19 @@ def test_mode_manager_scheduled_fault_released_ahead_and_modes_at_the_right_stam
             assert message.mode == FlightMode.MODE_FAILURE_DETECTED
             assert message.reason == FlightMode.REASON_FAULT_DETECTED
             assert message.failed_motor == 2
-            assert list(message.motors_off) == [False, True, False, False]
+            # the opposite motor is cut at the detection
+            assert list(message.motors_off) == [False, True, False, True]
             assert to_nanoseconds(message.transition_stamp) == detected_ns
-        else:
-            assert message.mode == FlightMode.MODE_EMERGENCY_LANDING, stamp
+        elif message.mode == FlightMode.MODE_RECOVERY:
+            # recovery.enabled by default: the law switched, the vehicle being righted
             assert message.reason == FlightMode.REASON_LAW_SWITCHED
             assert message.failed_motor == 2
             assert list(message.motors_off) == [False, True, False, True]
             assert to_nanoseconds(message.transition_stamp) == detected_ns + PERIOD_NS
+        else:
+            assert message.mode == FlightMode.MODE_EMERGENCY_LANDING, stamp
+            assert message.reason == FlightMode.REASON_RECOVERED
+            assert list(message.motors_off) == [False, True, False, True]
     assert max(by_stamp) > detected_ns + PERIOD_NS
 
 

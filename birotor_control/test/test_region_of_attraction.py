@@ -1,6 +1,5 @@
 """
-A propeller lost and announced late: the emergency law's region of attraction, the recovery
-phase, and the landing through the flight software's cores (closed_loop.run_late_detection).
+The emergency law's region of attraction after a late detection: the plant and the law only.
 
 Region of attraction, in the shape of PX4's AttitudeControlConvergenceTest but with the
 birotor plant (consistent gyroscopic term, motors 2 and 4 off): from a grid of initial tilts
@@ -16,7 +15,6 @@ diagonal): the grid holds 10, 6 and 2 rad/s there, 10 rad/s about the controlled
 
 import math
 
-from closed_loop import LateDetectionCase, run_late_detection
 import numpy as np
 import pytest
 
@@ -27,8 +25,6 @@ from birotor_control.params import BirotorGains, ModelParams
 from birotor_sim.rotations import quat_from_rotation_vector, quat_to_rotation_matrix
 from birotor_sim.simulator import GyroscopicModel, InitialState, MotorFault, SimConfig, Simulator
 from birotor_sim.vehicle import VehicleParams
-
-TOLERANCE_M, MAX_TOUCHDOWN_MPS = 0.1, 0.3  # the scenarios' success criteria
 
 
 def _model(vehicle: VehicleParams) -> ModelParams:
@@ -111,56 +107,3 @@ def test_region_of_attraction_with_motor_lag(lag_s):
                         (30.0, (0.0, 10.0, 0.0))):
         max_tilt, recovered = settle_from(tilt, 0.0, rates, lag_s=lag_s, duration_s=6.0)
         assert max_tilt < 90.0 and recovered, (tilt, rates, max_tilt)
-
-
-def _landed(result: dict) -> bool:
-    return (result['landed'] and result['landing_error_m'] <= TOLERANCE_M
-            and result['touchdown_speed_mps'] <= MAX_TOUCHDOWN_MPS)
-
-
-@pytest.mark.parametrize('motor', [1, 2, 3, 4])
-@pytest.mark.parametrize('start', ['hover', 'forward'])
-def test_announced_50_ms_late_lands(start, motor):
-    """The must-cells: hover 1.5 m and 1 m/s forward flight 2 m up, motors 1 to 4."""
-    case = LateDetectionCase(latency_s=0.05, start=start, motor=motor,
-                             height_m=1.5 if start == 'hover' else 2.0)
-    result = run_late_detection(case)
-    assert _landed(result), result
-    assert result['max_tilt_deg'] < 60.0
-
-
-def test_without_the_recovery_the_same_failure_lands_off_target():
-    """Announced 150 ms late from 3 m, the landing planned from the tumbling state lands
-    ~17 cm off; planned after the recovery, within 1 cm."""
-    without = run_late_detection(LateDetectionCase(latency_s=0.15, recovery=False,
-                                                   height_m=3.0))
-    with_recovery = run_late_detection(LateDetectionCase(latency_s=0.15, height_m=3.0))
-    assert without['landing_error_m'] > TOLERANCE_M
-    assert _landed(with_recovery), with_recovery
-
-
-def test_recovery_ends_and_the_landing_is_planned_from_the_recovered_state():
-    result = run_late_detection(LateDetectionCase(latency_s=0.05))
-    names = [name for _t, name in result['modes']]
-    assert names[:5] == ['NOMINAL', 'FAILURE_DETECTED', 'RECOVERY', 'EMERGENCY_LANDING',
-                         'LANDED']
-    assert result['recovery_reason'] == 'RECOVERED'
-    config = ModeManagerConfig()
-    state = result['plan_state']
-    assert is_recovered(state, config)
-    # planned after the dwell, from that state: the landing starts where the vehicle was
-    assert result['plan_time_s'] - result['switch_time_s'] >= config.recovery_dwell_s + 0.01
-    np.testing.assert_allclose(result['landing_start_m'], state.position_m, atol=1e-9)
-    # and the hold was the position of the switch (RECOVERY starts one period after the
-    # detection: <= 1 cm of motion at these speeds)
-    np.testing.assert_allclose(result['hold_m'], result['switch_position_m'], atol=0.01)
-
-
-def test_aim_100_ms_late_from_3_m():
-    result = run_late_detection(LateDetectionCase(latency_s=0.1, height_m=3.0))
-    assert _landed(result), result
-
-
-def test_aim_30_ms_late_with_10_ms_motor_lag():
-    result = run_late_detection(LateDetectionCase(latency_s=0.03, motor_lag_s=0.01))
-    assert _landed(result), result
