@@ -9,6 +9,7 @@ from birotor_control.allocation import (
     allocation_matrix,
     birotor_squared_speeds,
     clamp_squared_speeds,
+    desaturated_quadrotor_squared_speeds,
     quadrotor_squared_speeds,
     wrench_from_squared_speeds,
 )
@@ -57,3 +58,27 @@ def test_clamp_flags_and_off_motors():
     speeds, sat = clamp_squared_speeds(MODEL, [-5.0, 4.0, 2 * w_max_sq, 100.0], off_motors=(2,))
     np.testing.assert_allclose(speeds, [0.0, 0.0, MODEL.max_rotor_speed_rad_s, 10.0])
     assert sat == (True, False, True, False)
+
+
+def test_desaturation_matches_the_inverse_when_nothing_saturates():
+    model = ModelParams()
+    torque = (0.05, -0.03, 0.01)
+    np.testing.assert_allclose(desaturated_quadrotor_squared_speeds(model, 12.0, torque),
+                               quadrotor_squared_speeds(model, 12.0, torque), rtol=1e-12)
+
+
+def test_desaturation_gives_up_yaw_first_and_keeps_roll_pitch():
+    model = ModelParams()
+    w2max = model.max_rotor_speed_sq
+    # hover thrust, a large roll torque and a yaw torque the rotors cannot add on top
+    thrust, torque = 11.77, (1.0, 0.0, 0.2)
+    raw = quadrotor_squared_speeds(model, thrust, torque)
+    assert raw.min() < 0.0 or raw.max() > w2max
+    w2 = desaturated_quadrotor_squared_speeds(model, thrust, torque)
+    assert w2.min() >= -1e-9 and w2.max() <= w2max * (1 + 1e-12)
+    u, tau_phi, tau_theta, tau_psi = wrench_from_squared_speeds(model, w2)
+    assert tau_phi == pytest.approx(1.0) and tau_theta == pytest.approx(0.0, abs=1e-9)
+    assert 0.0 <= tau_psi < 0.2  # yaw reduced, same sign
+    # roll/pitch beyond the range alone: scaled down, every rotor in range
+    w2 = desaturated_quadrotor_squared_speeds(model, thrust, (5.0, 5.0, 0.0))
+    assert w2.min() >= -1e-9 and w2.max() <= w2max * (1 + 1e-12)

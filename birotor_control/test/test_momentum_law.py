@@ -7,6 +7,8 @@ in-process engine are in ros_ws/src/birotor_tools/test/test_momentum_law_closed_
 docs/birotor_stability.md).
 """
 
+import math
+
 import numpy as np
 import pytest
 
@@ -17,8 +19,10 @@ from birotor_control.momentum_law import (
     GyroscopicSetting,
     LqrWeights,
     MomentumAwareController,
+    design_attitude_lqr,
     make_emergency_controller,
     spin_equilibrium,
+    tilt_error,
 )
 from birotor_control.params import BirotorGains, ModelParams
 
@@ -62,3 +66,41 @@ def test_factory_and_output():
     assert out.thrust_n == pytest.approx(model.mass_kg * model.gravity_mps2, rel=1e-3)
     assert out.lyapunov_derivative < 0.0 and out.alpha_mps2 == 0.0
     ctrl.reset()
+
+
+def test_tilt_error_is_the_angle_and_keeps_growing_past_90_deg():
+    small = np.array([0.01, -0.02, math.sqrt(1 - 0.01**2 - 0.02**2)])
+    assert tilt_error(small) == pytest.approx((0.01, -0.02), rel=1e-3)
+    a = math.radians(120.0)
+    ex, ey = tilt_error(np.array([math.sin(a), 0.0, math.cos(a)]))
+    assert ex == pytest.approx(a) and ey == 0.0  # the sine would be 0.87 and falling
+    assert tilt_error(np.array([0.0, 0.0, -1.0])) == (pytest.approx(math.pi), 0.0)
+
+
+def test_motor_lag_adds_the_applied_torque_to_the_design_and_to_the_law():
+    model, gains = ModelParams(), BirotorGains()
+    lagged = design_attitude_lqr(model, LqrWeights(motor_time_constant_s=0.03),
+                                 ControlledAxis.PITCH, 0.01)
+    assert lagged.K.shape == (1, 5) and lagged.A.shape == (5, 5)
+    assert np.all(np.abs(lagged.closed_loop_eigenvalues()) < 1.0)
+    assert design_attitude_lqr(model, LqrWeights(), ControlledAxis.PITCH, 0.01).K.shape == (1, 4)
+    law = make_emergency_controller('momentum_lqr', model, gains, 2,
+                                    LqrWeights(motor_time_constant_s=0.03))
+    state = paper_state_from_euler(np.zeros(3), np.zeros(3), (0.0, 0.2, 0.0),
+                                   (0.0, 0.0, -7.47))
+    first = law.update(state, hold_reference_paper(np.zeros(3))).tau_controlled_n_m
+    second = law.update(state, hold_reference_paper(np.zeros(3))).tau_controlled_n_m
+    assert first != second  # the estimate of the applied torque moved
+    law.reset()
+    assert law.update(state, hold_reference_paper(np.zeros(3))).tau_controlled_n_m == first
+    with pytest.raises(ValueError, match='motor_time_constant_s'):
+        LqrWeights(motor_time_constant_s=-0.01)
+
+
+def test_the_law_flies_past_the_euler_configuration_space():
+    """Tilted 100 deg the law still answers (reduced attitude: no Euler-angle limit)."""
+    law = make_emergency_controller('momentum_lqr', ModelParams(), BirotorGains(), 2)
+    state = paper_state_from_euler(np.zeros(3), np.zeros(3), (math.radians(100.0), 0.0, 0.0),
+                                   (0.0, 0.0, -7.47))
+    out = law.update(state, hold_reference_paper(np.zeros(3)))
+    assert np.all(np.isfinite(out.rotor_speeds_rad_s))

@@ -83,3 +83,19 @@ def test_nominal_gains_validation():
         NominalGains(attitude_gain=(1.0, 1.0))
     with pytest.raises(ValueError, match='velocity_gain'):
         NominalGains(velocity_gain=0.0)
+
+
+def test_nominal_roll_pitch_capped_for_the_motor_lag():
+    from birotor_control.params import LAG_BANDWIDTH_FACTOR
+
+    free = NominalGains()
+    assert free.lag_limited_gains() == (free.attitude_gain, free.angular_rate_gain)
+    k_r, k_w = NominalGains(motor_time_constant_s=0.03).lag_limited_gains()
+    cap = LAG_BANDWIDTH_FACTOR / 0.03
+    assert k_r[0] == pytest.approx(cap**2) and k_r[1] == pytest.approx(cap**2)
+    assert k_w[0] / (2 * cap) == pytest.approx(free.angular_rate_gain[0] / (2 * 40.0))
+    assert k_r[2] == free.attitude_gain[2] and k_w[2] == free.angular_rate_gain[2]
+    # 10 ms: the cap (90 rad/s) is above 40 rad/s, nothing changes
+    assert NominalGains(motor_time_constant_s=0.01).lag_limited_gains()[0] == free.attitude_gain
+    with pytest.raises(ValueError, match='motor_time_constant_s'):
+        NominalGains(motor_time_constant_s=-1.0)
