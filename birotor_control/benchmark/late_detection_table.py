@@ -7,8 +7,9 @@ momentum-aware LQR, simulator on the consistent gyroscopic term), in the graph's
 Rows: detection latency x start (hover 1.5 m, hover 3 m, 1 m/s forward flight 2 m up) x motor
 lag (the simulator's motor_time_constant_s, also given to both laws' designs). Columns:
 landed within 10 cm at <= 0.3 m/s, landing error, touchdown speed, altitude lost (switch to
-lowest point before the landing is planned), max tilt, time to recover (switch -> landing
-planned). Prints a Markdown table.
+lowest point before the recovery ends), max tilt, time to recover (detection -> landing
+planned), what ended the recovery (RECOVERED, RECOVERY_TIMEOUT, or TOUCHDOWN: it hit the
+ground first). Prints a Markdown table.
 
     python birotor_control/benchmark/late_detection_table.py [--motor 2] [--latency-ms 50 ...]
 """
@@ -32,8 +33,8 @@ def main() -> int:
     parser.add_argument('--start', nargs='+', default=list(STARTS), choices=list(STARTS))
     args = parser.parse_args()
     print('| latency [ms] | start | lag [ms] | landed | error [m] | touchdown [m/s] | '
-          'altitude lost [m] | max tilt [deg] | recover [s] |')
-    print('| --- | --- | --- | --- | --- | --- | --- | --- | --- |')
+          'altitude lost [m] | max tilt [deg] | recover [s] | recovery ended by |')
+    print('| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |')
     for lag, start, latency in itertools.product(args.lag_ms, args.start, args.latency_ms):
         kind, height = STARTS[start]
         # latency 0: announced at the onset (the step of the onset itself)
@@ -46,7 +47,7 @@ def main() -> int:
         print(f"| {latency:g} | {start} | {lag:g} | {'yes' if r['landed'] else 'NO'} | "
               f"{num(r['landing_error_m'], 3)} | {num(r['touchdown_speed_mps'])} | "
               f"{num(r['altitude_lost_m'])} | {r['max_tilt_deg']:.0f} | "
-              f"{num(r['time_to_recover_s'])} |", flush=True)
+              f"{num(r['time_to_recover_s'])} | {r['recovery_end'] or '-'} |", flush=True)
     return 0
 
 

@@ -36,7 +36,11 @@ Derivation (full model (1), consistent sign).
       nx_dot = r_bar ny - q,     ny_dot = -r_bar nx + p.
   x = (p, q, nx, ny), u_k = tau_theta (2, 4 off) or tau_phi (1, 3 off): x_dot = A x + B u_k.
   n = e3 means the thrust axis points along z_d; the error (nx, ny) is ~(-tilt error about y,
-  +tilt error about x).
+  +tilt error about x). Fed back as (nx, ny) a / sin(a), a = acos(nz) the tilt error
+  (tilt_error: the axis-angle error of PX4's AttitudeControl instead of its sine), so the
+  restoring torque keeps growing to a = pi and the law answers in any attitude (no Euler
+  angles, no configuration-space refusal): the recovery after a late detection starts from
+  tens of degrees of tilt and ~10 rad/s (region of attraction: test_region_of_attraction.py).
 * Discretised with a zero-order hold over the control period (10 ms), discrete LQR
   (scipy.linalg.solve_discrete_are) with Bryson weights (LqrWeights); u_k = -K x.
 * Outer loop: a = a_d + K_d (v_d - v) + K_p (p_d - p) (paper world; altitude gains k_pz, k_dz
@@ -60,11 +64,13 @@ settles in I_z / F_o,z = 67 ms, faster than a frozen-r design assumes, and at r 
 linearisation is not stabilisable: with the torque about one body axis the momentum about the
 other is conserved); z_d is treated as constant by the attitude design (the outer loop is
 slower: its bandwidth must stay well below the inner loop's slowest pole, ~3.3 rad/s on the
-consistent model, see docs/birotor_stability.md); motors respond within the period (no lag),
-the command acts from the sample on (no computation delay); the reaction torque of the rotor
+consistent model, see docs/birotor_stability.md); motors respond within the period, or with
+the first-order lag LqrWeights.motor_time_constant_s that the design then includes (the
+applied torque as a fifth state, estimated from the law's own commands); the command acts
+from the sample on (no computation delay); the reaction torque of the rotor
 accelerations is neglected, as in (1b); the SIGN of the rotor momentum is known (designed for
 the other sign the loop is unstable on the simulator: stability_analysis.py). No integrator:
-the law is static (reset() only exists for the interface).
+the only state is the applied-torque estimate of a lag-aware design (reset() zeroes it).
 """
 
 from collections.abc import Mapping

@@ -4,9 +4,9 @@ Plain Python (no ROS): the controller node converts messages and calls
 `FlightControlSupervisor.step` once per control period. The supervisor
 
 * picks the law from the flight mode: NOMINAL -> the four-rotor law; FAILURE_DETECTED,
-  EMERGENCY_LANDING and LANDED -> the birotor law for the failed motor (built at start-up,
-  reset at every switch, so integrators and the desired-angle filter start from the state
-  at the switch); DISARMED -> all motors at zero;
+  RECOVERY, EMERGENCY_LANDING and LANDED -> the birotor law for the failed motor (built at
+  start-up, reset at every switch, so integrators and the desired-angle filter start from
+  the state at the switch); DISARMED -> all motors at zero;
 * forces to zero every motor the mode manager switched off (defence in depth: the birotor
   law already commands them to zero);
 * without a valid state (stale, non-finite or jumping odometry: the node passes None), holds

@@ -33,7 +33,7 @@ HOVER_ONSET_S = 3.0
 FORWARD_LEG_M = 4.0
 FORWARD_PEAK_SPEED_MPS = 1.0
 SEVENTH_ORDER_PEAK_OVER_MEAN = 35.0 / 16.0
-_MODE_RECOVERY = 5
+_MODE_EMERGENCY_LANDING, _MODE_RECOVERY = 2, 5
 
 
 def late_detection_scenario(latency_s: float, start: str = 'hover', height_m: float = 1.5,
@@ -71,18 +71,21 @@ def late_detection_row(run: EngineRun) -> dict:
     """The table's numbers of a run flown with keep_run_data: landed (within the scenario's
     tolerance), landing_error_m, touchdown_speed_mps, max_tilt_deg, altitude_lost_m (the
     height of the failure's detection minus the lowest height before the landing is
-    planned), time_to_recover_s (detection -> landing planned; nan without a recovery),
-    recovery_reason ('RECOVERED', 'RECOVERY_TIMEOUT' or '')."""
+    planned), time_to_recover_s (detection -> landing planned; nan without a recovery or
+    when the vehicle hit the ground in it), recovery_end (the reason RECOVERY ended:
+    'RECOVERED', 'RECOVERY_TIMEOUT', 'TOUCHDOWN'; '' without a recovery)."""
     s, data = run.summary, run.run_data
     modes = data.modes
     detected = next((t for t, m, _r, _d in modes if m == 1), math.nan)
     recovery = [i for i, (_t, m, _r, _d) in enumerate(modes) if m == _MODE_RECOVERY]
-    planned, reason = math.nan, ''
+    planned, reason, ended = math.nan, '', math.nan
     if recovery and recovery[0] + 1 < len(modes):
         after = modes[recovery[0] + 1]
-        planned, reason = after[0], metrics.REASON_NAMES.get(after[2], str(after[2]))
+        ended, reason = after[0], metrics.REASON_NAMES.get(after[2], str(after[2]))
+        if after[1] == _MODE_EMERGENCY_LANDING:
+            planned = ended
     t, z = data.odom['t'], data.odom['position'][:, 2]
-    window = (t >= detected) & (t <= (planned if math.isfinite(planned) else detected))
+    window = (t >= detected) & (t <= (ended if math.isfinite(ended) else detected))
     lost = float(z[t >= detected][0] - np.min(z[window])) if window.any() else math.nan
 
     def number(key):
@@ -93,7 +96,7 @@ def late_detection_row(run: EngineRun) -> dict:
             'landing_error_m': number('landing_error_m'),
             'touchdown_speed_mps': number('touchdown_speed_mps'),
             'max_tilt_deg': number('max_tilt_deg'), 'altitude_lost_m': lost,
-            'time_to_recover_s': planned - detected, 'recovery_reason': reason}
+            'time_to_recover_s': planned - detected, 'recovery_end': reason}
 
 
 def fly_late_detection(*args, **kwargs) -> tuple[dict, EngineRun]:

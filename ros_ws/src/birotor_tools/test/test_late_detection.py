@@ -24,7 +24,7 @@ def test_announced_50_ms_late_lands(start, motor):
                                    height_m=1.5 if start == 'hover' else 2.0)
     assert row['landed'], row
     assert row['landing_error_m'] <= 0.1 and row['touchdown_speed_mps'] <= 0.3
-    assert row['max_tilt_deg'] < 60.0 and row['recovery_reason'] == 'RECOVERED'
+    assert row['max_tilt_deg'] < 60.0 and row['recovery_end'] == 'RECOVERED'
 
 
 def test_recovery_ends_and_the_landing_is_planned_from_the_recovered_state():
