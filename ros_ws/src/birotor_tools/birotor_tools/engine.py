@@ -21,7 +21,9 @@ or at the scenario's duration. Its histories are the messages the recorder would
 (ground-truth odometry, controller/state, setpoints, heartbeats with their transition
 stamps, the planned path, the first touchdown and fault), turned into a ``metrics.RunData``
 by the same function that reads a bag, so the summary is ``metrics.compute_summary`` of the
-same numbers. Nothing here imports rclpy or a message package.
+same numbers. A run is always lock-step (a scenario's `lockstep: false` paces the graph in
+real time, which the engine has no use for). Nothing here imports rclpy or a message
+package.
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from birotor_control.controller_core import ControllerCore, controller_state_fields
+from birotor_control.controller_core import ControllerCore, controller_state_numbers
 from birotor_control.controller_parameters import PARAMETERS as CONTROLLER_PARAMETERS
 from birotor_control.controller_parameters import supervisor_from_parameters
 from birotor_control.mode_heartbeat import (
@@ -85,7 +87,8 @@ class EngineError(RuntimeError):
 @dataclass
 class EngineRun:
     """One scenario flown in-process: its summary (metrics.compute_summary plus the verdict),
-    the run's data when asked for, the wall time [s] of the flight and its sim time [s].
+    the run's data when asked for, the wall time [s] of the flight (the cores' set-up
+    excluded), its sim time [s] and this process's CPU time [s] for the flight.
 
     trace (with the run data): what no topic of the bag carries, per published state:
     't' [s], the ground truth 'angular_velocity_rad_s' (N, 3, base_link FLU) and applied
@@ -98,6 +101,7 @@ class EngineRun:
     wall_time_s: float
     sim_time_s: float
     trace: dict | None = None
+    cpu_time_s: float = 0.0
 
 
 def node_values(scenario: Scenario) -> dict[str, dict[str, Any]]:
@@ -177,7 +181,10 @@ class _Run:
         self.planner = PlannerCore(planner_setup_from_parameters(values['planner']))
         self.yaw_rad = self.planner.setup.yaw_rad
         controller = values['controller']
-        _model, supervisor = supervisor_from_parameters(controller)
+        # The emergency law of a motor is built at its first switch (the node builds all four
+        # up front, for the real-time loop): the same law, and a flight without that failure
+        # does not pay for its Riccati equation.
+        _model, supervisor = supervisor_from_parameters(controller, prebuild_laws=False)
         self.controller = ControllerCore(supervisor, controller['control_period_s'],
                                          controller['max_position_jump_m'])
         self.setpoints: dict[int, SetpointSample] = {}
@@ -217,7 +224,7 @@ class _Run:
         mode = int(status.mode)
         self.modes[beat.stamp_ns] = FlightModeSample(beat.stamp_ns, mode,
                                                      int(status.failed_motor),
-                                                     tuple(bool(o) for o in status.motors_off))
+                                                     status.motors_off)
         self.record.modes_raw.append((beat.stamp_ns, mode, int(status.reason),
                                       str(status.detail), beat.transition_ns or 0))
         if mode == FlightModeId.DISARMED and self.disarmed_ns is None:
@@ -231,8 +238,8 @@ class _Run:
         for stamp_ns in reaction.setpoint_stamps_ns:
             scheduled = self.planner.setpoint(stamp_ns)
             p = scheduled.point
-            vectors = [[float(v) for v in vector] for vector in (
-                p.position, p.velocity, p.acceleration, p.jerk, p.snap)]
+            vectors = [p.position.tolist(), p.velocity.tolist(), p.acceleration.tolist(),
+                       p.jerk.tolist(), p.snap.tolist()]
             try:
                 setpoint = setpoint_sample_from_fields(
                     stamp_ns, WORLD_FRAME, vectors, float(self.yaw_rad), int(scheduled.phase),
@@ -256,7 +263,7 @@ class _Run:
                                     _latest(self.modes, stamp_ns), status)
         _prune(self.setpoints, stamp_ns - 100 * self.period_ns)
         _prune(self.modes, stamp_ns - 100 * self.period_ns)
-        self._record_controller(stamp_ns, step.result, step.compute_s)
+        self._record_controller(stamp_ns, step.result)
         trace = self.record.trace
         if trace is not None:
             trace['compute_s'].append(step.compute_s)
@@ -274,8 +281,8 @@ class _Run:
         state = output.truth if self.record.truth else output.measured
         odom = self.record.odom
         odom['t'].append(output.time_ns)
-        odom['position'].append([float(v) for v in state.position_m])
-        w, x, y, z = (float(v) for v in state.orientation_wxyz)
+        odom['position'].append(state.position_m.tolist())
+        w, x, y, z = state.orientation_wxyz.tolist()
         odom['quaternion'].append([x, y, z, w])
         trace = self.record.trace
         if trace is not None:
@@ -292,19 +299,17 @@ class _Run:
                 'horizontal_speed': float(touchdown.horizontal_speed_mps),
                 'tilt': float(touchdown.tilt_rad), 'spin_rate': float(touchdown.spin_rate_rad_s)}
 
-    def _record_controller(self, stamp_ns: int, result, compute_s: float) -> None:
-        fields = controller_state_fields(stamp_ns, result, compute_s)
+    def _record_controller(self, stamp_ns: int, result) -> None:
+        numbers = controller_state_numbers(result)
         ctrl = self.record.ctrl
         ctrl['t'].append(stamp_ns)
         for key in metrics.CONTROLLER_FIELDS:
-            ctrl[key].append(fields[key])
-        ctrl['rotor_speed_command'].append([fields[f'rotor_speed_command[{i}]']
-                                            for i in range(4)])
-        ctrl['any_saturated'].append(fields['any_saturated'])
-        ctrl['law'].append(fields['law'])
-        ctrl['controlled_axis'].append(fields['controlled_axis'])
-        ctrl['position_error'].append([fields['position_error.x'], fields['position_error.y'],
-                                       fields['position_error.z']])
+            ctrl[key].append(getattr(numbers, key))
+        ctrl['rotor_speed_command'].append(numbers.rotor_speed_command)
+        ctrl['any_saturated'].append(any(numbers.saturated))
+        ctrl['law'].append(numbers.law)
+        ctrl['controlled_axis'].append(numbers.controlled_axis)
+        ctrl['position_error'].append(numbers.position_error)
 
     def ended(self, output: StepOutput) -> bool:
         """Where the launcher ends the run: at the duration, or 1 s after DISARMED."""
@@ -315,12 +320,12 @@ class _Run:
 def _read_odometry(stamp_ns: int, measured: State) -> OdometrySample | None:
     """The flight software's sample of the measured state as Odometry carries it; None for one
     it would reject (non-finite values)."""
-    q = measured.orientation_wxyz
+    q = measured.orientation_wxyz.tolist()
     try:
         return odometry_sample_from_fields(
-            stamp_ns, [float(v) for v in measured.position_m], [float(v) for v in q],
-            odometry_body_velocity(q, measured.velocity_mps),
-            [float(v) for v in measured.angular_velocity_rad_s])
+            stamp_ns, measured.position_m.tolist(), q,
+            odometry_body_velocity(q, measured.velocity_mps.tolist()),
+            measured.angular_velocity_rad_s.tolist())
     except InvalidMessageError:
         return None
 
@@ -343,14 +348,14 @@ def run_scenario(scenario: Scenario, *, keep_run_data: bool = False) -> EngineRu
     """Fly one scenario in-process (module docstring); ParameterError names a bad node
     parameter, EngineError says where the graph would have stopped."""
     run = _Run(scenario, trace=keep_run_data)
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     output = run.stepper.start()
     while True:
         run.period(output)
         if run.ended(output):
             break
         output = run.stepper.advance()
-    wall_s = time.perf_counter() - started
+    wall_s, cpu_s = time.perf_counter() - started, time.process_time() - cpu_started
     data = run.record.run_data()
     summary = metrics.compute_summary(data)
     summary['landed_within_tolerance'] = metrics.landed_within_tolerance(
@@ -364,7 +369,7 @@ def run_scenario(scenario: Scenario, *, keep_run_data: bool = False) -> EngineRu
     if run.record.trace is not None:
         trace = {key: value if key == 'law_refusals' else np.asarray(value)
                  for key, value in run.record.trace.items()}
-    return EngineRun(summary, data if keep_run_data else None, wall_s, sim_s, trace)
+    return EngineRun(summary, data if keep_run_data else None, wall_s, sim_s, trace, cpu_s)
 
 
 def run_and_write(scenario: Scenario, bags_dir: Path, make_report: bool) -> int:
