@@ -276,7 +276,7 @@ def test_foxglove_layout_is_well_formed():
         'position_error_norm', 'angle_error', 'yaw_rate', 'roll', 'rotor_speed_command[0]',
         'rotor_speed_command[1]', 'rotor_speed_command[2]', 'rotor_speed_command[3]')}
     states = doc['configById']['StateTransitions!flight_mode']['paths']
-    assert [p['value'] for p in states] == ['/flight_mode.mode']
+    assert [p['value'] for p in states] == ['/flight_mode.mode', '/flight_mode.reason']
 
 
 def test_the_core_needs_no_rclpy():
