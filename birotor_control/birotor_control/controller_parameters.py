@@ -50,6 +50,8 @@ _NOMINAL_DESCRIPTIONS = {
     'angular_rate_gain': ('nominal law: rate gains per unit inertia (x, y, z)', '1/s'),
     'max_tilt_rad': ('nominal law: tilt bound', 'rad'),
     'control_period_s': ('nominal law: sample time', 's'),
+    'motor_time_constant_s': ('nominal law design: motor lag (caps roll/pitch at 0.9 / T)',
+                              's'),
 }
 
 NODE_PARAMETERS = (
@@ -84,6 +86,7 @@ _MOMENTUM_DESCRIPTIONS = {
     'tilt_friction_n_m_s': ('momentum law design model: F_o,x, F_o,y', 'N m s'),
     'gyroscopic_setting': ("momentum law design model: rotor-momentum sign ('consistent' "
                            "for a real vehicle, 'paper' to match the paper's simulation)", ''),
+    'motor_time_constant_s': ('momentum law design model: motor lag (0 = none)', 's'),
 }
 
 

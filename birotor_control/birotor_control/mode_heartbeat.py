@@ -92,9 +92,14 @@ class HeartbeatSchedule:
         return Heartbeat(stamp_ns, status, transition_ns)
 
 
-def mode_manager_odometry(time_s: float, position_m, velocity_mps) -> OdometrySample:
-    """The mode manager's odometry sample of a read odometry (odom, z up)."""
-    return OdometrySample(time_s, tuple(position_m), tuple(velocity_mps))
+def mode_manager_odometry(time_s: float, position_m, velocity_mps, orientation_wxyz=None,
+                          angular_velocity_rad_s=None) -> OdometrySample:
+    """The mode manager's odometry sample of a read odometry (odom, z up; the attitude of
+    base_link in odom and its body rates, FLU, when given: the recovery judges them)."""
+    return OdometrySample(
+        time_s, tuple(position_m), tuple(velocity_mps),
+        None if orientation_wxyz is None else tuple(orientation_wxyz),
+        None if angular_velocity_rad_s is None else tuple(angular_velocity_rad_s))
 
 
 def invalid_odometry(stamp_ns: int) -> OdometrySample:

@@ -95,7 +95,8 @@ class ModeManagerNode(Node):
             sample = odometry_sample(message)
             stamp_ns = sample.stamp_ns
             odometry = mode_manager_odometry(sample.time_s, sample.position_m,
-                                             sample.velocity_mps)
+                                             sample.velocity_mps, sample.orientation_wxyz,
+                                             sample.angular_velocity_rad_s)
         except InvalidMessageError as error:
             if error.stamp_ns is None:
                 # no stamp to step on: the stale-odometry failsafe covers a stream of these

@@ -9,7 +9,7 @@ Plain Python (no ROS): the controller node converts messages and calls
   | mode | failed motor 1..4 | no failed motor |
   | --- | --- | --- |
   | NOMINAL | four-rotor law, failed motor off | four-rotor law |
-  | FAILURE_DETECTED, EMERGENCY_LANDING | birotor law | four-rotor law (no failure known) |
+  | FAILURE_DETECTED, RECOVERY, EMERGENCY_LANDING | birotor law | four-rotor law (none known) |
   | LANDED | birotor law (on the ground) | all motors off (a four-rotor landing) |
   | DISARMED | all motors off | all motors off |
 

@@ -4,8 +4,11 @@ For every flight-mode heartbeat stamped s the planner gives the setpoint for s, 
 the one `ReferenceSchedule`. When the mode becomes EMERGENCY_LANDING the landing starts at s:
 a case trajectory given up front (the paper's case studies), or a landing planned from the
 measured odometry the mode manager decided the switch on, the sample stamped s - lookahead
-(at s = 0, the latest one). Until that sample has come the heartbeats are queued, and their
-setpoints follow the plan once it is made. Odometry is kept as received, by stamp (the last
+(at s = 0, the latest one). When the mode becomes RECOVERY (a late detection) the position of
+that same sample is held at zero velocity until the mode manager declares the vehicle
+recovered; the landing is then planned, from the odometry of the step it declared that on.
+Until that sample has come the heartbeats are queued, and their setpoints follow the plan
+once it is made. Odometry is kept as received, by stamp (the last
 50 periods), and read only when a plan needs it.
 """
 
@@ -22,16 +25,19 @@ from birotor_planner.planner_parameters import PlannerSetup
 from birotor_planner.schedule import PlanReport, ReferenceSchedule, ScheduledPoint
 
 MODE_EMERGENCY_LANDING = 2  # birotor_msgs/FlightMode MODE_EMERGENCY_LANDING
+MODE_RECOVERY = 5  # birotor_msgs/FlightMode MODE_RECOVERY
 
 
 @dataclass(frozen=True)
 class LandingStarted:
-    """A landing trajectory started at stamp_ns: a case trajectory (state and report None)
-    or one planned from the odometry sample state (report says how)."""
+    """A landing trajectory started at stamp_ns: a case trajectory (state and report None),
+    one planned from the odometry sample state (report says how), or (hold) the recovery's
+    hold of the position of state (report None)."""
 
     stamp_ns: int
     state: OdometrySample | None = None
     report: PlanReport | None = None
+    hold: bool = False
 
 
 @dataclass
@@ -56,6 +62,7 @@ class PlannerCore:
         self._read = read_odometry
         self._mode: int | None = None
         self._pending_plan_stamp_ns: int | None = None
+        self._pending_is_hold = False  # the pending start is the recovery's hold
         self._queued_stamps_ns: list[int] = []
         self._odometry: dict[int, Any] = {}
         self.latest_odometry: Any = None
@@ -74,20 +81,22 @@ class PlannerCore:
             for stamp in [s for s in self._odometry if s < oldest_ns]:
                 del self._odometry[stamp]
         if self._pending_plan_stamp_ns is not None:
-            return self._start_landing(self._pending_plan_stamp_ns)
+            return self._start_landing(self._pending_plan_stamp_ns, self._pending_is_hold)
         return PlannerReaction()
 
     def on_heartbeat(self, stamp_ns: int, mode: int) -> PlannerReaction:
         """The heartbeat stamped stamp_ns with its flight mode: the setpoint for it."""
         starts_landing = (mode == MODE_EMERGENCY_LANDING
                           and self._mode != MODE_EMERGENCY_LANDING)
+        starts_recovery = (mode == MODE_RECOVERY and self._mode != MODE_RECOVERY
+                           and self.setup.case is None)
         self._mode = mode
         if self._pending_plan_stamp_ns is not None:
             # Still waiting for the odometry of the switch: these setpoints follow the plan.
             self._queued_stamps_ns.append(stamp_ns)
             return PlannerReaction()
-        if starts_landing:
-            return self._start_landing(stamp_ns)
+        if starts_landing or starts_recovery:
+            return self._start_landing(stamp_ns, hold=starts_recovery)
         return PlannerReaction(setpoint_stamps_ns=[stamp_ns])
 
     def setpoint(self, stamp_ns: int) -> ScheduledPoint:
@@ -101,10 +110,11 @@ class PlannerCore:
         times = np.linspace(0.0, max(trajectory.duration_s, 0.0), self.setup.path_samples)
         return self.schedule.start_time_s, times, trajectory.sample_many(times).position
 
-    def _start_landing(self, stamp_ns: int) -> PlannerReaction:
-        """Start the landing at the step stamped stamp_ns, or wait for its odometry."""
+    def _start_landing(self, stamp_ns: int, hold: bool = False) -> PlannerReaction:
+        """Start the landing (hold: the recovery's hold) at the step stamped stamp_ns, or wait
+        for its odometry."""
         setup = self.setup
-        if setup.case is not None:
+        if setup.case is not None and not hold:
             self._pending_plan_stamp_ns = None
             self.schedule.use_landing_trajectory(setup.case, stamp_ns * 1e-9)
             return PlannerReaction(LandingStarted(stamp_ns), [stamp_ns])
@@ -114,12 +124,16 @@ class PlannerCore:
             state = self._read_kept(self.latest_odometry)
         if state is None:
             self._pending_plan_stamp_ns = stamp_ns
+            self._pending_is_hold = hold
             return PlannerReaction()
         self._pending_plan_stamp_ns = None
-        report = self.schedule.plan_landing(state.time_s, state.position_m, state.velocity_mps,
-                                            duration_s=setup.landing_duration_s)
         stamps = [stamp_ns, *self._queued_stamps_ns]  # with the heartbeats that came meanwhile
         self._queued_stamps_ns.clear()
+        if hold:
+            self.schedule.hold_recovery(stamp_ns * 1e-9, state.position_m)
+            return PlannerReaction(LandingStarted(stamp_ns, state, hold=True), stamps)
+        report = self.schedule.plan_landing(state.time_s, state.position_m, state.velocity_mps,
+                                            duration_s=setup.landing_duration_s)
         return PlannerReaction(LandingStarted(stamp_ns, state, report), stamps)
 
     def _read_kept(self, odometry: Any) -> OdometrySample | None:

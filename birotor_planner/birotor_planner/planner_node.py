@@ -124,6 +124,11 @@ class PlannerNode(Node):
     def _log_landing(self, landing: LandingStarted) -> None:
         start_s = landing.stamp_ns * 1e-9
         state, report = landing.state, landing.report
+        if landing.hold:
+            self.get_logger().info(
+                f'recovery: holding {np.round(state.position_m, 3)} m (the state at t = '
+                f'{state.time_s:.3f} s, {np.round(state.velocity_mps, 3)} m/s) until recovered')
+            return
         if report is None:
             self.get_logger().info(
                 f"landing trajectory '{self._landing_kind}' "

@@ -204,7 +204,8 @@ class _Run:
         sample = _read_odometry(stamp_ns, output.measured)
         self._react(self.planner.add_odometry(stamp_ns, sample))
         odometry = invalid_odometry(stamp_ns) if sample is None else mode_manager_odometry(
-            sample.time_s, sample.position_m, sample.velocity_mps)
+            sample.time_s, sample.position_m, sample.velocity_mps, sample.orientation_wxyz,
+            sample.angular_velocity_rad_s)
         beats, _skipped = self.heartbeats.on_odometry(stamp_ns, odometry)
         for beat in beats:
             self._heartbeat(beat)

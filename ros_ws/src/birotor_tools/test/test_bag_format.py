@@ -284,7 +284,7 @@ def test_foxglove_layout_is_well_formed():
     states = doc['configById']['StateTransitions!flight_mode']['paths']
     # the one-period FAILURE_DETECTED segment is filtered out: its label would cover the others
     assert [p['value'] for p in states] == ['/flight_mode{mode!=1}.mode',
-                                            '/flight_mode.failed_motor']
+                                            '/flight_mode.failed_motor', '/flight_mode.reason']
 
 
 def test_the_core_needs_no_rclpy():

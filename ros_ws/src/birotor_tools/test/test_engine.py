@@ -68,7 +68,7 @@ def test_the_main_demo_lands_and_the_run_ends_where_the_launcher_ends_it():
     assert summary['landed_within_tolerance'] is True
     assert summary['landing_error_m'] < 0.01 and summary['touchdown_speed_mps'] < 0.1
     assert [m['mode'] for m in summary['mode_transitions']] == [
-        'NOMINAL', 'FAILURE_DETECTED', 'EMERGENCY_LANDING', 'LANDED', 'DISARMED']
+        'NOMINAL', 'FAILURE_DETECTED', 'RECOVERY', 'EMERGENCY_LANDING', 'LANDED', 'DISARMED']
     disarmed = summary['mode_transitions'][-1]['t']
     assert run.sim_time_s == pytest.approx(disarmed + 1.0)  # 1 s of sim time after DISARMED
     assert summary['fault_time_s'] == 7.0 and summary['detection_time_s'] == pytest.approx(7.01)
