@@ -120,6 +120,8 @@ _EXPECTED_LAW = {  # (mode, a failed motor is named) -> law
     (FlightModeId.NOMINAL, True): LawId.NOMINAL,
     (FlightModeId.FAILURE_DETECTED, False): LawId.NOMINAL,
     (FlightModeId.FAILURE_DETECTED, True): LawId.BIROTOR_PAPER,
+    (FlightModeId.RECOVERY, False): LawId.NOMINAL,
+    (FlightModeId.RECOVERY, True): LawId.BIROTOR_PAPER,
     (FlightModeId.EMERGENCY_LANDING, False): LawId.NOMINAL,
     (FlightModeId.EMERGENCY_LANDING, True): LawId.BIROTOR_PAPER,
     (FlightModeId.LANDED, False): LawId.NONE,
