@@ -48,7 +48,8 @@ the bound grows with the manoeuvre instead of being one tuned number. A motor is
 (the last: its signature explains most of the whitened residual; a residual between two
 motors' directions names neither). The flag must hold for the same motor for ``dwell_s``
 (one-period window) or ``slow_window_s + dwell_s`` (slow window) before the decision; the
-decision latches. Why a one-period dwell suffices: consecutive one-period residuals share
+decision latches (a latched partial loss still lets a failure through: it escalates). Why a
+one-period dwell suffices: consecutive one-period residuals share
 one gyro sample with opposite signs, so one outlier flags opposite motors, never the same
 one twice; the Gaussian tail at 5 sigma is 2.9e-7 per sample and motor.
 """
@@ -373,8 +374,9 @@ class FailureDetector:
         return _Interval(dt, predicted, control, signature)
 
     def _decide(self, t: float) -> DetectorStatus:
-        if self._latch is not None:
+        if self._latch is not None and self._latch[0] == Decision.FAILURE:
             return self._latched_status(t)
+        partial = self._latch is not None  # a partial loss latched: a failure may follow
         fast = self._evaluate(1)
         if fast is None:
             return self._status(t, Decision.WAITING, Cause.NONE)
@@ -400,12 +402,14 @@ class FailureDetector:
                     self._latch = (Decision.FAILURE, window.cause, flagged,
                                    max(0.0, 1.0 - loss), t)
                     return self._latched_status(t, result, residual, new=True)
-                if window.cause == Cause.SLOW_RESIDUAL:
+                if window.cause == Cause.SLOW_RESIDUAL and not partial:
                     self._latch = (Decision.PARTIAL_LOSS, window.cause, flagged,
                                    1.0 - loss, t)
                     return self._latched_status(t, result, residual, new=True)
             if best is None:
                 best = (window, flagged, loss)
+        if partial:
+            return self._latched_status(t, shown, residual)
         if best is not None:
             return self._status(t, Decision.SUSPECT, best[0].cause, candidate=best[1],
                                 result=shown, residual=residual)

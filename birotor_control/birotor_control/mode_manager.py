@@ -75,6 +75,13 @@ import math
 from numbers import Integral, Real
 from typing import Any
 
+from birotor_control.failure_detector import (
+    Decision,
+    DetectorStatus,
+    FailureDetector,
+    FailureDetectorConfig,
+)
+
 N_MOTORS = 4
 MOTOR_NONE = 0  # FlightMode.msg MOTOR_NONE
 
@@ -228,8 +235,14 @@ class ModeManagerConfig:
     max_position_jump_m: float = 0.5  # > 0, m per control period
     max_velocity_jump_mps: float = 2.0  # > 0, m/s per control period
     failsafe_disarm_s: float = 1.0  # > 0 (inf: never), s without valid odometry in flight
+    # Faults announced to the flight software after detection_latency_s (PX4 SYS_FAIL_MOT_OFF
+    # 'off'); False: released to the simulator only, the detector must find them ('wrong').
+    faults_annunciated: bool = True
+    detector: FailureDetectorConfig | None = None  # None: no detector
+    detector_min_height_m: float = 0.1  # >= 0, m above ground_height_m: below, no detection
 
     def __post_init__(self) -> None:
+        self._check_detector_fields()
         pos, nonneg = 'a finite number > 0', 'a finite number >= 0'
         checks = (
             ('control_period_s', pos + ' s', lambda x: x > 0.0),
@@ -280,6 +293,31 @@ class ModeManagerConfig:
                              f'got {motor!r}')
 
 
+    def _check_detector_fields(self) -> None:
+        if not isinstance(self.faults_annunciated, bool):
+            raise ValueError(f'faults_annunciated must be a bool, got {self.faults_annunciated!r}')
+        if self.detector is not None and not isinstance(self.detector, FailureDetectorConfig):
+            raise ValueError(f'detector must be a FailureDetectorConfig or None, got '
+                             f'{self.detector!r}')
+        if not self.faults_annunciated and self.detector is None:
+            raise ValueError('faults_annunciated False needs a detector: nobody would find the '
+                             'fault')
+        object.__setattr__(self, 'detector_min_height_m', _check_real(
+            'detector_min_height_m', self.detector_min_height_m, 'a finite number >= 0 m',
+            lambda x: x >= 0.0))
+
+
+@dataclass(frozen=True)
+class RotorCommandSample:
+    """
+    The rotor speeds the controller commanded for the step stamped time_s (rad/s, motor
+    1..4), held until the next step: birotor_msgs/ControllerState rotor_speed_command.
+    """
+
+    time_s: float
+    rotor_speeds_rad_s: tuple[float, float, float, float]
+
+
 @dataclass(frozen=True)
 class OdometrySample:
     """
@@ -288,12 +326,16 @@ class OdometrySample:
     time_s: stamp, s; position_m: (3,) in odom (z up); velocity_mps: (3,) in odom. The node
     rotates the base_link twist into odom: the speed is frame-independent, the jump check is
     not (the birotor spins about z at tens of rad/s and a body-frame velocity turns with it).
-    Non-finite values are allowed here and reported by :meth:`is_finite`.
+    Non-finite values are allowed here and reported by :meth:`is_finite`. The failure
+    detector also needs orientation_wxyz (base_link -> odom, (4,)) and
+    angular_velocity_rad_s (base_link, FLU, (3,)); None: not given (no detection).
     """
 
     time_s: float
     position_m: tuple[float, float, float]
     velocity_mps: tuple[float, float, float]
+    orientation_wxyz: tuple[float, float, float, float] | None = None
+    angular_velocity_rad_s: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         if not _is_real(self.time_s):
@@ -304,8 +346,10 @@ class OdometrySample:
                            _check_vector3('velocity_mps', self.velocity_mps))
 
     def is_finite(self) -> bool:
-        """True if time, position and velocity are all finite."""
-        return all(math.isfinite(v) for v in (self.time_s, *self.position_m, *self.velocity_mps))
+        """True if time, position, velocity (and attitude, rates when given) are finite."""
+        extra = (*(self.orientation_wxyz or ()), *(self.angular_velocity_rad_s or ()))
+        return all(math.isfinite(v) for v in (self.time_s, *self.position_m, *self.velocity_mps,
+                                               *extra))
 
     def speed_mps(self) -> float:
         """Norm of the velocity, m/s."""
@@ -355,6 +399,7 @@ class ModeStatus:
     plan_request: bool = False
     odometry_failsafe: TransitionReason | None = None
     new_transitions: tuple[ModeTransition, ...] = ()
+    detector: DetectorStatus | None = None  # the failure detector after this step (or None)
 
     @property
     def fault_to_inject(self) -> ScheduledFault | None:
@@ -405,6 +450,10 @@ class ModeManager:
         self._airborne = False
         self._dwell_start_s: float | None = None
         self._touchdown_pending: str | None = None
+        # failure detector (failure_detector.py): fed with every new valid sample
+        self._detector = FailureDetector(cfg.detector) if cfg.detector is not None else None
+        self._detector_status: DetectorStatus | None = None
+        self._detector_sample_s: float | None = None  # time of the last sample it was given
         self._status = ModeStatus(
             time_s=math.nan, mode=self._mode, failed_motor=self._failed_motor,
             motors_off=self._motors_off(), reason=TransitionReason.STARTUP,
@@ -503,12 +552,15 @@ class ModeManager:
     # --- the state machine ----------------------------------------------------------------
 
     def step(self, t_s: float, odometry: OdometrySample | None,
-             touchdown_reported: bool = False) -> ModeStatus:
+             touchdown_reported: bool = False,
+             rotor_command: RotorCommandSample | None = None) -> ModeStatus:
         """
         Advance to time t_s (s, strictly increasing) with the latest odometry and touchdown.
 
         odometry: the latest sample (the same sample again counts as no new sample), or None.
         touchdown_reported: the simulator reported ground contact since the last step.
+        rotor_command: the command of the step of the previous sample (the speeds held from
+        it to this sample), for the failure detector; None: unknown.
         Return the status valid from t_s for the next control period.
         """
         if not _is_real(t_s) or not math.isfinite(t_s):
@@ -522,7 +574,9 @@ class ModeManager:
         self._last_step_s = t
         self._ensure_started(t)
 
-        self._process_odometry(t, odometry)
+        new_sample = self._process_odometry(t, odometry)
+        if new_sample:
+            self._run_detector(odometry, rotor_command)
         if touchdown_reported:
             self._latch_touchdown('touchdown reported by the simulator')
         released = self._release_faults(t)
@@ -559,6 +613,7 @@ class ModeManager:
             plan_request = True
             self._plan_pending = False
         self._detect_faults(t)
+        self._apply_detector_decision(t)
 
         new = tuple(self._history[self._reported:])
         self._status = self._make_status(t, released, plan_request, new)
@@ -604,7 +659,8 @@ class ModeManager:
             time_s=t, mode=self._mode, failed_motor=self._failed_motor,
             motors_off=self._motors_off(), reason=last.reason, detail=last.detail,
             transition_time_s=last.time_s, faults_to_inject=released, plan_request=plan_request,
-            odometry_failsafe=self._failsafe, new_transitions=new)
+            odometry_failsafe=self._failsafe, new_transitions=new,
+            detector=self._detector_status)
 
     def _motors_off(self) -> tuple[bool, bool, bool, bool]:
         if self._mode == FlightModeId.DISARMED:
@@ -640,6 +696,8 @@ class ModeManager:
 
     def _detect_faults(self, t: float) -> None:
         cfg = self._config
+        if not cfg.faults_annunciated:
+            return  # nobody tells the flight software: only the detector can find it
         due = sorted((f for f in self._released
                       if t >= f.onset_time_s + cfg.detection_latency_s - self._eps_s),
                      key=lambda f: (f.onset_time_s, f.motor))
@@ -679,7 +737,8 @@ class ModeManager:
             self._first_step_s)
         return t - ref
 
-    def _process_odometry(self, t: float, odometry: OdometrySample | None) -> None:
+    def _process_odometry(self, t: float, odometry: OdometrySample | None) -> bool:
+        """Monitor the odometry; True when odometry is a new valid sample."""
         cfg = self._config
         is_new = odometry is not None and odometry is not self._last_seen and (
             self._last_sample_time_s is None or not math.isfinite(odometry.time_s)
@@ -696,7 +755,7 @@ class ModeManager:
                 self._enter_failsafe(t, TransitionReason.FAILSAFE_STALE_ODOMETRY,
                                      f'odometry stale: no new sample for '
                                      f'{self._missing_periods} periods ({since})')
-            return
+            return False
         self._missing_periods = 0
         if math.isfinite(odometry.time_s):
             self._last_sample_time_s = odometry.time_s
@@ -705,7 +764,7 @@ class ModeManager:
             if monitor and self._failsafe != TransitionReason.FAILSAFE_INVALID_ODOMETRY:
                 self._enter_failsafe(t, TransitionReason.FAILSAFE_INVALID_ODOMETRY,
                                      f'odometry invalid: {problem}; sample ignored')
-            return
+            return False
         if self._failsafe is not None:
             gap = t - self._failsafe_since_s
             self._record(t, self._failsafe,
@@ -715,6 +774,7 @@ class ModeManager:
         self._last_valid = odometry
         self._last_valid_step_s = t
         self._update_touchdown_from_state(odometry)
+        return True
 
     def _enter_failsafe(self, t: float, reason: TransitionReason, detail: str) -> None:
         if self._failsafe is None:
@@ -769,3 +829,56 @@ class ModeManager:
                     f'{cfg.touchdown_dwell_s:.3f} s)')
         else:
             self._dwell_start_s = None
+
+    # --- the failure detector (failure_detector.py) ----------------------------------------
+
+    @property
+    def detector_status(self) -> DetectorStatus | None:
+        """The failure detector after the last step (None: no detector)."""
+        return self._detector_status
+
+    def _run_detector(self, sample: OdometrySample, command: RotorCommandSample | None) -> None:
+        """Feed the detector one new valid sample (decided on the sample's own time).
+
+        It runs in NOMINAL flight above detector_min_height_m (model (3) of four rotors in
+        the air); elsewhere its filters reset. The command must be the one of the previous
+        sample's step (held until this sample), else the period is unknown to it (reset).
+        """
+        if self._detector is None:
+            return
+        cfg = self._config
+        active = (self._mode == FlightModeId.NOMINAL and sample.orientation_wxyz is not None
+                  and sample.angular_velocity_rad_s is not None
+                  and sample.position_m[2] - cfg.ground_height_m >= cfg.detector_min_height_m)
+        speeds = None
+        previous = self._detector_sample_s
+        if command is not None and previous is not None and abs(
+                command.time_s - previous) <= self._eps_s:
+            speeds = command.rotor_speeds_rad_s
+        self._detector_sample_s = sample.time_s
+        self._detector_status = self._detector.update(
+            sample.time_s, sample.orientation_wxyz, sample.angular_velocity_rad_s,
+            sample.velocity_mps, speeds, active=active)
+
+    def _apply_detector_decision(self, t: float) -> None:
+        """A new latch of the detector switches the mode when faults are not announced.
+
+        Announced faults (the paper's assumption): the detector only monitors; its status
+        is published, the oracle switches. Not announced: a failure takes NOMINAL to
+        FAILURE_DETECTED as the oracle would; a partial loss is recorded, no switch.
+        """
+        status = self._detector_status
+        if status is None or not status.new_decision or self._config.faults_annunciated:
+            return
+        m = status.motor
+        what = (f'motor {m} effectiveness ~{status.effectiveness:.2f} ({status.cause.name}, '
+                f'decided on odometry t = {status.decision_time_s:.3f} s)')
+        if status.decision == Decision.FAILURE and self._mode == FlightModeId.NOMINAL:
+            self._failed_motor = m
+            self._change(t, FlightModeId.FAILURE_DETECTED, TransitionReason.FAULT_DETECTED,
+                         f'failure detected by the residual detector: {what}; motor {m} off, '
+                         f'switching to the birotor law (opposite motor {opposite_motor(m)})')
+        else:
+            self._record(t, TransitionReason.FAULT_DETECTED,
+                         f'{status.decision.name.lower().replace("_", " ")} detected by the '
+                         f'residual detector: {what}; recorded, no switch')

@@ -8,8 +8,9 @@ each rotor's thrust (the flight software does not know it), and the simulator ad
 period. Nothing of the detector's decision feeds back: the nominal law flies on, so the
 detector's decision and latency can be read for any fault without the mode switch.
 
-Disturbances (``Disturbance``): each rotor's command is multiplied by (1 + n_i(t)), n_i an
-Ornstein-Uhlenbeck process (gust-like thrust fluctuations, ``thrust_sigma`` of the thrust,
+Disturbances (``Disturbance``): each rotor's thrust is multiplied by (1 + n_i(t) + n_c(t)),
+n_i and n_c Ornstein-Uhlenbeck processes (gust-like thrust fluctuations: ``thrust_sigma`` of
+each rotor alone, which torques the body, ``common_sigma`` of all together, a vertical gust;
 correlation time ``correlation_s``), plus optional steps (``steps``: (t_s, rotor 1..4,
 relative change of its speed, duration_s)), e.g. a short torque spike.
 """
@@ -53,18 +54,21 @@ NO_NOISE = NoiseConfig()
 class Disturbance:
     """Rotor-thrust disturbances unknown to the flight software (see the module docstring)."""
 
-    thrust_sigma: float = 0.0  # 1 sigma relative thrust fluctuation per rotor
+    thrust_sigma: float = 0.0  # 1 sigma relative thrust fluctuation of each rotor alone
+    common_sigma: float = 0.0  # 1 sigma relative fluctuation of all rotors together
     correlation_s: float = 0.2  # s
     steps: tuple[tuple[float, int, float, float], ...] = ()
 
     def speed_factors(self, rng: np.random.Generator, state: np.ndarray, t_s: float,
                       dt_s: float) -> np.ndarray:
-        """Advance the OU state (in place) and return the speed factors (4,)."""
-        if self.thrust_sigma > 0.0:
+        """Advance the OU states (in place, (5,): 4 rotors, common) and return the speed
+        factors (4,)."""
+        if self.thrust_sigma > 0.0 or self.common_sigma > 0.0:
             a = math.exp(-dt_s / self.correlation_s)
             state *= a
-            state += self.thrust_sigma * math.sqrt(1.0 - a * a) * rng.standard_normal(4)
-        thrust = 1.0 + state
+            sigmas = np.array([self.thrust_sigma] * 4 + [self.common_sigma])
+            state += sigmas * math.sqrt(1.0 - a * a) * rng.standard_normal(5)
+        thrust = 1.0 + state[:4] + state[4]
         for start, rotor, change, duration in self.steps:
             if start <= t_s < start + duration:
                 thrust[rotor - 1] *= (1.0 + change) ** 2
@@ -131,8 +135,9 @@ def fly(trajectory, duration_s: float, *, noise: NoiseConfig = NO_NOISE, seed: i
 
     vehicle: the simulated vehicle (None: the nominal Pelican, which is also the model of the
     law and the detector). fault: a motor fault of the simulator. stop_at_decision: end
-    stop_after_s after the first latched decision. corrupt(t_s, measurement) -> (t_s, q, w, v,
-    command or 'keep') alters what the detector sees (gaps, NaN, spikes) or returns None.
+    stop_after_s after the first latched decision. corrupt(t_s, measurement, command) returns
+    what the detector sees instead, (t_s, q, w, v, command), or 'skip' (no sample: a gap), or
+    None (the sample as measured).
     """
     truth_vehicle = VehicleParams() if vehicle is None else vehicle
     disturbance = Disturbance() if disturbance is None else disturbance
@@ -150,7 +155,7 @@ def fly(trajectory, duration_s: float, *, noise: NoiseConfig = NO_NOISE, seed: i
         sim.add_fault(fault)
     det = FailureDetector(detector if detector is not None else detector_config(noise))
     rng = np.random.default_rng(seed + 1_000_003)
-    ou = np.zeros(4)
+    ou = np.zeros(5)
     command = np.full(4, hover)
     n_steps = int(round(duration_s / CONTROL_PERIOD_S))
     times, positions, tilts, statuses = [], [], [], []
@@ -161,13 +166,15 @@ def fly(trajectory, duration_s: float, *, noise: NoiseConfig = NO_NOISE, seed: i
         meas = sim.measure()
         seen = (t, meas.orientation_wxyz, meas.angular_velocity_rad_s, meas.velocity_mps,
                 command if k > 0 else None)
+        status = None
         if corrupt is not None:
             altered = corrupt(t, meas, command)
             if altered is not None:
                 seen = altered
-        status = det.update(*seen)
-        statuses.append(status)
-        if decision is None and status.new_decision:
+        if seen != 'skip':
+            status = det.update(*seen)
+            statuses.append(status)
+        if decision is None and status is not None and status.new_decision:
             decision = status
         truth = sim.truth()
         times.append(t)
