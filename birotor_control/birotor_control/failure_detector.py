@@ -121,13 +121,16 @@ class FailureDetectorConfig:
     Configuration (SI units; validated, ValueError names the field). ``<= 0`` disables.
 
     Noise sigmas are those of the odometry (1 sigma, white, per axis): the paper's case B has
-    2.7e-3 rad^2/s^2 on the rates (0.052 rad/s) and 2.5e-3 m^2/s^2 on the velocity.
+    2.7e-3 rad^2/s^2 on the rates (0.052 rad/s) and 2.5e-3 m^2/s^2 on the velocity. The
+    disturbance floor is the unmodelled angular acceleration the vehicle meets (gusts): 5
+    rad/s^2 is what rotor-thrust fluctuations of 2 % per rotor give on this vehicle (the
+    fault-free benchmark flies them; 0.0175 N m of torque over I_x = 3.4e-3 kg m^2).
     """
 
     control_period_s: float = 0.01  # > 0, s: the sample period
     rate_noise_sigma_rad_s: float = 0.0  # rad/s, gyro noise (<= 0: noise-free rates)
     velocity_noise_sigma_mps: float = 0.0  # m/s, velocity noise (<= 0: noise-free)
-    disturbance_rad_s2: float = 3.0  # rad/s^2, 1 sigma unmodelled angular accel. (gusts)
+    disturbance_rad_s2: float = 5.0  # rad/s^2, 1 sigma unmodelled angular accel. (gusts)
     disturbance_vertical_mps2: float = 0.5  # m/s^2, 1 sigma unmodelled vertical accel.
     inertia_uncertainty: float = 0.25  # relative bound on I (campaign: +-20 %) (<= 0: exact)
     thrust_uncertainty: float = 0.15  # relative bound on rho/m (mass +-10 %) (<= 0: exact)
@@ -220,14 +223,38 @@ class DetectorStatus:
         return self.decision in (Decision.PARTIAL_LOSS, Decision.FAILURE)
 
 
-@dataclass(frozen=True)
-class _Interval:
-    """One period's prediction from the command held over it (see the module docstring)."""
+class _Intervals:
+    """The last periods' predictions from the commands held over them (module docstring):
+    a ring of dt (s), a_hat and az_hat (4,), |I^-1 tau| and the thrust acceleration (4,), and
+    the signatures (4, 4), column j = s_j (motor j + 1 lost completely)."""
 
-    dt_s: float
-    predicted: np.ndarray  # (4,) a_hat (rad/s^2, base_link) and az_hat (m/s^2, odom)
-    control: np.ndarray  # (4,) |I^-1 tau| per axis and the thrust acceleration
-    signature: np.ndarray  # (4, 4) column j: s_j (motor j + 1 lost completely)
+    def __init__(self, depth: int) -> None:
+        self.depth = depth
+        self.dt = np.zeros(depth)
+        self.predicted = np.zeros((depth, 4))
+        self.control = np.zeros((depth, 4))
+        self.signature = np.zeros((depth, 4, 4))
+        self.count = 0
+        self.head = 0  # next slot
+
+    def clear(self) -> None:
+        self.count = 0
+        self.head = 0
+
+    def __len__(self) -> int:
+        return self.count
+
+    def append(self, dt: float, predicted: np.ndarray, control: np.ndarray,
+               signature: np.ndarray) -> None:
+        i = self.head
+        self.dt[i], self.predicted[i], self.control[i], self.signature[i] = (
+            dt, predicted, control, signature)
+        self.head = (i + 1) % self.depth
+        self.count = min(self.count + 1, self.depth)
+
+    def last(self, n: int) -> np.ndarray:
+        """Slot indices of the newest n periods."""
+        return (self.head - 1 - np.arange(n)) % self.depth
 
 
 @dataclass
@@ -285,7 +312,7 @@ class FailureDetector:
                                          Cause.SLOW_RESIDUAL))
         depth = max(w.periods for w in self._windows)
         self._samples: deque = deque(maxlen=depth + 1)  # (t, rates (3,), v_z)
-        self._intervals: deque = deque(maxlen=depth)
+        self._intervals = _Intervals(depth)
         self._rotor_model: np.ndarray | None = None
         self._last_orientation: np.ndarray | None = None
 
@@ -337,7 +364,7 @@ class FailureDetector:
                 self._restart()
                 self._push_sample(t, q, rates, velocity)
                 return self._status(t, Decision.WAITING, Cause.INVALID_INPUT)
-            self._intervals.append(self._predict(dt, command))
+            self._intervals.append(dt, *self._predict(command))
         self._push_sample(t, q, rates, velocity)
         return self._decide(t)
 
@@ -346,7 +373,7 @@ class FailureDetector:
         self._samples.append((t, rates, float(velocity[2])))
         self._last_orientation = q
 
-    def _predict(self, dt: float, command: np.ndarray) -> _Interval:
+    def _predict(self, command: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """a_hat, az_hat and the signatures over the period just ended (module docstring)."""
         cfg, m = self._config, self._config.model
         w = np.clip(command, 0.0, m.max_rotor_speed_rad_s)
@@ -354,7 +381,7 @@ class FailureDetector:
             if self._rotor_model is None:
                 self._rotor_model = w.copy()
             start = self._rotor_model
-            decay = math.exp(-dt / cfg.motor_time_constant_s)
+            decay = math.exp(-cfg.control_period_s / cfg.motor_time_constant_s)
             end = w + (start - w) * decay
             self._rotor_model = end
             w = 0.5 * (start + end)
@@ -364,14 +391,13 @@ class FailureDetector:
         tau = torques.sum(axis=1)
         inertia = self._inertia
         h_r = np.array([0.0, 0.0, float(self._h_coef @ w)])
-        alpha = (tau - np.cross(rates, inertia * rates) - np.cross(rates, h_r)
-                 - self._friction * rates) / inertia
+        alpha = (tau - _cross(rates, inertia * rates + h_r) - self._friction * rates) / inertia
         r33 = _r33(self._last_orientation)
         thrust_acc = r33 * m.thrust_coefficient * w2 / m.mass_kg  # (4,) per motor
         predicted = np.append(alpha, thrust_acc.sum() - m.gravity_mps2)
         control = np.append(np.abs(tau / inertia), thrust_acc.sum())
         signature = -np.vstack((torques / inertia[:, None], thrust_acc))
-        return _Interval(dt, predicted, control, signature)
+        return predicted, control, signature
 
     def _decide(self, t: float) -> DetectorStatus:
         if self._latch is not None and self._latch[0] == Decision.FAILURE:
@@ -423,11 +449,16 @@ class FailureDetector:
         t_end, rates_end, vz_end = self._samples[-1]
         t_start, rates_start, vz_start = self._samples[-1 - n]
         span = t_end - t_start
-        intervals = list(self._intervals)[-n:]
-        weights = np.array([iv.dt_s for iv in intervals]) / span
-        predicted = sum(w * iv.predicted for w, iv in zip(weights, intervals, strict=True))
-        control = sum(w * iv.control for w, iv in zip(weights, intervals, strict=True))
-        signature = sum(w * iv.signature for w, iv in zip(weights, intervals, strict=True))
+        ring = self._intervals
+        if n == 1:
+            i = ring.last(1)[0]
+            predicted, control, signature = ring.predicted[i], ring.control[i], ring.signature[i]
+        else:
+            idx = ring.last(n)
+            weights = ring.dt[idx] / span
+            predicted = weights @ ring.predicted[idx]
+            control = weights @ ring.control[idx]
+            signature = np.tensordot(weights, ring.signature[idx], axes=1)
         measured = np.append((rates_end - rates_start) / span, (vz_end - vz_start) / span)
         residual = measured - predicted
         noise = 2.0 / (span * span)
@@ -488,6 +519,12 @@ def _diagnostics(result, residual) -> dict:
         out['loss_sigma'] = tuple(float(v) for v in sigma)
         out['score'] = tuple(float(v) for v in score)
     return out
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two 3-vectors (np.cross costs ~10x more on this size)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
 
 
 def _r33(q: np.ndarray) -> float:
