@@ -10,6 +10,7 @@ find_package(geometry_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ControllerState.msg"
+  "msg/FailureDetectorState.msg"
   "msg/FlightMode.msg"
   "msg/MotorFault.msg"
   "msg/Touchdown.msg"

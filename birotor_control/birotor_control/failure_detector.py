@@ -562,9 +562,18 @@ def _finite_command(command) -> np.ndarray | None:
     return u
 
 
-def config_for_noise(rate_variance_rad2_s2: float, velocity_variance_m2_s2: float,
-                     **overrides) -> FailureDetectorConfig:
-    """A configuration whose noise sigmas are those of the given odometry variances."""
-    return FailureDetectorConfig(rate_noise_sigma_rad_s=math.sqrt(max(rate_variance_rad2_s2, 0)),
-                                 velocity_noise_sigma_mps=math.sqrt(
-                                     max(velocity_variance_m2_s2, 0)), **overrides)
+def config_from_mapping(values: dict, vehicle: dict,
+                        control_period_s: float) -> FailureDetectorConfig:
+    """A configuration from node parameters: ``values`` the detector's fields (friction and
+    model excluded), ``vehicle`` a vehicle mapping (birotor_sim/config/*.yaml keys; its
+    friction_coefficients are the model's F_o). ValueError names the field."""
+    model = ModelParams.from_mapping({k: v for k, v in vehicle.items()
+                                      if k != 'friction_coefficients'})
+    friction = tuple(vehicle.get('friction_coefficients', (0.0, 0.0, 0.0)))
+    known = {f.name for f in fields(FailureDetectorConfig)} - {'model', 'friction_n_m_s',
+                                                               'control_period_s'}
+    unknown = set(values) - known
+    if unknown:
+        raise ValueError(f'unknown detector field(s) {sorted(unknown)} (known: {sorted(known)})')
+    return FailureDetectorConfig(control_period_s=control_period_s, model=model,
+                                 friction_n_m_s=friction, **values)

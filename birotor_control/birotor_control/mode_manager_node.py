@@ -20,24 +20,37 @@ failsafe fires.
 
 from __future__ import annotations
 
+from dataclasses import asdict
 import math
+import time
 
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
+from birotor_control.failure_detector import FailureDetectorConfig, config_from_mapping
 from birotor_control.mode_manager import (
     FlightModeId,
     ModeManager,
     ModeManagerConfig,
     OdometrySample,
+    RotorCommandSample,
     scheduled_faults_from_lists,
 )
-from birotor_msgs.msg import FlightMode, MotorFault, Touchdown
+from birotor_control.params import ModelParams
+from birotor_msgs.msg import (
+    ControllerState,
+    FailureDetectorState,
+    FlightMode,
+    MotorFault,
+    Touchdown,
+)
 from birotor_msgs.srv import InjectFault
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import (
     InvalidMessageError,
+    controller_command_sample,
+    failure_detector_state_cdr,
     flight_mode_cdr,
     odometry_sample,
 )
@@ -45,12 +58,70 @@ from birotor_msgs_py.node_support import (
     ParameterError,
     ParameterSpec,
     declare_parameters,
+    section,
     spin_node,
     uses_sim_time,
 )
 from birotor_msgs_py.stamps import NS_PER_S, from_nanoseconds, from_seconds
+from birotor_msgs_py.vehicle import vehicle_parameter_table
 
 _DEFAULTS = ModeManagerConfig()
+_DETECTOR = FailureDetectorConfig()
+
+# The failure detector (failure_detector.py) and the switch it drives; the vehicle.*
+# parameters (the vehicle file) are its model (3).
+DETECTOR_PARAMETERS = (
+    ParameterSpec('faults_annunciated', _DEFAULTS.faults_annunciated,
+                  'true: scheduled faults are announced after detection_latency_s (the '
+                  "paper's assumption, PX4 SYS_FAIL_MOT_OFF 'off'); false: nobody tells the "
+                  'flight software, the detector must find them'),
+    ParameterSpec('detector.enabled', True,
+                  'run the failure detector (required with faults_annunciated false)'),
+    ParameterSpec('detector_min_height_m', _DEFAULTS.detector_min_height_m,
+                  'no detection below this height above ground (contact forces)', 'm', 0.0,
+                  100.0),
+    ParameterSpec('command_sync', 'latest',
+                  "'exact' (lock-step): wait for the controller state of the previous step "
+                  "before stepping on an odometry; 'latest': use what has come",
+                  choices=('exact', 'latest')),
+    ParameterSpec('command_sync_timeout_s', 1.0,
+                  "'exact': wall time to wait for it, then step without it", 's', 1e-3, 60.0),
+    ParameterSpec('detector.rate_noise_sigma_rad_s', _DETECTOR.rate_noise_sigma_rad_s,
+                  'gyro white noise, 1 sigma per axis (0: noise-free)', 'rad/s', 0.0, 10.0),
+    ParameterSpec('detector.velocity_noise_sigma_mps', _DETECTOR.velocity_noise_sigma_mps,
+                  'velocity white noise, 1 sigma per axis (0: noise-free)', 'm/s', 0.0, 10.0),
+    ParameterSpec('detector.disturbance_rad_s2', _DETECTOR.disturbance_rad_s2,
+                  'unmodelled angular acceleration (gusts), 1 sigma', 'rad/s^2', 0.0, 1e3),
+    ParameterSpec('detector.disturbance_vertical_mps2', _DETECTOR.disturbance_vertical_mps2,
+                  'unmodelled vertical acceleration, 1 sigma', 'm/s^2', 0.0, 100.0),
+    ParameterSpec('detector.inertia_uncertainty', _DETECTOR.inertia_uncertainty,
+                  'relative bound on the inertia error (0: exact model)', '', 0.0, 1.0),
+    ParameterSpec('detector.thrust_uncertainty', _DETECTOR.thrust_uncertainty,
+                  'relative bound on the thrust coefficient / mass error (0: exact)', '', 0.0,
+                  1.0),
+    ParameterSpec('detector.threshold_sigma', _DETECTOR.threshold_sigma,
+                  'flag a motor at loss - mismatch band >= this many sigma', '', 0.1, 100.0),
+    ParameterSpec('detector.dwell_s', _DETECTOR.dwell_s,
+                  'a flag must hold this long before a decision (0: at once)', 's', 0.0, 10.0),
+    ParameterSpec('detector.failure_loss', _DETECTOR.failure_loss,
+                  'loss (1 - effectiveness) at or above which a failure is decided', '', 0.01,
+                  1.0),
+    ParameterSpec('detector.min_loss', _DETECTOR.min_loss,
+                  'smallest loss flagged (0: no lower bound)', '', 0.0, 1.0),
+    ParameterSpec('detector.isolation_min_share', _DETECTOR.isolation_min_share,
+                  "share of the whitened residual the motor's signature must explain", '',
+                  0.0, 0.99),
+    ParameterSpec('detector.slow_window_s', _DETECTOR.slow_window_s,
+                  'partial-loss window (0: off; else >= two control periods)', 's', 0.0, 10.0),
+    ParameterSpec('detector.max_gap_s', _DETECTOR.max_gap_s,
+                  'samples further apart reset the filters and dwell (0: no check)', 's', 0.0,
+                  10.0),
+    ParameterSpec('detector.motor_time_constant_s', _DETECTOR.motor_time_constant_s,
+                  'first-order rotor lag of the model (0: none)', 's', 0.0, 1.0),
+    ParameterSpec('detector.gyroscopic_model', _DETECTOR.gyroscopic_model,
+                  'rotor momentum of the model (docs/conventions.md)',
+                  choices=('consistent', 'paper', 'none')),
+) + vehicle_parameter_table({**asdict(ModelParams()), 'friction_coefficients': [0.0] * 3})
 
 PARAMETERS = (
     ParameterSpec('control_period_s', _DEFAULTS.control_period_s, 'control period', 's',
@@ -95,7 +166,7 @@ PARAMETERS = (
     ParameterSpec('failsafe_disarm_s', _DEFAULTS.failsafe_disarm_s,
                   'in flight without valid odometry this long -> DISARMED (0 = never)', 's',
                   0.0, 1e6),
-)
+) + DETECTOR_PARAMETERS
 
 
 def config_from_parameters(values: dict) -> ModeManagerConfig:
@@ -128,12 +199,100 @@ def config_from_parameters(values: dict) -> ModeManagerConfig:
             odometry_timeout_periods=values['odometry_timeout_periods'],
             max_position_jump_m=values['max_position_jump_m'],
             max_velocity_jump_mps=values['max_velocity_jump_mps'],
-            failsafe_disarm_s=values['failsafe_disarm_s'] or math.inf)
+            failsafe_disarm_s=values['failsafe_disarm_s'] or math.inf,
+            faults_annunciated=values['faults_annunciated'],
+            detector=_detector_config(values),
+            detector_min_height_m=values['detector_min_height_m'])
     except ValueError as error:
         raise ParameterError(str(error)) from None
 
 
-class ModeManagerNode(Node):
+def _detector_config(values: dict) -> FailureDetectorConfig | None:
+    if not values['detector.enabled']:
+        return None
+    fields = {k: v for k, v in section(values, 'detector').items() if k != 'enabled'}
+    return config_from_mapping(fields, section(values, 'vehicle'), values['control_period_s'])
+
+
+class _DetectorInputs:
+    """The failure detector's inputs in the node: the command of each step, stamped.
+
+    The detector needs, with the odometry of step k, the rotor speeds commanded on step k-1
+    (held from t_k-1 to t_k): birotor_msgs/ControllerState rotor_speed_command, stamped
+    t_k-1. In lock-step ('exact') the odometry of step k waits for it, as the controller
+    waits for its setpoint and mode, so the run is deterministic; it is published before the
+    simulator can advance to t_k, so the wait is short.
+    """
+
+    def _init_detector_io(self, values: dict) -> None:
+        self._commands: dict[int, tuple[float, float, float, float]] = {}
+        self._pending: tuple[int, OdometrySample, float] | None = None
+        self._last_odometry_ns: int | None = None
+        self.command_sync_fallbacks = 0
+        self._exact_commands = values['command_sync'] == 'exact'
+        self._command_timeout_s = values['command_sync_timeout_s']
+        # Both exist with the detector off too, so the graph has the same shape either way.
+        self._detector_pub = self.create_publisher(
+            FailureDetectorState, topics.FAILURE_DETECTOR_STATE, topics.QOS_STREAM)
+        self.create_subscription(ControllerState, topics.CONTROLLER_STATE,
+                                 self._on_controller_state, topics.QOS_STREAM, raw=True)
+        if self._config.detector is not None and self._exact_commands:
+            self.create_timer(0.01, self._on_command_watchdog,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _take_odometry(self, stamp_ns: int, odometry: OdometrySample) -> None:
+        if self._pending is not None:  # a newer odometry: the older one goes without command
+            self._release_pending(fallback=True)
+        previous = self._last_odometry_ns
+        if (self._config.detector is not None and self._exact_commands
+                and previous is not None and previous not in self._commands):
+            # the detector needs the command of the previous step: wait for it (lock-step)
+            self._pending = (stamp_ns, odometry, time.monotonic())
+            return
+        self._process(stamp_ns, odometry)
+
+    def _process(self, stamp_ns: int, odometry: OdometrySample) -> None:
+        previous = self._last_odometry_ns
+        command = None
+        if previous is not None and previous in self._commands:
+            command = RotorCommandSample(previous * 1e-9, self._commands[previous])
+        self._last_odometry_ns = stamp_ns
+        self._handle_odometry(stamp_ns, odometry, command)
+
+    def _release_pending(self, fallback: bool) -> None:
+        stamp_ns, odometry, _since = self._pending
+        self._pending = None
+        if fallback:
+            self.command_sync_fallbacks += 1
+            self.get_logger().warning(
+                f'no controller state stamped t = {self._last_odometry_ns * 1e-9:.3f} s for '
+                f'the odometry of t = {stamp_ns * 1e-9:.3f} s: the detector steps without '
+                f'it ({self.command_sync_fallbacks} so far)')
+        self._process(stamp_ns, odometry)
+
+    def _on_controller_state(self, message) -> None:
+        if self._config.detector is None:
+            return
+        try:
+            stamp_ns, speeds = controller_command_sample(message)
+        except InvalidMessageError as error:
+            self.get_logger().warning(f'controller state ignored: {error}',
+                                      throttle_duration_sec=1.0)
+            return
+        self._commands[stamp_ns] = speeds
+        oldest = stamp_ns - 100 * self._period_ns
+        for old in [s for s in self._commands if s < oldest]:
+            del self._commands[old]
+        if self._pending is not None and self._last_odometry_ns in self._commands:
+            self._release_pending(fallback=False)
+
+    def _on_command_watchdog(self) -> None:
+        if self._pending is not None and \
+                time.monotonic() - self._pending[2] > self._command_timeout_s:
+            self._release_pending(fallback=True)
+
+
+class ModeManagerNode(_DetectorInputs, Node):
     """Thin wrapper of birotor_control.mode_manager.ModeManager."""
 
     def __init__(self, **node_options) -> None:
@@ -157,6 +316,7 @@ class ModeManagerNode(Node):
         self.create_subscription(Touchdown, topics.TOUCHDOWN, self._on_touchdown,
                                  topics.QOS_LATCHED)
         self.create_service(InjectFault, topics.INJECT_FAULT_SERVICE, self._on_inject)
+        self._init_detector_io(values)
         if uses_sim_time(self):
             # Polled on the wall clock, decided in sim time (see _on_timer): a sim-time timer
             # would wake the node at every /clock tick of a lock-step run for nothing.
@@ -176,7 +336,9 @@ class ModeManagerNode(Node):
             sample = odometry_sample(message)
             stamp_ns = sample.stamp_ns
             odometry = OdometrySample(sample.time_s, tuple(sample.position_m),
-                                      tuple(sample.velocity_mps))
+                                      tuple(sample.velocity_mps),
+                                      tuple(sample.orientation_wxyz),
+                                      tuple(sample.angular_velocity_rad_s))
         except InvalidMessageError as error:
             if error.stamp_ns is None:
                 # no stamp to step on: the stale-odometry failsafe covers a stream of these
@@ -187,6 +349,11 @@ class ModeManagerNode(Node):
             stamp_ns = error.stamp_ns
             nan = (math.nan,) * 3
             odometry = OdometrySample(stamp_ns * 1e-9, nan, nan)
+        self._take_odometry(stamp_ns, odometry)
+
+    def _handle_odometry(self, stamp_ns: int, odometry: OdometrySample,
+                         command: RotorCommandSample | None) -> None:
+        """Step the core on one odometry (the heartbeats it owes, then its own)."""
         target_ns = stamp_ns + self._lookahead * self._period_ns
         if self._last_stamp_ns is None:  # the first odometry: heartbeats from its stamp on
             for ahead in range(self._lookahead + 1):
@@ -204,7 +371,7 @@ class ModeManagerNode(Node):
                 f'odometry for t = {missing_s:.3f} s never came before t = '
                 f'{stamp_ns * 1e-9:.3f} s: {skipped} heartbeat(s) stepped without it '
                 f'({self.skipped_heartbeats} so far)')
-        self._step_and_publish(target_ns, odometry)
+        self._step_and_publish(target_ns, odometry, command)
 
     def _on_timer(self) -> None:
         """In real time, keep stepping when odometry stops (stale-odometry failsafe).
@@ -236,11 +403,17 @@ class ModeManagerNode(Node):
             self._step_and_publish(stamp_ns, None)
         return len(owed)
 
-    def _step_and_publish(self, stamp_ns: int, odometry: OdometrySample | None) -> None:
+    def _step_and_publish(self, stamp_ns: int, odometry: OdometrySample | None,
+                          command: RotorCommandSample | None = None) -> None:
         if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
             return
-        status = self._core.step(stamp_ns * 1e-9, odometry, self._touchdown_reported)
+        status = self._core.step(stamp_ns * 1e-9, odometry, self._touchdown_reported,
+                                 command)
         self._last_stamp_ns = stamp_ns
+        if odometry is not None and status.detector is not None:
+            self._detector_pub.publish(failure_detector_state_cdr(
+                round(odometry.time_s * NS_PER_S), status.detector,
+                not self._config.faults_annunciated))
         for fault in status.faults_to_inject:
             message = MotorFault(motor=fault.motor, effectiveness=float(fault.effectiveness),
                                  onset=from_seconds(fault.onset_time_s))

@@ -25,7 +25,12 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
-from birotor_msgs.msg import FlightMode, TrajectorySetpoint
+from birotor_msgs.msg import (
+    ControllerState,
+    FailureDetectorState,
+    FlightMode,
+    TrajectorySetpoint,
+)
 from birotor_msgs_py.stamps import join_nanoseconds, split_nanoseconds, to_nanoseconds
 from birotor_msgs_py.topics import BODY_FRAME, WORLD_FRAME
 from birotor_msgs_py.wire import Codec, WireError
@@ -357,3 +362,52 @@ def rotor_speeds(values: Sequence[float] | Float64MultiArray | bytes,
         raise InvalidMessageError(
             f'rotor speed above the limit {max_speed_rad_s:g} rad/s: {speeds.tolist()}')
     return speeds
+
+
+# ---- birotor_msgs/ControllerState: the command of a step (for the failure detector) ---------
+_CONTROLLER_STATE = Codec(ControllerState)
+_CS_STAMP = _CONTROLLER_STATE.index('header.stamp.sec')
+_CS_SPEEDS = _CONTROLLER_STATE.index('rotor_speed_command[0]')
+
+
+def controller_command_sample(message) -> tuple[int, tuple[float, float, float, float]]:
+    """(stamp_ns, rotor_speed_command) of a ControllerState or its CDR bytes.
+
+    The stamp is the step the command was computed for (held until the next step).
+    InvalidMessageError for bytes that are not one or a non-finite or negative speed.
+    """
+    if isinstance(message, (bytes, bytearray, memoryview)):
+        f = _decode(_CONTROLLER_STATE, message, 'controller state')
+        stamp_ns = join_nanoseconds(f[_CS_STAMP], f[_CS_STAMP + 1])
+        speeds = tuple(float(v) for v in f[_CS_SPEEDS:_CS_SPEEDS + 4])
+    else:
+        stamp_ns = to_nanoseconds(message.header.stamp)
+        speeds = tuple(float(v) for v in message.rotor_speed_command)
+    if len(speeds) != 4 or not all(math.isfinite(v) and v >= 0.0 for v in speeds):
+        raise InvalidMessageError(f'controller state: rotor speeds not 4 finite values >= 0: '
+                                  f'{speeds}', stamp_ns)
+    return stamp_ns, speeds  # type: ignore[return-value]
+
+
+# ---- birotor_msgs/FailureDetectorState ------------------------------------------------------
+_DETECTOR_STATE = Codec(FailureDetectorState)
+
+
+def failure_detector_state_cdr(stamp_ns: int, status, acting: bool) -> bytes:
+    """birotor_msgs/FailureDetectorState of a detector status (failure_detector.py), CDR.
+
+    stamp_ns: the odometry time the status was decided on; NaN arrays are written as NaN.
+    """
+    sec, nanosec = split_nanoseconds(stamp_ns)
+    when = status.decision_time_s
+    d_sec, d_nanosec = split_nanoseconds(round(when * 1e9)) if math.isfinite(when) else (0, 0)
+    fields = {'header.stamp.sec': sec, 'header.stamp.nanosec': nanosec,
+              'header.frame_id': BODY_FRAME, 'decision': int(status.decision),
+              'cause': int(status.cause), 'acting': bool(acting), 'motor': int(status.motor),
+              'effectiveness': float(status.effectiveness),
+              'decision_stamp.sec': d_sec, 'decision_stamp.nanosec': d_nanosec,
+              'candidate_motor': int(status.candidate_motor)}
+    for name in ('residual', 'loss_estimate', 'loss_sigma', 'score'):
+        for i, value in enumerate(getattr(status, name)):
+            fields[f'{name}[{i}]'] = float(value)
+    return _DETECTOR_STATE.encode([fields[name] for name in _DETECTOR_STATE.fields])

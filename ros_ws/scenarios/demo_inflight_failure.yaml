@@ -1,7 +1,9 @@
 # The main demo (make demo): a quadrotor hovering 1.5 m above the ground flies to a second
-# hover point, loses propeller 2 there, the failure is detected one control period later,
-# motor 4 is switched off too, the birotor law takes over and the landing is planned from the
-# state of that moment to the origin of odom, on the ground. It lands and disarms.
+# hover point, loses propeller 2 there. Nobody tells the flight software: its failure
+# detector finds the loss in the measured body rates (about 20 ms), motor 4 is switched off
+# too, the birotor law takes over and the landing is planned from the state of that moment
+# to the origin of odom, on the ground. It lands and disarms. The paper's assumption (the
+# failure announced after one period) is demo_inflight_failure_announced.yaml.
 name: demo_inflight_failure
 description: hover, fly 1.4 m, lose propeller 2 in hover, land as a birotor at the origin
 vehicle_file: birotor_sim/config/pelican.yaml
@@ -29,7 +31,7 @@ fault:
   motor: 2
   effectiveness: 0.0      # propeller lost
   onset_time_s: 7.0
-  detection_latency_s: 0.01
+  annunciated: false      # not announced: the failure detector must find it
 landing:
   point_m: [0.0, 0.0, 0.0]
   trajectory: plan

@@ -29,7 +29,7 @@ fault:
   motor: 1
   effectiveness: 0.0      # propeller lost
   onset_time_s: 7.0
-  detection_latency_s: 0.01
+  annunciated: false      # not announced: the failure detector must find it
 landing:
   point_m: [0.0, 0.0, 0.0]
   trajectory: plan

@@ -97,7 +97,7 @@ GRAPH_TOPICS = (
     '/odometry', '/odometry/ground_truth', '/rotor_speeds/command',
     '/rotor_speeds/applied', '/fault/injected', '/flight_mode', '/trajectory/setpoint',
     '/trajectory/path', '/controller/state', '/touchdown', '/vehicle/transform',
-    '/vehicle/markers', '/vehicle/trail', '/rosout',
+    '/vehicle/markers', '/vehicle/trail', '/rosout', '/failure_detector/state',
 )
 
 
@@ -362,7 +362,7 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
             params_file = run_dir / 'params' / f'{name}.yaml'
             write_params_file(params_file, name, parameters)
             arguments = ['--ros-args', '--params-file', str(params_file)]
-            if name in ('simulator', 'controller'):
+            if name in ('simulator', 'controller', 'mode_manager'):
                 arguments[1:1] = ['--params-file', str(scenario.vehicle_file)]
             if compose and name in FLIGHT_SOFTWARE:
                 composed += arguments[1:]
@@ -473,7 +473,8 @@ _GRAPH_TOPICS = {
     '/flight_mode': (1, 2),            # controller, planner
     '/trajectory/setpoint': (1, 1),    # controller
     '/trajectory/path': (1, 0),
-    '/controller/state': (1, 0),
+    '/controller/state': (1, 1),       # mode manager (the failure detector)
+    '/failure_detector/state': (1, 0),
     '/fault/injected': (1, 1),         # simulator
     '/touchdown': (1, 1),              # mode manager
     '/vehicle/transform': (1, 0),

@@ -24,6 +24,16 @@ saturation_fraction         fraction of controller/state samples with any_satura
 sim_time_s                  span of the recorded (sim) time
 fault_time_s, detection_time_s, landing_time_s  (relative to the start; None if unknown)
 final_mode                  name of the last flight mode
+detection_latency_s         the failure detector's first decision (the odometry time it
+                            decided on) minus the fault's onset (None: no decision or fault)
+detected_motor              the motor of that decision (None: none)
+detector_decision           FAILURE or PARTIAL_LOSS (None: no decision)
+detector_acting             True when the detector's decision drove the mode switch (fault
+                            not announced), False when it only monitored
+switch_latency_s            the first mode change away from NOMINAL minus the onset: the
+                            decision plus the mode manager's lookahead
+false_alarms                detector decisions with no fault before them or naming another
+                            motor than the fault's (None without the detector's topic)
 mode_transitions            [{t, mode, reason, detail}]
 =========================== ===============================================================
 
@@ -50,6 +60,12 @@ TOPIC_MODE = '/flight_mode'
 TOPIC_TOUCHDOWN = '/touchdown'
 TOPIC_FAULT = '/fault/injected'
 TOPIC_ROTOR_APPLIED = '/rotor_speeds/applied'
+TOPIC_DETECTOR = '/failure_detector/state'
+DECISION_SUSPECT = 3
+DECISION_PARTIAL_LOSS = 4
+DECISION_FAILURE = 5
+DECISION_NAMES = {0: 'DISABLED', 1: 'WAITING', 2: 'HEALTHY', 3: 'SUSPECT', 4: 'PARTIAL_LOSS',
+                  5: 'FAILURE'}
 
 MODE_NAMES = {0: 'NOMINAL', 1: 'FAILURE_DETECTED', 2: 'EMERGENCY_LANDING', 3: 'LANDED',
               4: 'DISARMED'}
@@ -80,6 +96,7 @@ class RunData:
     modes: list = field(default_factory=list)       # transitions: (t, mode, reason, detail)
     touchdown: dict | None = None
     fault: dict | None = None
+    detector: dict = field(default_factory=dict)    # t, decision, motor, residual (N,4), ...
     topic_counts: dict = field(default_factory=dict)
     truncated: bool = False
 
@@ -111,7 +128,10 @@ def load_run(bag_dir: str) -> RunData:
     topics = reader.topics()
     odom_topic = TOPIC_ODOM_TRUTH if TOPIC_ODOM_TRUTH in topics else TOPIC_ODOM
     wanted = [TOPIC_CONTROLLER, odom_topic, TOPIC_SETPOINT, TOPIC_PATH, TOPIC_MODE,
-              TOPIC_TOUCHDOWN, TOPIC_FAULT]
+              TOPIC_TOUCHDOWN, TOPIC_FAULT, TOPIC_DETECTOR]
+    det: dict[str, list] = {k: [] for k in (
+        't', 'decision', 'cause', 'acting', 'motor', 'effectiveness', 'decision_t',
+        'candidate_motor', 'residual', 'loss_estimate', 'score')}
     ctrl: dict[str, list] = {k: [] for k in (
         't', 'position_error_norm', 'angle_error', 'desired_angle', 'yaw_rate', 'roll', 'pitch',
         'thrust', 'alpha', 'lyapunov_derivative', 'rotor_speed_command', 'any_saturated', 'law',
@@ -159,6 +179,15 @@ def load_run(bag_dir: str) -> RunData:
                          'vertical_speed': float(msg.vertical_speed),
                          'horizontal_speed': float(msg.horizontal_speed),
                          'tilt': float(msg.tilt), 'spin_rate': float(msg.spin_rate)}
+        elif topic == TOPIC_DETECTOR:
+            det['t'].append(t)
+            for k in ('decision', 'cause', 'motor', 'candidate_motor'):
+                det[k].append(int(getattr(msg, k)))
+            det['acting'].append(bool(msg.acting))
+            det['effectiveness'].append(float(msg.effectiveness))
+            det['decision_t'].append(_time_ns(msg.decision_stamp))
+            for k in ('residual', 'loss_estimate', 'score'):
+                det[k].append([float(v) for v in getattr(msg, k)])
         elif topic == TOPIC_FAULT and fault is None:
             onset = _time_ns(msg.onset)
             fault = {'t_ns': onset if onset > 0 else t, 'motor': int(msg.motor),
@@ -192,6 +221,12 @@ def load_run(bag_dir: str) -> RunData:
                         for k, v in setp.items()}
     if path:
         run.path = np.asarray(path, dtype=float)
+    if det['t']:
+        order = np.argsort(np.asarray(det['t']), kind='stable')
+        decided = np.asarray(det.pop('decision_t'), dtype=np.int64)
+        run.detector = {k: (rel(v) if k == 't' else np.asarray(v))[order]
+                        for k, v in det.items()}
+        run.detector['decision_t'] = np.where(decided > 0, (decided - t0) / 1e9, np.nan)[order]
     last_mode = None
     for t, mode, reason, detail, t_transition in sorted(modes_raw, key=lambda m: m[0]):
         if mode != last_mode:
@@ -321,6 +356,7 @@ def compute_summary(run: RunData) -> dict:
     for t, m, _r, _d in run.modes:
         if m != 0 and summary['detection_time_s'] is None:
             summary['detection_time_s'] = float(t)
+    summary.update(detector_summary(run))
     td = run.touchdown
     if td is not None:
         vz, vh = td['vertical_speed'], td['horizontal_speed']
@@ -373,3 +409,37 @@ def compute_summary(run: RunData) -> dict:
             summary['rms_tracking_error_m'] = _rms(err[window])
             summary['max_tracking_error_m'] = _max(err[window])
     return summary
+
+
+def detector_summary(run: RunData) -> dict:
+    """The failure detector's keys of the summary (see the module docstring)."""
+    out: dict = {'detection_latency_s': None, 'detected_motor': None,
+                 'detector_decision': None, 'detector_acting': None, 'switch_latency_s': None,
+                 'false_alarms': None}
+    fault = run.fault
+    switched = [t for t, m, _r, _d in run.modes if m != 0]
+    if fault is not None and switched and switched[0] >= fault['t'] - 1e-9:
+        out['switch_latency_s'] = float(switched[0] - fault['t'])
+    if not run.has('detector'):
+        return out
+    d = run.detector
+    out['detector_acting'] = bool(np.any(d['acting']))
+    latched = np.isin(d['decision'], (DECISION_PARTIAL_LOSS, DECISION_FAILURE))
+    decisions = []  # (decision time, motor, decision) of each latch or escalation
+    for i in np.flatnonzero(latched):
+        event = (float(d['decision_t'][i]), int(d['motor'][i]), int(d['decision'][i]))
+        if not decisions or event != decisions[-1]:
+            decisions.append(event)
+    false_alarms = 0
+    for when, motor, _decision in decisions:
+        before_fault = fault is None or when < fault['t'] - 1e-9
+        if before_fault or motor != fault['motor']:
+            false_alarms += 1
+    out['false_alarms'] = false_alarms
+    if decisions:
+        when, motor, decision = decisions[0]
+        out['detected_motor'] = motor
+        out['detector_decision'] = DECISION_NAMES[decision]
+        if fault is not None and when >= fault['t'] - 1e-9:
+            out['detection_latency_s'] = float(when - fault['t'])
+    return out

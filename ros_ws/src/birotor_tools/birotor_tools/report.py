@@ -115,6 +115,32 @@ def panel_rotor_speeds(ax, run, label=True):
 LAW_BIROTOR_LQR = 3
 
 
+def panel_failure_detector(ax, run, label=True):
+    """Each motor's detector score ((loss - band) / sigma) and the detector's decision."""
+    ax.set_title('(i) failure detector: score per motor', fontsize=10)
+    ax.set_xlabel('time [s]')
+    ax.set_ylabel('score [sigma]')
+    ax.grid(True, alpha=0.3)
+    if not run.has('detector'):
+        _no_data(ax, 'failure_detector/state')
+        return
+    d = run.detector
+    score = np.clip(d['score'], -10.0, 40.0)
+    for i in range(4):
+        ax.plot(d['t'], score[:, i], color=MOTOR_COLORS[i], linewidth=0.8,
+                label=f'motor {i + 1}')
+    latched = np.flatnonzero(np.isin(d['decision'], (metrics.DECISION_PARTIAL_LOSS,
+                                                      metrics.DECISION_FAILURE)))
+    if latched.size:
+        i = latched[0]
+        what = metrics.DECISION_NAMES.get(int(d['decision'][i]), '?')
+        ax.axvline(d['decision_t'][i], color='k', linewidth=1.2)
+        ax.text(d['decision_t'][i], 0.5, f' detector: {what} motor {int(d["motor"][i])}',
+                transform=ax.get_xaxis_transform(), fontsize=7)
+    ax.legend(fontsize=7, loc='upper left', ncol=4)
+    _events(ax, run, label)
+
+
 def flies_momentum_law(run) -> bool:
     """True if the momentum-aware LQR law flew part of the run (panels (g), (h) differ)."""
     return run.has('controller') and bool(np.any(run.controller['law'] == LAW_BIROTOR_LQR))
@@ -185,6 +211,7 @@ PANELS = [
     ('f_path_3d', panel_path, True),
     ('g_alpha', panel_alpha, False),
     ('h_lyapunov_derivative', panel_lyapunov, False),
+    ('i_failure_detector', panel_failure_detector, False),
 ]
 
 
@@ -207,6 +234,11 @@ _ROWS = [
     ('tracking_window', 'window of the tracking metrics', None),
     ('fault_time_s', 'fault onset', 's'),
     ('detection_time_s', 'first mode change', 's'),
+    ('detection_latency_s', 'detector: decision - onset', 's'),
+    ('detected_motor', 'detector: motor named', None),
+    ('detector_decision', 'detector: decision', None),
+    ('switch_latency_s', 'mode switch - onset', 's'),
+    ('false_alarms', 'detector: false alarms', None),
     ('landing_time_s', 'touchdown', 's'),
     ('sim_time_s', 'recorded (sim) time', 's'),
     ('final_mode', 'final flight mode', None),
@@ -251,10 +283,11 @@ def make_report(bag: str, out_dir: str, title: str | None = None) -> dict:
     title = title or os.path.basename(os.path.normpath(bag))
     os.makedirs(out_dir, exist_ok=True)
 
-    fig = plt.figure(figsize=(14, 16), constrained_layout=True)
+    rows = (len(PANELS) + 1) // 2
+    fig = plt.figure(figsize=(14, 4 * rows), constrained_layout=True)
     fig.suptitle(f'{title}: emergency landing', fontsize=13)
     for i, (_name, draw, is3d) in enumerate(PANELS):
-        ax = fig.add_subplot(4, 2, i + 1, projection='3d' if is3d else None)
+        ax = fig.add_subplot(rows, 2, i + 1, projection='3d' if is3d else None)
         draw(ax, run, label=True)
     overview = os.path.join(out_dir, 'overview.png')
     fig.savefig(overview, dpi=90)

@@ -27,7 +27,10 @@ Top-level keys (units in the names; see ros_ws/scenarios/*.yaml for commented ex
   start_mode, initial_failed_motor -- 'nominal', or 'emergency_landing' with the failed motor
                                (the paper's case studies start already in emergency mode)
   fault                     -- motor (1..4), effectiveness (0..1), onset_time_s,
-                               detection_latency_s (null fault: omit the key)
+                               detection_latency_s, annunciated (true, the default: the flight
+                               software is told after detection_latency_s; false: nobody
+                               tells it, only the failure detector can find it) (null fault:
+                               omit the key)
   landing                   -- point_m, trajectory (plan | case_a | case_b | case_c),
                                duration_s (0 = shortest), hold_s, case_c_bulge_direction
   limits                    -- max_speed_mps, max_acceleration_mps2, max_tilt_rad, thrust_margin
@@ -87,7 +90,7 @@ SCHEMA: dict[str, Any] = {
     'initial_failed_motor': int,
     'fault': {
         'motor': int, 'effectiveness': _NUMBER, 'onset_time_s': _NUMBER,
-        'detection_latency_s': _NUMBER,
+        'detection_latency_s': _NUMBER, 'annunciated': bool,
     },
     'landing': {
         'point_m': _VECTOR3, 'trajectory': {'plan', 'case_a', 'case_b', 'case_c'},
@@ -258,7 +261,9 @@ def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
             'faults.motors': [int(fault['motor'])],
             'faults.effectiveness': [float(fault['effectiveness'])],
             'faults.onset_time_s': [float(fault['onset_time_s'])],
-            'detection_latency_s': float(fault.get('detection_latency_s', period))})
+            'detection_latency_s': float(fault.get('detection_latency_s', period)),
+            'faults_annunciated': bool(fault.get('annunciated', True))})
+    mode_manager.update(_detector_parameters(noise, physics, lockstep))
     ground = float(physics.get('ground_height_m', 0.0))
     mode_manager['ground_height_m'] = ground
     for key, value in dict(data.get('mode_manager', {})).items():
@@ -322,6 +327,24 @@ def build_scenario(data: dict, path: Path, repo_root: Path) -> Scenario:
         node_parameters={'simulator': sim, 'mode_manager': mode_manager, 'planner': planner,
                          'controller': controller},
         vehicle_file=vehicle_file)
+
+
+def _detector_parameters(noise: Mapping[str, float], physics: Mapping[str, Any],
+                         lockstep: bool) -> dict[str, Any]:
+    """The failure detector's design values that follow from the scenario.
+
+    Its noise sigmas are the odometry's (the variances of `noise`), its rotor lag and
+    gyroscopic term those of the vehicle the flight software is built for (`physics`); in
+    lock-step it waits for each step's command (deterministic).
+    """
+    return {
+        'detector.rate_noise_sigma_rad_s': math.sqrt(
+            float(noise.get('angular_velocity_variance_rad2_s2', 0.0))),
+        'detector.velocity_noise_sigma_mps': math.sqrt(
+            float(noise.get('velocity_variance_m2_s2', 0.0))),
+        'detector.motor_time_constant_s': float(physics.get('motor_time_constant_s', 0.0)),
+        'detector.gyroscopic_model': physics.get('gyroscopic_model', 'paper'),
+        'command_sync': 'exact' if lockstep else 'latest'}
 
 
 def vehicle_parameters(vehicle_file: Path) -> dict[str, Any]:
