@@ -324,3 +324,36 @@ def test_real_time_mode_lands(tmp_path):
     assert ', real time, ROS_DOMAIN_ID=' in result.stdout
     assert not summary['cpu_latency']['held']
     assert 'real time' in summary['cpu_latency']['reason']
+
+
+# ---- the failure detector through the graph ------------------------------------------------
+def test_unannounced_failure_found_by_the_detector_through_the_graph(tmp_path):
+    """The main demo: nobody tells the flight software; the mode manager's detector, fed by
+    odometry and the controller's stamped command over DDS, names motor 2 within 30 ms, the
+    switch follows its lookahead later, and the vehicle lands."""
+    result = _launch(DEMO, tmp_path)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    summary = _summary(tmp_path)
+    assert summary['detector_acting'] is True
+    assert summary['detected_motor'] == 2 and summary['detector_decision'] == 'FAILURE'
+    assert 0.0 < summary['detection_latency_s'] <= 0.03
+    assert summary['false_alarms'] == 0
+    assert summary['switch_latency_s'] == pytest.approx(summary['detection_latency_s'] + 0.02,
+                                                        abs=1e-6)
+    assert summary['landed_within_tolerance'] is True
+    detail = next(m['detail'] for m in summary['mode_transitions']
+                  if m['mode'] == 'FAILURE_DETECTED')
+    assert 'residual detector' in detail
+
+
+def test_announced_failure_keeps_the_oracle_through_the_graph(tmp_path):
+    """The paper's assumption: the oracle switches 10 ms after the onset. Its switch is
+    time-based and decided a lookahead ahead, so the detector (NOMINAL flight only) never
+    sees the fault's samples: it monitors, decides nothing, raises no alarm."""
+    scenario = ROOT / 'ros_ws/scenarios/demo_inflight_failure_announced.yaml'
+    result = _launch(scenario, tmp_path)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    summary = _summary(tmp_path)
+    assert summary['detector_acting'] is False
+    assert summary['switch_latency_s'] == pytest.approx(0.01, abs=1e-6)
+    assert summary['detected_motor'] is None and summary['false_alarms'] == 0
