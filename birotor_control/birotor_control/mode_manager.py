@@ -63,6 +63,16 @@ Behaviour choices (the node wraps these; the tests pin them down):
   unpredictable crash or fly-away; stopping all motors gives a ballistic fall with the
   propellers stopped, the outcome with the least energy and the most predictable ground point.
   ``failsafe_disarm_s = inf`` disables this (for bench tests only).
+* Failure detector (failure_detector.py, optional ``detector`` config): fed with every new
+  valid sample that carries attitude and rates, with the command held since the previous
+  sample (``rotor_command`` of :meth:`ModeManager.step`, stamped with that sample's time;
+  another stamp counts as unknown), in NOMINAL flight above ``detector_min_height_m``
+  (elsewhere model (3) of four rotors in the air does not hold: its filters reset). With
+  ``faults_annunciated`` (the default, the paper's assumption and PX4's SYS_FAIL_MOT_OFF
+  'off') the schedule's faults are announced after ``detection_latency_s`` and the detector
+  only monitors; without, nobody announces them ('wrong' in PX4's failure injection) and a
+  new failure latch of the detector takes NOMINAL to FAILURE_DETECTED on the step it is
+  given (a partial loss is recorded, no switch). ModeStatus.detector carries its status.
 * Operator: :meth:`ModeManager.request_disarm` disarms in any mode (a kill switch is not
   refused, only repeated); :meth:`ModeManager.inject` queues a run-time fault that then
   follows the path of a scheduled one.

@@ -11,6 +11,21 @@ lock-step graph deterministic without putting the mode manager and the planner o
 critical path (simulator -> controller -> simulator). FlightMode is latched (transient
 local) and published every period as a heartbeat.
 
+The failure detector (failure_detector.py) runs here, inside the core, at the control rate:
+the decision it drives, NOMINAL -> FAILURE_DETECTED with the failed motor, is this node's,
+so no extra hop or process sits between the residual and the switch (a node of its own
+would add a topic per step to the lock-step graph and a process to the CPU budget), and
+the node already takes every odometry. It decides on the odometry of step k, so its switch
+applies from t_k + n T like every mode: the lookahead adds n periods to the detector's own
+latency (the oracle's time-based switch does not pay it). With the odometry of step k it
+needs the rotor speeds commanded on step k-1, held from t_k-1 to t_k: it takes them stamped
+from birotor_msgs/ControllerState, and in lock-step (`command_sync: exact`) an odometry
+waits for its command as the controller waits for its setpoint and mode (no cycle: the
+controller's step k-1 needed only the mode stamped t_k-1, published n periods earlier). Its
+state goes out on `failure_detector/state` (birotor_msgs/FailureDetectorState) with every
+odometry. `faults_annunciated: false`: scheduled faults are released to the simulator and
+nobody announces them; only the detector's decision switches.
+
 Faults the core releases are published on `fault/injected` ahead of their onset, so the
 simulator holds them before the onset step. Run-time faults come through the `inject_fault`
 service (birotor_msgs/InjectFault). In real time, a wall of missing odometry is still stepped
@@ -20,6 +35,7 @@ failsafe fires.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import asdict
 import math
 import time
@@ -226,7 +242,9 @@ class _DetectorInputs:
 
     def _init_detector_io(self, values: dict) -> None:
         self._commands: dict[int, tuple[float, float, float, float]] = {}
-        self._pending: tuple[int, OdometrySample, float] | None = None
+        # odometries waiting for the command of their previous step, oldest first:
+        # (stamp_ns, sample, wall time of arrival)
+        self._pending: deque[tuple[int, OdometrySample, float]] = deque()
         self._last_odometry_ns: int | None = None
         self.command_sync_fallbacks = 0
         self._exact_commands = values['command_sync'] == 'exact'
@@ -241,34 +259,36 @@ class _DetectorInputs:
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _take_odometry(self, stamp_ns: int, odometry: OdometrySample) -> None:
-        if self._pending is not None:  # a newer odometry: the older one goes without command
-            self._release_pending(fallback=True)
-        previous = self._last_odometry_ns
-        if (self._config.detector is not None and self._exact_commands
-                and previous is not None and previous not in self._commands):
-            # the detector needs the command of the previous step: wait for it (lock-step)
-            self._pending = (stamp_ns, odometry, time.monotonic())
-            return
-        self._process(stamp_ns, odometry)
+        self._pending.append((stamp_ns, odometry, time.monotonic()))
+        self._drain()
 
-    def _process(self, stamp_ns: int, odometry: OdometrySample) -> None:
-        previous = self._last_odometry_ns
-        command = None
-        if previous is not None and previous in self._commands:
-            command = RotorCommandSample(previous * 1e-9, self._commands[previous])
-        self._last_odometry_ns = stamp_ns
-        self._handle_odometry(stamp_ns, odometry, command)
+    def _drain(self, fallback: bool = False) -> None:
+        """Step the waiting odometries, in order, while their commands are here.
 
-    def _release_pending(self, fallback: bool) -> None:
-        stamp_ns, odometry, _since = self._pending
-        self._pending = None
-        if fallback:
-            self.command_sync_fallbacks += 1
-            self.get_logger().warning(
-                f'no controller state stamped t = {self._last_odometry_ns * 1e-9:.3f} s for '
-                f'the odometry of t = {stamp_ns * 1e-9:.3f} s: the detector steps without '
-                f'it ({self.command_sync_fallbacks} so far)')
-        self._process(stamp_ns, odometry)
+        The command of step k-1 may arrive after the odometry of step k, even of step k+1
+        (two topics, no order between them; the simulator runs up to the lookahead ahead).
+        fallback: step the oldest without its command (the wait timed out).
+        """
+        wait = self._config.detector is not None and self._exact_commands
+        while self._pending:
+            stamp_ns, odometry, _since = self._pending[0]
+            previous = self._last_odometry_ns
+            if wait and previous is not None and previous not in self._commands:
+                if not fallback:
+                    return
+                fallback = False
+                self.command_sync_fallbacks += 1
+                self.get_logger().warning(
+                    f'no controller state stamped t = {previous * 1e-9:.3f} s for the '
+                    f'odometry of t = {stamp_ns * 1e-9:.3f} s within '
+                    f'{self._command_timeout_s:g} s: the detector steps without it '
+                    f'({self.command_sync_fallbacks} so far)')
+            self._pending.popleft()
+            command = None
+            if previous is not None and previous in self._commands:
+                command = RotorCommandSample(previous * 1e-9, self._commands[previous])
+            self._last_odometry_ns = stamp_ns
+            self._handle_odometry(stamp_ns, odometry, command)
 
     def _on_controller_state(self, message) -> None:
         if self._config.detector is None:
@@ -283,13 +303,11 @@ class _DetectorInputs:
         oldest = stamp_ns - 100 * self._period_ns
         for old in [s for s in self._commands if s < oldest]:
             del self._commands[old]
-        if self._pending is not None and self._last_odometry_ns in self._commands:
-            self._release_pending(fallback=False)
+        self._drain()
 
     def _on_command_watchdog(self) -> None:
-        if self._pending is not None and \
-                time.monotonic() - self._pending[2] > self._command_timeout_s:
-            self._release_pending(fallback=True)
+        if self._pending and time.monotonic() - self._pending[0][2] > self._command_timeout_s:
+            self._drain(fallback=True)
 
 
 class ModeManagerNode(_DetectorInputs, Node):
