@@ -129,15 +129,8 @@ def load_run(bag_dir: str) -> RunData:
     odom_topic = TOPIC_ODOM_TRUTH if TOPIC_ODOM_TRUTH in topics else TOPIC_ODOM
     wanted = [TOPIC_CONTROLLER, odom_topic, TOPIC_SETPOINT, TOPIC_PATH, TOPIC_MODE,
               TOPIC_TOUCHDOWN, TOPIC_FAULT, TOPIC_DETECTOR]
-    det: dict[str, list] = {k: [] for k in (
-        't', 'decision', 'cause', 'acting', 'motor', 'effectiveness', 'decision_t',
-        'candidate_motor', 'residual', 'loss_estimate', 'score')}
-    ctrl: dict[str, list] = {k: [] for k in (
-        't', 'position_error_norm', 'angle_error', 'desired_angle', 'yaw_rate', 'roll', 'pitch',
-        'thrust', 'alpha', 'lyapunov_derivative', 'rotor_speed_command', 'any_saturated', 'law',
-        'controlled_axis', 'position_error')}
-    odom: dict[str, list] = {'t': [], 'position': [], 'quaternion': []}
-    setp: dict[str, list] = {'t': [], 'position': [], 'phase': [], 'plan_id': []}
+    ctrl, odom, setp = empty_records()
+    det = empty_detector_records()
     path = None
     modes_raw: list[tuple[int, int, int, str]] = []
     touchdown = None
@@ -147,8 +140,7 @@ def load_run(bag_dir: str) -> RunData:
         t = _stamp_ns(msg, log_time)
         if topic == TOPIC_CONTROLLER:
             ctrl['t'].append(t)
-            for k in ('position_error_norm', 'angle_error', 'desired_angle', 'yaw_rate', 'roll',
-                      'pitch', 'thrust', 'alpha', 'lyapunov_derivative'):
+            for k in CONTROLLER_FIELDS:
                 ctrl[k].append(float(getattr(msg, k)))
             ctrl['rotor_speed_command'].append([float(v) for v in msg.rotor_speed_command])
             ctrl['any_saturated'].append(bool(msg.any_saturated))
@@ -193,6 +185,45 @@ def load_run(bag_dir: str) -> RunData:
             fault = {'t_ns': onset if onset > 0 else t, 'motor': int(msg.motor),
                      'effectiveness': float(msg.effectiveness)}
 
+    return run_data_from_records(
+        str(bag_dir), ctrl, odom, odom_topic, setp, path, modes_raw, touchdown, fault,
+        {k: v.message_count for k, v in topics.items()}, reader.truncated, detector=det)
+
+
+#: The controller/state fields a run keeps (RunData.controller's keys besides 't').
+CONTROLLER_FIELDS = ('position_error_norm', 'angle_error', 'desired_angle', 'yaw_rate', 'roll',
+                     'pitch', 'thrust', 'alpha', 'lyapunov_derivative')
+
+
+def empty_records() -> tuple[dict[str, list], dict[str, list], dict[str, list]]:
+    """The per-message lists run_data_from_records takes: controller/state, odometry and
+    setpoint fields, each with 't' [ns]."""
+    ctrl: dict[str, list] = {k: [] for k in (
+        't', *CONTROLLER_FIELDS, 'rotor_speed_command', 'any_saturated', 'law',
+        'controlled_axis', 'position_error')}
+    odom: dict[str, list] = {'t': [], 'position': [], 'quaternion': []}
+    setp: dict[str, list] = {'t': [], 'position': [], 'phase': [], 'plan_id': []}
+    return ctrl, odom, setp
+
+
+def empty_detector_records() -> dict[str, list]:
+    """The failure_detector/state lists run_data_from_records takes ('t', 'decision_t' in ns;
+    decision_t 0 before a decision)."""
+    return {k: [] for k in ('t', 'decision', 'cause', 'acting', 'motor', 'effectiveness',
+                            'decision_t', 'candidate_motor', 'residual', 'loss_estimate',
+                            'score')}
+
+
+def run_data_from_records(bag: str, ctrl: dict[str, list], odom: dict[str, list],
+                          odom_topic: str, setp: dict[str, list], path: list | None,
+                          modes_raw: list[tuple[int, int, int, str, int]],
+                          touchdown: dict | None, fault: dict | None,
+                          topic_counts: dict[str, int], truncated: bool = False,
+                          detector: dict[str, list] | None = None) -> RunData:
+    """A RunData from the messages of a run, however they were obtained (a bag, or the
+    in-process engine's histories): times [ns] as stamped; modes_raw holds every heartbeat
+    as (stamp, mode, reason, detail, transition stamp), touchdown and fault the first of
+    each (with 't_ns'); detector the failure_detector/state records (or None)."""
     firsts = [min(v) for v in (ctrl['t'], odom['t'], setp['t'], [m[0] for m in modes_raw])
               if v]
     t0 = min(firsts) if firsts else 0
@@ -204,9 +235,8 @@ def load_run(bag_dir: str) -> RunData:
     def rel(values):
         return (np.asarray(values, dtype=np.int64) - t0) / 1e9 if values else np.zeros(0)
 
-    run = RunData(bag=str(bag_dir), t0_ns=t0, odom_topic=odom_topic,
-                  topic_counts={k: v.message_count for k, v in topics.items()},
-                  truncated=reader.truncated)
+    run = RunData(bag=bag, t0_ns=t0, odom_topic=odom_topic, topic_counts=topic_counts,
+                  truncated=truncated)
     if ctrl['t']:
         order = np.argsort(np.asarray(ctrl['t']), kind='stable')
         run.controller = {k: (rel(v) if k == 't' else np.asarray(v))[order]
@@ -221,11 +251,12 @@ def load_run(bag_dir: str) -> RunData:
                         for k, v in setp.items()}
     if path:
         run.path = np.asarray(path, dtype=float)
-    if det['t']:
+    det = detector
+    if det and det['t']:
         order = np.argsort(np.asarray(det['t']), kind='stable')
-        decided = np.asarray(det.pop('decision_t'), dtype=np.int64)
+        decided = np.asarray(det['decision_t'], dtype=np.int64)
         run.detector = {k: (rel(v) if k == 't' else np.asarray(v))[order]
-                        for k, v in det.items()}
+                        for k, v in det.items() if k != 'decision_t'}
         run.detector['decision_t'] = np.where(decided > 0, (decided - t0) / 1e9, np.nan)[order]
     last_mode = None
     for t, mode, reason, detail, t_transition in sorted(modes_raw, key=lambda m: m[0]):
@@ -443,3 +474,13 @@ def detector_summary(run: RunData) -> dict:
         if fault is not None and when >= fault['t'] - 1e-9:
             out['detection_latency_s'] = float(when - fault['t'])
     return out
+
+
+def landed_within_tolerance(summary: dict, landing_tolerance_m: float,
+                            max_touchdown_speed_mps: float) -> bool:
+    """The verdict of a run: landed, with a landing error [m] within the tolerance and a
+    touchdown speed [m/s] within its limit (a scenario's `success` section)."""
+    return bool(summary.get('landed')) and summary.get('landing_error_m') is not None \
+        and summary['landing_error_m'] <= landing_tolerance_m \
+        and (summary.get('touchdown_speed_mps') or 0.0) <= max_touchdown_speed_mps
+
