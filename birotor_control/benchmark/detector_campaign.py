@@ -15,6 +15,12 @@ named. Partial losses: the smallest loss detected within 1 s in hover, on a grid
 
     python birotor_control/benchmark/detector_campaign.py --hours 10 --jobs 1
     python birotor_control/benchmark/detector_campaign.py --hours 0 --faults 50
+    python birotor_control/benchmark/detector_campaign.py --hours 0 --engine-runs 20
+
+``--engine-runs N``: the main demo's scenario without its fault, with case-B noise, flown N
+times (seeds 0..N-1) by the in-process engine (birotor_tools.engine.run_scenario: every
+core of the graph, the planner's mission and the mode manager's detector); its
+summary's false_alarms are counted.
 
 Prints one line per finished flight and a summary; ``--json PATH`` writes the summary.
 Stops at ``--budget-s`` of wall time (and says how many hours it flew by then).
@@ -86,11 +92,30 @@ def fault_flight(state: str, motor: int, seed: int, effectiveness: float = 0.0) 
             'named': d.motor if d else 0, 'decision': d.decision.name if d else 'NONE'}
 
 
+def engine_fault_free(seed: int) -> dict:
+    """The main demo's mission without its fault, case-B noise, through the engine."""
+    import yaml
+
+    from birotor_tools.engine import run_scenario
+    from birotor_tools.scenario import build_scenario
+    root = Path(__file__).resolve().parents[2]
+    path = root / 'ros_ws/scenarios/demo_inflight_failure.yaml'
+    data = yaml.safe_load(path.read_text())
+    data.pop('fault')
+    data.update(name=f'fault_free_{seed}', seed=seed, noise='paper_case_b')
+    run = run_scenario(build_scenario(data, path, root))
+    return {'seed': seed, 'sim_time_s': run.sim_time_s,
+            'false_alarms': run.summary['false_alarms'],
+            'final_mode': run.summary['final_mode']}
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--hours', type=float, default=1.0, help='fault-free hours to fly')
     parser.add_argument('--flight-s', type=float, default=60.0)
     parser.add_argument('--faults', type=int, default=0, help='seeds per motor and state')
+    parser.add_argument('--engine-runs', type=int, default=0,
+                        help='fault-free runs of the main demo through the engine')
     parser.add_argument('--jobs', type=int, default=1)
     parser.add_argument('--budget-s', type=float, default=math.inf, help='wall-time budget')
     parser.add_argument('--first-seed', type=int, default=0)
@@ -128,6 +153,13 @@ def main() -> int:
                                           default=math.nan)}
             summary['partial_losses'] = table
             print(json.dumps(summary, indent=1), flush=True)
+        if args.engine_runs:
+            rows = list(pool.map(engine_fault_free, range(args.engine_runs)))
+            summary['engine_fault_free'] = {
+                'runs': len(rows), 'hours': sum(r['sim_time_s'] for r in rows) / 3600.0,
+                'false_alarms': sum(r['false_alarms'] or 0 for r in rows),
+                'final_modes': sorted({r['final_mode'] for r in rows})}
+            print(json.dumps(summary['engine_fault_free']), flush=True)
         n_flights = int(math.ceil(args.hours * 3600.0 / args.flight_s))
         flown = 0.0
         alarms: list = []

@@ -67,7 +67,11 @@ def test_the_main_demo_lands_and_the_run_ends_where_the_launcher_ends_it():
         'NOMINAL', 'FAILURE_DETECTED', 'EMERGENCY_LANDING', 'LANDED', 'DISARMED']
     disarmed = summary['mode_transitions'][-1]['t']
     assert run.sim_time_s == pytest.approx(disarmed + 1.0)  # 1 s of sim time after DISARMED
-    assert summary['fault_time_s'] == 7.0 and summary['detection_time_s'] == pytest.approx(7.01)
+    # unannounced: the detector decides on the odometry of 7.02 s, the switch applies two
+    # periods (the lookahead) later
+    assert summary['fault_time_s'] == 7.0 and summary['detection_time_s'] == pytest.approx(7.04)
+    assert summary['detection_latency_s'] == pytest.approx(0.02)
+    assert summary['detected_motor'] == 2 and summary['false_alarms'] == 0
     data = run.run_data
     assert data.odom_topic == metrics.TOPIC_ODOM_TRUTH
     steps = len(data.odom['t'])
