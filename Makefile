@@ -48,6 +48,7 @@ bench: setup
 	  python birotor_sim/benchmark/bench_node.py && \
 	  python birotor_control/benchmark/cases_table.py && \
 	  python ros_ws/tools/bench_engine.py && \
+	  python birotor_control/benchmark/detector_campaign.py --hours 0.05 --faults 5 && \
 	  python ros_ws/tools/bench_graph.py && \
 	  python ros_ws/tools/bench_floor.py
 
