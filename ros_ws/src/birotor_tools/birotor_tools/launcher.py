@@ -2,15 +2,19 @@
 
     ros2 run birotor_tools scenario ros_ws/scenarios/demo_inflight_failure.yaml [--real-time]
         [--bags DIR] [--no-report] [--timeout-s S] [--compose] [--cpu-placement auto|none]
-        [--cpu-latency auto|none]
+        [--cpu-latency none|hold]
 
 launch / launch_ros are not on PyPI, so this is the project's own small launcher (on a real
 Jazzy it runs the same way). It
 
-1. validates the scenario (ScenarioError names a bad key) and creates the run directory
-   bags/<scenario>-<YYYYmmdd-HHMMSS>/ through the recorder, which writes the rosbag2 bag
-   (<dir>_0.mcap + metadata.yaml) into it;
-2. starts every node as its own process, the same executables `ros2 run` starts, with
+1. validates the scenario (ScenarioError names a bad key), looks at the ROS domain first
+   and refuses to start (exit 2, before any node) when another graph is there (a node named
+   as a run's, or a publisher on one of the graph's topics: check_domain_free), and creates
+   the run directory bags/<scenario>-<YYYYmmdd-HHMMSS>/ through the recorder, which writes
+   the rosbag2 bag (<dir>_0.mcap + metadata.yaml) into it;
+2. starts every node as its own process, the same executables `ros2 run` starts, each told
+   by the kernel to end with the launcher (SIGTERM when it dies, even by SIGKILL:
+   lifeline.py), with
    --params-file (the vehicle file and the node's parameters, kept in <run>/params/) and the
    logs in <run>/logs/; the simulator starts first and paused, and the launcher releases it
    (``paused`` := false) once the recorder has subscribed to every topic and every node is
@@ -22,9 +26,10 @@ Jazzy it runs the same way). It
    (docs/performance.md); on a 2-CPU machine each process is pinned to the CPU that
    cpu_placement.py plans (``--cpu-placement none``: the kernel decides), recorded with what
    each process got in summary.json; the recorder's batch period goes with the placement
-   (cpu_placement.recorder_batch_period_s); in lock-step, where /dev/cpu_dma_latency is
-   writable, a 0 us CPU wake-up latency request is held while the run lasts
-   (cpu_latency.py; ``--cpu-latency none``: not asked), also recorded in summary.json;
+   (cpu_placement.recorder_batch_period_s); with ``--cpu-latency hold`` (opt-in: it changes
+   a machine-wide power setting), in lock-step, where /dev/cpu_dma_latency is writable, a
+   0 us CPU wake-up latency request is held while the run lasts (cpu_latency.py), recorded
+   in summary.json either way;
 3. watches: a node that exits ends the run at once with its exit code and the tail of its
    log; prints progress (sim time, mode, distance to the landing point) every second;
    Ctrl-C or SIGTERM at any moment stops every node and exits 2;
@@ -52,6 +57,7 @@ import sys
 import threading
 import time
 
+from birotor_tools.cpu_latency import DEFAULT_POLICY as DEFAULT_LATENCY_POLICY
 from birotor_tools.cpu_latency import POLICIES as LATENCY_POLICIES
 from birotor_tools.cpu_latency import request_cpu_latency
 from birotor_tools.cpu_placement import (
@@ -63,6 +69,7 @@ from birotor_tools.cpu_placement import (
     recorder_batch_period_s,
     usable_cpus,
 )
+from birotor_tools.lifeline import die_with_parent
 from birotor_tools.scenario import (
     NODES,
     Scenario,
@@ -127,6 +134,14 @@ class LaunchError(RuntimeError):
     """The run could not be carried out (a node died, a timeout); the message says why."""
 
 
+class NodeExitedError(LaunchError):
+    """A node ended before the run did (its log's tail is printed once, with the others')."""
+
+    def __init__(self, name: str, code: int) -> None:
+        super().__init__(f'{name} exited early with code {code}')
+        self.name = name
+
+
 def repo_root() -> Path:
     """The repository root: $BIROTOR_ROOT (set by ros_ws/env.sh) or the working directory."""
     return Path(os.environ.get('BIROTOR_ROOT', os.getcwd())).resolve()
@@ -172,10 +187,12 @@ def start_process(name: str, arguments: list[str], log_path: Path,
     package, exe = _EXECUTABLES[name]
     log = open(log_path, 'w')  # noqa: SIM115 - closed when the process ends
     from birotor_msgs_py.node_support import reset_signals_in_child
+    # SIGTERM when the launcher dies, even by SIGKILL (lifeline.py): no node outlives its run.
     popen = subprocess.Popen([executable(package, exe), *arguments], stdout=log,
                              stderr=subprocess.STDOUT, env=child_environment(),
                              start_new_session=True,
-                             preexec_fn=affinity_preexec(cpus, reset_signals_in_child))
+                             preexec_fn=affinity_preexec(cpus, die_with_parent(
+                                 then=reset_signals_in_child)))
     return Process(name, popen, log_path)
 
 
@@ -299,13 +316,14 @@ class Monitor:
 
 
 def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
-        compose: bool = False, cpu_placement: str = 'auto', cpu_latency: str = 'auto') -> int:
+        compose: bool = False, cpu_placement: str = 'auto',
+        cpu_latency: str = DEFAULT_LATENCY_POLICY) -> int:
     """Run one scenario; returns the exit code (0 = landed within tolerance).
 
     compose: the flight-software nodes in one container process instead of three.
     cpu_placement: a cpu_placement.POLICIES entry ('auto': pinned on a 2-CPU machine).
-    cpu_latency: a cpu_latency.POLICIES entry ('auto': a 0 us wake-up latency request in
-    lock-step where the device is writable).
+    cpu_latency: a cpu_latency.POLICIES entry ('hold': a 0 us wake-up latency request in
+    lock-step where the device is writable; 'none', the default: not asked).
     """
     layout = 'composed' if compose else 'separate'
     placement = plan_placement(cpu_placement, usable_cpus(), layout)
@@ -336,7 +354,13 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
     wall_start = time.monotonic()
     codes: dict[str, int] = {}
     failure: str | None = None
+    exited_early: str | None = None  # the node whose exit ended the run
     try:
+        # The launcher's own node first, to look at the domain before any node of this run
+        # starts: another run there would take this run's commands and parameters, and its
+        # own flight would be mixed with this one's.
+        monitor = Monitor()
+        check_domain_free(monitor)
         topics = list(scenario.record_topics) or list(GRAPH_TOPICS)
         processes.append(start_process('recorder', [
             '--ros-args', '-p', f'output:={run_dir}', '-p', f'topics:={json.dumps(topics)}',
@@ -347,7 +371,6 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
                   processes)
         (run_dir / 'logs').mkdir()
         (run_dir / 'params').mkdir()
-        monitor = Monitor()
         composed: list[str] = []  # --params-file arguments of the composed nodes
         # The simulator first (its start-up is the longest), paused: the clock starts only
         # when _release_simulator sets 'paused' to false, once the recorder has subscribed to
@@ -380,6 +403,7 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
                                 / (monitor.last_seen[0] - monitor.first_seen[0]))
     except LaunchError as error:
         failure = str(error)
+        exited_early = error.name if isinstance(error, NodeExitedError) else None
     except KeyboardInterrupt:
         failure = INTERRUPTED
     finally:
@@ -414,12 +438,14 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
             logs = run_dir / 'logs'
             where = (f'; their logs are in {logs}' if logs.is_dir() else
                      f'; the recorder log is {recorder_log}' if recorder_log.exists() else '')
-            print('launcher: stopped ' + ', '.join(
-                f'{p.name} (exit {p.popen.returncode})' for p in processes) + where,
-                file=sys.stderr)
+            if processes:  # none when stopped while the domain was still being looked at
+                print('launcher: stopped ' + ', '.join(
+                    f'{p.name} (exit {p.popen.returncode})' for p in processes) + where,
+                    file=sys.stderr)
             return 2
-        for process in processes:
-            if process.name in bad_exits or process.popen.returncode not in (0, -2, None):
+        for process in processes:  # each failed node's log tail, once
+            if process.name in bad_exits or process.name == exited_early or \
+                    process.popen.returncode not in (0, -2, None):
                 print(f'--- {process.name} (exit {process.popen.returncode}), last lines of '
                       f'{process.log_path}:\n{process.tail()}', file=sys.stderr)
         return 2
@@ -483,6 +509,57 @@ _GRAPH_TOPICS = {
 }
 # This launcher's own subscriptions (Monitor)
 _LAUNCHER_SUBSCRIPTIONS = {'/flight_mode': 1, '/vehicle/transform': 1, '/touchdown': 1}
+
+
+#: Node names of a run (the launcher's own node included; the composed flight software keeps
+#: the names of its nodes).
+RUN_NODES = ('scenario_launcher', 'simulator', 'controller', 'mode_manager', 'planner',
+             'recorder')
+#: Wall seconds the launcher watches the domain before its first node starts. A running
+#: graph was seen by the time the launcher's node existed, or 0.05 s later (five tries on the
+#: project's 2-CPU machine, shared: Fast DDS on loopback answers a new participant's first
+#: announcement at once); a domain still seen empty after this is taken as free.
+DOMAIN_SETTLE_S = 0.5
+
+
+def domain_occupants(node) -> list[str]:
+    """What of another run (or a player, or nodes started by hand) ``node`` sees on its
+    domain: nodes named as a run's, and publishers on the graph's topics. Subscribers alone
+    (an echo, Foxglove) are harmless and not listed."""
+    names = [name for name, _namespace in node.get_node_names_and_namespaces()]
+    found = []
+    for name in RUN_NODES:
+        count = names.count(name) - (name == node.get_name())
+        if count > 0:
+            found.append(f'node /{name}' + (f' (x{count})' if count > 1 else ''))
+    found += [f'{count} publisher{"s" if count > 1 else ""} on {topic}'
+              for topic in _GRAPH_TOPICS if (count := node.count_publishers(topic))]
+    return found
+
+
+def check_domain_free(monitor: Monitor, settle_s: float = DOMAIN_SETTLE_S) -> None:
+    """LaunchError, before this run starts any node, if another graph is on the domain.
+
+    Two launchers on one ROS_DOMAIN_ID break each other: the second one's commands reach the
+    first one's simulator (two publishers on /rotor_speeds/command) and its ``paused := false``
+    releases the wrong simulator. Discovery needs time, so the domain is watched for
+    ``settle_s`` (it ends as soon as something is seen). Two launchers started within that
+    time of each other can both find the domain free; the publisher check while the run
+    starts and flies (_check_no_foreign_publishers) then fails them.
+    """
+    deadline = time.monotonic() + settle_s
+    while True:
+        if STOP_REQUESTED.is_set():
+            raise KeyboardInterrupt
+        found = domain_occupants(monitor.node)
+        if found:
+            raise LaunchError(
+                f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')} is in use by another "
+                f"graph ({', '.join(found)}); no node of this run was started: stop the "
+                'other one or choose another ROS_DOMAIN_ID')
+        if time.monotonic() >= deadline:
+            return
+        monitor.spin(0.05)
 
 
 def _check_no_foreign_publishers(node) -> None:
@@ -561,8 +638,7 @@ def _check_alive(processes: list[Process]) -> None:
     for process in processes:
         code = process.popen.poll()
         if code is not None:
-            raise LaunchError(f'{process.name} exited early with code {code}; last lines of '
-                              f'{process.log_path}:\n{process.tail()}')
+            raise NodeExitedError(process.name, code)
 
 
 def _supervise(scenario: Scenario, processes: list[Process], monitor: Monitor,
@@ -687,7 +763,8 @@ def _finish(scenario: Scenario, run_dir: Path, wall_s: float, make_report: bool,
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog='scenario', description=__doc__.split('\n\n')[0])
-    parser.add_argument('scenario', help='scenario YAML file')
+    parser.add_argument('scenario', help='scenario YAML file, or the name of a shipped one '
+                        '(demo_inflight_failure)')
     parser.add_argument('--real-time', action='store_true', help='run in real time')
     parser.add_argument('--bags', default=None, help='where run directories go (bags/)')
     parser.add_argument('--no-report', action='store_true', help='skip the figures')
@@ -699,11 +776,13 @@ def main(argv: list[str] | None = None) -> int:
                         help='auto: on a 2-CPU machine, pin the lock-step chain and the other '
                              'processes to one CPU each (docs/performance.md); none: the kernel '
                              'places them')
-    parser.add_argument('--cpu-latency', choices=LATENCY_POLICIES, default='auto',
-                        help='auto: in lock-step, hold a 0 us CPU wake-up latency request '
-                             '(/dev/cpu_dma_latency, needs root) while the run lasts, so that '
-                             'idle CPUs poll instead of halting (docs/performance.md); none: '
-                             'do not ask')
+    parser.add_argument('--cpu-latency', choices=LATENCY_POLICIES,
+                        default=DEFAULT_LATENCY_POLICY,
+                        help="none (the default): leave the CPUs' wake-up latency alone; hold: "
+                             'in lock-step, hold a 0 us CPU wake-up latency request '
+                             '(/dev/cpu_dma_latency, needs root, a machine-wide power setting) '
+                             'while the run lasts, so that idle CPUs poll instead of halting '
+                             '(docs/performance.md)')
     parser.add_argument('--in-process', action='store_true',
                         help="fly the flight software's cores in this process, without DDS "
                              '(birotor_tools.engine): summary.json (and the report), no bag')
