@@ -95,18 +95,28 @@ def panel_roll(ax, run, label=True):
     _series(ax, run, 'roll', '(d) roll', 'phi [deg]', scale=180.0 / math.pi, label=label)
 
 
-def panel_rotor_speeds(ax, run, label=True):
-    ax.set_title('(e) commanded rotor speeds', fontsize=10)
+def _per_motor(ax, run, source: str, topic: str, key: str, title: str, ylabel: str,
+               linewidth: float = 1.0, clip: tuple[float, float] | None = None) -> bool:
+    """One line per motor of run.<source>[key] (N, 4); False (and said) without data."""
+    ax.set_title(title, fontsize=10)
     ax.set_xlabel('time [s]')
-    ax.set_ylabel('w [rad/s]')
+    ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
-    if not run.has('controller'):
-        _no_data(ax, 'controller/state')
-        return
-    w = run.controller['rotor_speed_command']
-    for i in range(min(4, w.shape[1] if w.ndim == 2 else 0)):
-        ax.plot(run.controller['t'], w[:, i], color=MOTOR_COLORS[i], linewidth=1.0,
+    if not run.has(source):
+        _no_data(ax, topic)
+        return False
+    data = getattr(run, source)
+    values = data[key] if clip is None else np.clip(data[key], *clip)
+    for i in range(min(4, values.shape[1] if values.ndim == 2 else 0)):
+        ax.plot(data['t'], values[:, i], color=MOTOR_COLORS[i], linewidth=linewidth,
                 label=f'motor {i + 1}')
+    return True
+
+
+def panel_rotor_speeds(ax, run, label=True):
+    if not _per_motor(ax, run, 'controller', 'controller/state', 'rotor_speed_command',
+                      '(e) commanded rotor speeds', 'w [rad/s]'):
+        return
     ax.legend(fontsize=7, loc='center right', ncol=2)
     _events(ax, run, label)
 
@@ -117,18 +127,11 @@ LAW_BIROTOR_LQR = 3
 
 def panel_failure_detector(ax, run, label=True):
     """Each motor's detector score ((loss - band) / sigma) and the detector's decision."""
-    ax.set_title('(i) failure detector: score per motor', fontsize=10)
-    ax.set_xlabel('time [s]')
-    ax.set_ylabel('score [sigma]')
-    ax.grid(True, alpha=0.3)
-    if not run.has('detector'):
-        _no_data(ax, 'failure_detector/state')
+    if not _per_motor(ax, run, 'detector', 'failure_detector/state', 'score',
+                      '(i) failure detector: score per motor', 'score [sigma]',
+                      linewidth=0.8, clip=(-10.0, 40.0)):
         return
     d = run.detector
-    score = np.clip(d['score'], -10.0, 40.0)
-    for i in range(4):
-        ax.plot(d['t'], score[:, i], color=MOTOR_COLORS[i], linewidth=0.8,
-                label=f'motor {i + 1}')
     latched = np.flatnonzero(np.isin(d['decision'], (metrics.DECISION_PARTIAL_LOSS,
                                                       metrics.DECISION_FAILURE)))
     if latched.size:
