@@ -67,7 +67,7 @@ from birotor_msgs_py.conversions import (
     odometry_sample,
 )
 from birotor_msgs_py.node_support import declare_parameters, spin_node, uses_sim_time
-from birotor_msgs_py.stamps import NS_PER_S, from_nanoseconds, from_seconds
+from birotor_msgs_py.stamps import NS_PER_S, from_nanoseconds, from_seconds, to_nanoseconds
 
 
 class _DetectorInputs:
@@ -173,6 +173,7 @@ class ModeManagerNode(_DetectorInputs, Node):
         self.create_subscription(Touchdown, topics.TOUCHDOWN, self._on_touchdown,
                                  topics.QOS_LATCHED)
         self.create_service(InjectFault, topics.INJECT_FAULT_SERVICE, self._on_inject)
+        self._touchdown_ns: int | None = None  # contact time of the first touchdown
         self._init_detector_io(values)
         if uses_sim_time(self):
             # Polled on the wall clock, decided in sim time (see _on_timer): a sim-time timer
@@ -185,8 +186,17 @@ class ModeManagerNode(_DetectorInputs, Node):
             f'mode manager ready: start {self._config.start_mode.name}, scheduled faults: '
             f'{faults}, detection latency {self._config.detection_latency_s * 1e3:g} ms')
 
-    def _on_touchdown(self, _message: Touchdown) -> None:
-        self._heartbeats.touchdown_reported = True
+    def _on_touchdown(self, message: Touchdown) -> None:
+        # Reported to the core with the first odometry at or after the contact, as the
+        # in-process engine does: an odometry that waits for its command (the detector's
+        # lock-step wait) must not see a touchdown of a later period.
+        stamp_ns = to_nanoseconds(message.header.stamp)
+        if self._touchdown_ns is None or stamp_ns < self._touchdown_ns:
+            self._touchdown_ns = stamp_ns
+
+    def _report_touchdown(self, stamp_ns: int) -> None:
+        if self._touchdown_ns is not None and stamp_ns >= self._touchdown_ns:
+            self._heartbeats.touchdown_reported = True
 
     def _on_odometry(self, message: Odometry | bytes) -> None:
         try:
@@ -209,6 +219,7 @@ class ModeManagerNode(_DetectorInputs, Node):
     def _handle_odometry(self, stamp_ns: int, odometry: OdometrySample,
                          command: RotorCommandSample | None) -> None:
         """Step the core on one odometry (the heartbeats it owes, then its own)."""
+        self._report_touchdown(stamp_ns)
         heartbeats, skipped = self._heartbeats.on_odometry(stamp_ns, odometry, command)
         if skipped:
             # Every period gets its heartbeat: stamps this odometry skipped over (the odometry
@@ -248,6 +259,7 @@ class ModeManagerNode(_DetectorInputs, Node):
             return
         now_ns = self.get_clock().now().nanoseconds
         if now_ns - last_ns >= 2 * self._period_ns:
+            self._report_touchdown(now_ns)
             due_ns = (now_ns // self._period_ns + 1) * self._period_ns
             for heartbeat in self._heartbeats.step_without_odometry(due_ns + self._period_ns):
                 self._publish(heartbeat)
