@@ -255,8 +255,8 @@ class ModeManagerNode(_DetectorInputs, Node):
         stepped, without odometry.
         """
         last_ns = self._heartbeats.last_stamp_ns
-        if last_ns is None:
-            return
+        if last_ns is None or self._pending:
+            return  # an odometry waiting for its command is stepped when the command comes
         now_ns = self.get_clock().now().nanoseconds
         if now_ns - last_ns >= 2 * self._period_ns:
             self._report_touchdown(now_ns)
