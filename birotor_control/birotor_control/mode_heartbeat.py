@@ -14,7 +14,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
-from birotor_control.mode_manager import ModeManager, ModeStatus, OdometrySample
+from birotor_control.mode_manager import (
+    ModeManager,
+    ModeStatus,
+    OdometrySample,
+    RotorCommandSample,
+)
 from birotor_msgs_py.stamps import NS_PER_S
 
 
@@ -58,19 +63,22 @@ class HeartbeatSchedule:
     def lookahead_ns(self) -> int:
         return self._lookahead * self._period_ns
 
-    def on_odometry(self, stamp_ns: int,
-                    odometry: OdometrySample | None) -> tuple[list[Heartbeat], int]:
+    def on_odometry(self, stamp_ns: int, odometry: OdometrySample | None,
+                    command: RotorCommandSample | None = None
+                    ) -> tuple[list[Heartbeat], int]:
         """The heartbeats owed on the odometry stamped stamp_ns (odometry None: unreadable but
-        stamped) and how many of them were stepped without their odometry."""
+        stamped) and how many of them were stepped without their odometry. command: the
+        rotor speeds of the previous odometry's step, for the failure detector."""
         target_ns = stamp_ns + self.lookahead_ns
         if self.last_stamp_ns is None:  # the first odometry: heartbeats from its stamp on
             self.first_stamp_ns = stamp_ns
             return [b for ahead in range(self._lookahead + 1)
-                    if (b := self.step(stamp_ns + ahead * self._period_ns, odometry))], 0
+                    if (b := self.step(stamp_ns + ahead * self._period_ns, odometry,
+                                       command))], 0
         beats = self.step_without_odometry(target_ns)
         skipped = len(beats)
         self.skipped_heartbeats += skipped
-        beat = self.step(target_ns, odometry)
+        beat = self.step(target_ns, odometry, command)
         return beats + ([beat] if beat else []), skipped
 
     def step_without_odometry(self, until_ns: int) -> list[Heartbeat]:
@@ -80,11 +88,12 @@ class HeartbeatSchedule:
         owed = range(self.last_stamp_ns + self._period_ns, until_ns, self._period_ns)
         return [b for stamp_ns in owed if (b := self.step(stamp_ns, None))]
 
-    def step(self, stamp_ns: int, odometry: OdometrySample | None) -> Heartbeat | None:
+    def step(self, stamp_ns: int, odometry: OdometrySample | None,
+             command: RotorCommandSample | None = None) -> Heartbeat | None:
         """Step the core at stamp_ns; None if the stamp is out of date."""
         if self.last_stamp_ns is not None and stamp_ns <= self.last_stamp_ns:
             return None
-        status = self.core.step(stamp_ns * 1e-9, odometry, self.touchdown_reported)
+        status = self.core.step(stamp_ns * 1e-9, odometry, self.touchdown_reported, command)
         self.touchdown_reported = False  # 'since the last step' (ModeManager.step)
         self.last_stamp_ns = stamp_ns
         transition_ns = round(max(0.0, status.transition_time_s) * NS_PER_S) \
@@ -95,11 +104,13 @@ class HeartbeatSchedule:
 def mode_manager_odometry(time_s: float, position_m, velocity_mps, orientation_wxyz=None,
                           angular_velocity_rad_s=None) -> OdometrySample:
     """The mode manager's odometry sample of a read odometry (odom, z up; the attitude of
-    base_link in odom and its body rates, FLU, when given: the recovery judges them)."""
+    base_link in odom and its body rates, FLU, when given: the recovery and the failure
+    detector judge them)."""
     return OdometrySample(
         time_s, tuple(position_m), tuple(velocity_mps),
-        None if orientation_wxyz is None else tuple(orientation_wxyz),
-        None if angular_velocity_rad_s is None else tuple(angular_velocity_rad_s))
+        None if orientation_wxyz is None else tuple(float(v) for v in orientation_wxyz),
+        None if angular_velocity_rad_s is None else tuple(
+            float(v) for v in angular_velocity_rad_s))
 
 
 def invalid_odometry(stamp_ns: int) -> OdometrySample:

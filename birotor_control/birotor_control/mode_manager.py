@@ -77,6 +77,16 @@ Behaviour choices (the node wraps these; the tests pin them down):
   unpredictable crash or fly-away; stopping all motors gives a ballistic fall with the
   propellers stopped, the outcome with the least energy and the most predictable ground point.
   ``failsafe_disarm_s = inf`` disables this (for bench tests only).
+* Failure detector (failure_detector.py, optional ``detector`` config): fed with every new
+  valid sample that carries attitude and rates, with the command held since the previous
+  sample (``rotor_command`` of :meth:`ModeManager.step`, stamped with that sample's time;
+  another stamp counts as unknown), in NOMINAL flight above ``detector_min_height_m``
+  (elsewhere model (3) of four rotors in the air does not hold: its filters reset). With
+  ``faults_annunciated`` (the default, the paper's assumption and PX4's SYS_FAIL_MOT_OFF
+  'off') the schedule's faults are announced after ``detection_latency_s`` and the detector
+  only monitors; without, nobody announces them ('wrong' in PX4's failure injection) and a
+  new failure latch of the detector takes NOMINAL to FAILURE_DETECTED on the step it is
+  given (a partial loss is recorded, no switch). ModeStatus.detector carries its status.
 * Operator: :meth:`ModeManager.request_disarm` disarms in any mode (a kill switch is not
   refused, only repeated); :meth:`ModeManager.inject` queues a run-time fault that then
   follows the path of a scheduled one.
@@ -88,6 +98,13 @@ import enum
 import math
 from numbers import Integral, Real
 from typing import Any
+
+from birotor_control.failure_detector import (
+    Decision,
+    DetectorStatus,
+    FailureDetector,
+    FailureDetectorConfig,
+)
 
 N_MOTORS = 4
 MOTOR_NONE = 0  # FlightMode.msg MOTOR_NONE
@@ -252,8 +269,14 @@ class ModeManagerConfig:
     recovery_max_speed_mps: float = 1.0  # > 0, m/s (the landing plans from a moving state)
     recovery_dwell_s: float = 0.1  # >= 0, s all three hold before RECOVERED
     recovery_timeout_s: float = 3.0  # > 0, s in RECOVERY -> EMERGENCY_LANDING anyway
+    # Faults announced to the flight software after detection_latency_s (PX4 SYS_FAIL_MOT_OFF
+    # 'off'); False: released to the simulator only, the detector must find them ('wrong').
+    faults_annunciated: bool = True
+    detector: FailureDetectorConfig | None = None  # None: no detector
+    detector_min_height_m: float = 0.1  # >= 0, m above ground_height_m: below, no detection
 
     def __post_init__(self) -> None:
+        self._check_detector_fields()
         pos, nonneg = 'a finite number > 0', 'a finite number >= 0'
         checks = (
             ('control_period_s', pos + ' s', lambda x: x > 0.0),
@@ -311,6 +334,31 @@ class ModeManagerConfig:
                              f'got {motor!r}')
 
 
+    def _check_detector_fields(self) -> None:
+        if not isinstance(self.faults_annunciated, bool):
+            raise ValueError(f'faults_annunciated must be a bool, got {self.faults_annunciated!r}')
+        if self.detector is not None and not isinstance(self.detector, FailureDetectorConfig):
+            raise ValueError(f'detector must be a FailureDetectorConfig or None, got '
+                             f'{self.detector!r}')
+        if not self.faults_annunciated and self.detector is None:
+            raise ValueError('faults_annunciated False needs a detector: nobody would find the '
+                             'fault')
+        object.__setattr__(self, 'detector_min_height_m', _check_real(
+            'detector_min_height_m', self.detector_min_height_m, 'a finite number >= 0 m',
+            lambda x: x >= 0.0))
+
+
+@dataclass(frozen=True)
+class RotorCommandSample:
+    """
+    The rotor speeds the controller commanded for the step stamped time_s (rad/s, motor
+    1..4), held until the next step: birotor_msgs/ControllerState rotor_speed_command.
+    """
+
+    time_s: float
+    rotor_speeds_rad_s: tuple[float, float, float, float]
+
+
 @dataclass(frozen=True)
 class OdometrySample:
     """
@@ -320,8 +368,9 @@ class OdometrySample:
     rotates the base_link twist into odom: the speed is frame-independent, the jump check is
     not (the birotor spins about z at tens of rad/s and a body-frame velocity turns with it).
     orientation_wxyz: (4,) base_link in odom, angular_velocity_rad_s: (3,) in base_link
-    (FLU), both optional (None: not known; the recovery is then judged on the speed alone).
-    Non-finite values are allowed here and reported by :meth:`is_finite`.
+    (FLU), both optional (None: not known; the recovery is then judged on the speed alone,
+    and the failure detector does not run). Non-finite values are allowed here and reported
+    by :meth:`is_finite`.
     """
 
     time_s: float
@@ -351,8 +400,10 @@ class OdometrySample:
                 'angular_velocity_rad_s', self.angular_velocity_rad_s))
 
     def is_finite(self) -> bool:
-        """True if time, position and velocity are all finite."""
-        return all(math.isfinite(v) for v in (self.time_s, *self.position_m, *self.velocity_mps))
+        """True if time, position, velocity (and attitude, rates when given) are finite."""
+        extra = (*(self.orientation_wxyz or ()), *(self.angular_velocity_rad_s or ()))
+        return all(math.isfinite(v) for v in (self.time_s, *self.position_m, *self.velocity_mps,
+                                               *extra))
 
     def speed_mps(self) -> float:
         """Norm of the velocity, m/s."""
@@ -405,6 +456,7 @@ class ModeStatus:
     odometry_failsafe: TransitionReason | None = None
     new_transitions: tuple[ModeTransition, ...] = ()
     hold_request: bool = False
+    detector: DetectorStatus | None = None  # the failure detector after this step (or None)
 
     @property
     def fault_to_inject(self) -> ScheduledFault | None:
@@ -457,6 +509,10 @@ class ModeManager:
         self._touchdown_pending: str | None = None
         # recovery: start of the run of valid samples that show the vehicle recovered
         self._recovered_since_s: float | None = None
+        # failure detector (failure_detector.py): fed with every new valid sample
+        self._detector = FailureDetector(cfg.detector) if cfg.detector is not None else None
+        self._detector_status: DetectorStatus | None = None
+        self._detector_sample_s: float | None = None  # time of the last sample it was given
         self._status = ModeStatus(
             time_s=math.nan, mode=self._mode, failed_motor=self._failed_motor,
             motors_off=self._motors_off(), reason=TransitionReason.STARTUP,
@@ -555,12 +611,15 @@ class ModeManager:
     # --- the state machine ----------------------------------------------------------------
 
     def step(self, t_s: float, odometry: OdometrySample | None,
-             touchdown_reported: bool = False) -> ModeStatus:
+             touchdown_reported: bool = False,
+             rotor_command: RotorCommandSample | None = None) -> ModeStatus:
         """
         Advance to time t_s (s, strictly increasing) with the latest odometry and touchdown.
 
         odometry: the latest sample (the same sample again counts as no new sample), or None.
         touchdown_reported: the simulator reported ground contact since the last step.
+        rotor_command: the command of the step of the previous sample (the speeds held from
+        it to this sample), for the failure detector; None: unknown.
         Return the status valid from t_s for the next control period.
         """
         if not _is_real(t_s) or not math.isfinite(t_s):
@@ -574,7 +633,9 @@ class ModeManager:
         self._last_step_s = t
         self._ensure_started(t)
 
-        self._process_odometry(t, odometry)
+        new_sample = self._process_odometry(t, odometry)
+        if new_sample:
+            self._run_detector(odometry, rotor_command)
         if touchdown_reported:
             self._latch_touchdown('touchdown reported by the simulator')
         released = self._release_faults(t)
@@ -618,6 +679,7 @@ class ModeManager:
             plan_request = True
             self._plan_pending = False
         self._detect_faults(t)
+        self._apply_detector_decision(t)
 
         new = tuple(self._history[self._reported:])
         self._status = self._make_status(t, released, plan_request, new,
@@ -709,7 +771,8 @@ class ModeManager:
             time_s=t, mode=self._mode, failed_motor=self._failed_motor,
             motors_off=self._motors_off(), reason=last.reason, detail=last.detail,
             transition_time_s=last.time_s, faults_to_inject=released, plan_request=plan_request,
-            odometry_failsafe=self._failsafe, new_transitions=new, hold_request=hold_request)
+            odometry_failsafe=self._failsafe, new_transitions=new, hold_request=hold_request,
+            detector=self._detector_status)
 
     def _motors_off(self) -> tuple[bool, bool, bool, bool]:
         if self._mode == FlightModeId.DISARMED:
@@ -745,6 +808,8 @@ class ModeManager:
 
     def _detect_faults(self, t: float) -> None:
         cfg = self._config
+        if not cfg.faults_annunciated:
+            return  # nobody tells the flight software: only the detector can find it
         due = sorted((f for f in self._released
                       if t >= f.onset_time_s + cfg.detection_latency_s - self._eps_s),
                      key=lambda f: (f.onset_time_s, f.motor))
@@ -784,7 +849,8 @@ class ModeManager:
             self._first_step_s)
         return t - ref
 
-    def _process_odometry(self, t: float, odometry: OdometrySample | None) -> None:
+    def _process_odometry(self, t: float, odometry: OdometrySample | None) -> bool:
+        """Monitor the odometry; True when odometry is a new valid sample."""
         cfg = self._config
         is_new = odometry is not None and odometry is not self._last_seen and (
             self._last_sample_time_s is None or not math.isfinite(odometry.time_s)
@@ -801,7 +867,7 @@ class ModeManager:
                 self._enter_failsafe(t, TransitionReason.FAILSAFE_STALE_ODOMETRY,
                                      f'odometry stale: no new sample for '
                                      f'{self._missing_periods} periods ({since})')
-            return
+            return False
         self._missing_periods = 0
         if math.isfinite(odometry.time_s):
             self._last_sample_time_s = odometry.time_s
@@ -810,7 +876,7 @@ class ModeManager:
             if monitor and self._failsafe != TransitionReason.FAILSAFE_INVALID_ODOMETRY:
                 self._enter_failsafe(t, TransitionReason.FAILSAFE_INVALID_ODOMETRY,
                                      f'odometry invalid: {problem}; sample ignored')
-            return
+            return False
         if self._failsafe is not None:
             gap = t - self._failsafe_since_s
             self._record(t, self._failsafe,
@@ -821,6 +887,7 @@ class ModeManager:
         self._last_valid_step_s = t
         self._update_touchdown_from_state(odometry)
         self._update_recovery_from_state(odometry)
+        return True
 
     def _enter_failsafe(self, t: float, reason: TransitionReason, detail: str) -> None:
         if self._failsafe is None:
@@ -877,6 +944,58 @@ class ModeManager:
         else:
             self._dwell_start_s = None
 
+    # --- the failure detector (failure_detector.py) ----------------------------------------
+
+    @property
+    def detector_status(self) -> DetectorStatus | None:
+        """The failure detector after the last step (None: no detector)."""
+        return self._detector_status
+
+    def _run_detector(self, sample: OdometrySample, command: RotorCommandSample | None) -> None:
+        """Feed the detector one new valid sample (decided on the sample's own time).
+
+        It runs in NOMINAL flight above detector_min_height_m (model (3) of four rotors in
+        the air); elsewhere its filters reset. The command must be the one of the previous
+        sample's step (held until this sample), else the period is unknown to it (reset).
+        """
+        if self._detector is None:
+            return
+        cfg = self._config
+        active = (self._mode == FlightModeId.NOMINAL and sample.orientation_wxyz is not None
+                  and sample.angular_velocity_rad_s is not None
+                  and sample.position_m[2] - cfg.ground_height_m >= cfg.detector_min_height_m)
+        speeds = None
+        previous = self._detector_sample_s
+        if command is not None and previous is not None and abs(
+                command.time_s - previous) <= self._eps_s:
+            speeds = command.rotor_speeds_rad_s
+        self._detector_sample_s = sample.time_s
+        self._detector_status = self._detector.update(
+            sample.time_s, sample.orientation_wxyz, sample.angular_velocity_rad_s,
+            sample.velocity_mps, speeds, active=active)
+
+    def _apply_detector_decision(self, t: float) -> None:
+        """A new latch of the detector switches the mode when faults are not announced.
+
+        Announced faults (the paper's assumption): the detector only monitors; its status
+        is published, the oracle switches. Not announced: a failure takes NOMINAL to
+        FAILURE_DETECTED as the oracle would; a partial loss is recorded, no switch.
+        """
+        status = self._detector_status
+        if status is None or not status.new_decision or self._config.faults_annunciated:
+            return
+        m = status.motor
+        what = (f'motor {m} effectiveness ~{status.effectiveness:.2f} ({status.cause.name}, '
+                f'decided on odometry t = {status.decision_time_s:.3f} s)')
+        if status.decision == Decision.FAILURE and self._mode == FlightModeId.NOMINAL:
+            self._failed_motor = m
+            self._change(t, FlightModeId.FAILURE_DETECTED, TransitionReason.FAULT_DETECTED,
+                         f'failure detected by the residual detector: {what}; motor {m} off, '
+                         f'switching to the birotor law (opposite motor {opposite_motor(m)})')
+        else:
+            self._record(t, TransitionReason.FAULT_DETECTED,
+                         f'{status.decision.name.lower().replace("_", " ")} detected by the '
+                         f'residual detector: {what}; recorded, no switch')
 
 def tilt_and_rates(sample: OdometrySample) -> tuple[float | None, float | None]:
     """(tilt of the thrust axis from the vertical [rad], |(p, q)| [rad/s]); None if unknown.

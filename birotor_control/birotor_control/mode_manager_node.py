@@ -11,6 +11,21 @@ lock-step graph deterministic without putting the mode manager and the planner o
 critical path (simulator -> controller -> simulator). FlightMode is latched (transient
 local) and published every period as a heartbeat.
 
+The failure detector (failure_detector.py) runs here, inside the core, at the control rate:
+the decision it drives, NOMINAL -> FAILURE_DETECTED with the failed motor, is this node's,
+so no extra hop or process sits between the residual and the switch (a node of its own
+would add a topic per step to the lock-step graph and a process to the CPU budget), and
+the node already takes every odometry. It decides on the odometry of step k, so its switch
+applies from t_k + n T like every mode: the lookahead adds n periods to the detector's own
+latency (the oracle's time-based switch does not pay it). With the odometry of step k it
+needs the rotor speeds commanded on step k-1, held from t_k-1 to t_k: it takes them stamped
+from birotor_msgs/ControllerState, and in lock-step (`command_sync: exact`) an odometry
+waits for its command as the controller waits for its setpoint and mode (no cycle: the
+controller's step k-1 needed only the mode stamped t_k-1, published n periods earlier). Its
+state goes out on `failure_detector/state` (birotor_msgs/FailureDetectorState) with every
+odometry. `faults_annunciated: false`: scheduled faults are released to the simulator and
+nobody announces them; only the detector's decision switches.
+
 Faults the core releases are published on `fault/injected` ahead of their onset, so the
 simulator holds them before the onset step. Run-time faults come through the `inject_fault`
 service (birotor_msgs/InjectFault), the operator's kill switch through ``disarm``
@@ -20,6 +35,9 @@ time), so the stale-odometry failsafe fires.
 """
 
 from __future__ import annotations
+
+from collections import deque
+import time
 
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
@@ -31,21 +49,109 @@ from birotor_control.mode_heartbeat import (
     invalid_odometry,
     mode_manager_odometry,
 )
-from birotor_control.mode_manager import ModeManager
+from birotor_control.mode_manager import ModeManager, OdometrySample, RotorCommandSample
 from birotor_control.mode_manager_parameters import PARAMETERS, config_from_parameters
-from birotor_msgs.msg import FlightMode, MotorFault, Touchdown
+from birotor_msgs.msg import (
+    ControllerState,
+    FailureDetectorState,
+    FlightMode,
+    MotorFault,
+    Touchdown,
+)
 from birotor_msgs.srv import Disarm, InjectFault
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import (
     InvalidMessageError,
+    controller_command_sample,
+    failure_detector_state_cdr,
     flight_mode_cdr,
     odometry_sample,
 )
 from birotor_msgs_py.node_support import StampCheck, declare_parameters, spin_node, uses_sim_time
-from birotor_msgs_py.stamps import from_nanoseconds, from_seconds, to_nanoseconds
+from birotor_msgs_py.stamps import NS_PER_S, from_nanoseconds, from_seconds, to_nanoseconds
 
 
-class ModeManagerNode(Node):
+class _DetectorInputs:
+    """The failure detector's inputs in the node: the command of each step, stamped.
+
+    The detector needs, with the odometry of step k, the rotor speeds commanded on step k-1
+    (held from t_k-1 to t_k): birotor_msgs/ControllerState rotor_speed_command, stamped
+    t_k-1. In lock-step ('exact') the odometry of step k waits for it, as the controller
+    waits for its setpoint and mode, so the run is deterministic; it is published before the
+    simulator can advance to t_k, so the wait is short.
+    """
+
+    def _init_detector_io(self, values: dict) -> None:
+        self._commands: dict[int, tuple[float, float, float, float]] = {}
+        # odometries waiting for the command of their previous step, oldest first:
+        # (stamp_ns, sample, wall time of arrival)
+        self._pending: deque[tuple[int, OdometrySample, float]] = deque()
+        self._last_odometry_ns: int | None = None
+        self.command_sync_fallbacks = 0
+        self._exact_commands = values['command_sync'] == 'exact'
+        self._command_timeout_s = values['command_sync_timeout_s']
+        # Both exist with the detector off too, so the graph has the same shape either way.
+        self._detector_pub = self.create_publisher(
+            FailureDetectorState, topics.FAILURE_DETECTOR_STATE, topics.QOS_STREAM)
+        self.create_subscription(ControllerState, topics.CONTROLLER_STATE,
+                                 self._on_controller_state, topics.QOS_STREAM, raw=True)
+        if self._config.detector is not None and self._exact_commands:
+            self.create_timer(0.01, self._on_command_watchdog,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _take_odometry(self, stamp_ns: int, odometry: OdometrySample) -> None:
+        self._pending.append((stamp_ns, odometry, time.monotonic()))
+        self._drain()
+
+    def _drain(self, fallback: bool = False) -> None:
+        """Step the waiting odometries, in order, while their commands are here.
+
+        The command of step k-1 may arrive after the odometry of step k, even of step k+1
+        (two topics, no order between them; the simulator runs up to the lookahead ahead).
+        fallback: step the oldest without its command (the wait timed out).
+        """
+        wait = self._config.detector is not None and self._exact_commands
+        while self._pending:
+            stamp_ns, odometry, _since = self._pending[0]
+            previous = self._last_odometry_ns
+            if wait and previous is not None and previous not in self._commands:
+                if not fallback:
+                    return
+                fallback = False
+                self.command_sync_fallbacks += 1
+                self.get_logger().warning(
+                    f'no controller state stamped t = {previous * 1e-9:.3f} s for the '
+                    f'odometry of t = {stamp_ns * 1e-9:.3f} s within '
+                    f'{self._command_timeout_s:g} s: the detector steps without it '
+                    f'({self.command_sync_fallbacks} so far)')
+            self._pending.popleft()
+            command = None
+            if previous is not None and previous in self._commands:
+                command = RotorCommandSample(previous * 1e-9, self._commands[previous])
+            self._last_odometry_ns = stamp_ns
+            self._handle_odometry(stamp_ns, odometry, command)
+
+    def _on_controller_state(self, message) -> None:
+        if self._config.detector is None:
+            return
+        try:
+            stamp_ns, speeds = controller_command_sample(message)
+        except InvalidMessageError as error:
+            self.get_logger().warning(f'controller state ignored: {error}',
+                                      throttle_duration_sec=1.0)
+            return
+        self._commands[stamp_ns] = speeds
+        oldest = stamp_ns - 100 * self._period_ns
+        for old in [s for s in self._commands if s < oldest]:
+            del self._commands[old]
+        self._drain()
+
+    def _on_command_watchdog(self) -> None:
+        if self._pending and time.monotonic() - self._pending[0][2] > self._command_timeout_s:
+            self._drain(fallback=True)
+
+
+class ModeManagerNode(_DetectorInputs, Node):
     """Thin wrapper of birotor_control.mode_manager.ModeManager."""
 
     def __init__(self, **node_options) -> None:
@@ -70,6 +176,8 @@ class ModeManagerNode(Node):
                                  topics.QOS_LATCHED)
         self.create_service(InjectFault, topics.INJECT_FAULT_SERVICE, self._on_inject)
         self.create_service(Disarm, topics.DISARM_SERVICE, self._on_disarm)
+        self._touchdown_ns: int | None = None  # contact time of the first touchdown
+        self._init_detector_io(values)
         if uses_sim_time(self):
             # Polled on the wall clock, decided in sim time (see _on_timer): a sim-time timer
             # would wake the node at every /clock tick of a lock-step run for nothing.
@@ -82,13 +190,23 @@ class ModeManagerNode(Node):
             f'{faults}, detection latency {self._config.detection_latency_s * 1e3:g} ms')
 
     def _on_touchdown(self, message: Touchdown) -> None:
+        # Reported to the core with the first odometry at or after the contact, as the
+        # in-process engine does: an odometry that waits for its command (the detector's
+        # lock-step wait) must not see a touchdown of a later period.
         stamp_ns = to_nanoseconds(message.header.stamp)
-        if not self._heartbeats.report_touchdown(stamp_ns):
-            first_ns = self._heartbeats.first_stamp_ns
+        first_ns = self._heartbeats.first_stamp_ns
+        if first_ns is None or stamp_ns < first_ns:
             since = ('before any odometry' if first_ns is None else
                      f'before the first odometry, t = {first_ns * 1e-9:.3f} s')
             self.get_logger().info(f'touchdown at t = {stamp_ns * 1e-9:.3f} s ignored: reported '
                                    f'{since} (not a landing of this flight)')
+            return
+        if self._touchdown_ns is None or stamp_ns < self._touchdown_ns:
+            self._touchdown_ns = stamp_ns
+
+    def _report_touchdown(self, stamp_ns: int) -> None:
+        if self._touchdown_ns is not None and stamp_ns >= self._touchdown_ns:
+            self._heartbeats.report_touchdown(self._touchdown_ns)
 
     def _on_odometry(self, message: Odometry | bytes) -> None:
         try:
@@ -108,7 +226,13 @@ class ModeManagerNode(Node):
             odometry = invalid_odometry(stamp_ns)
         if self._stamps.refuses(stamp_ns, 'odometry'):
             return  # a stamp off the clock steps nothing (the stale failsafe covers a stream)
-        heartbeats, skipped = self._heartbeats.on_odometry(stamp_ns, odometry)
+        self._take_odometry(stamp_ns, odometry)
+
+    def _handle_odometry(self, stamp_ns: int, odometry: OdometrySample,
+                         command: RotorCommandSample | None) -> None:
+        """Step the core on one odometry (the heartbeats it owes, then its own)."""
+        self._report_touchdown(stamp_ns)
+        heartbeats, skipped = self._heartbeats.on_odometry(stamp_ns, odometry, command)
         if skipped:
             # Every period gets its heartbeat: stamps this odometry skipped over (the odometry
             # they were owed on never came) were stepped without odometry, and said. Without
@@ -120,6 +244,10 @@ class ModeManagerNode(Node):
                 f'({self.skipped_heartbeats} so far)')
         for heartbeat in heartbeats:
             self._publish(heartbeat)
+        if heartbeats and heartbeats[-1].status.detector is not None:
+            self._detector_pub.publish(failure_detector_state_cdr(
+                round(odometry.time_s * NS_PER_S), heartbeats[-1].status.detector,
+                not self._config.faults_annunciated))
 
     @property
     def skipped_heartbeats(self) -> int:
@@ -139,10 +267,11 @@ class ModeManagerNode(Node):
         stepped, without odometry.
         """
         last_ns = self._heartbeats.last_stamp_ns
-        if last_ns is None:
-            return
+        if last_ns is None or self._pending:
+            return  # an odometry waiting for its command is stepped when the command comes
         now_ns = self.get_clock().now().nanoseconds
         if now_ns - last_ns >= 2 * self._period_ns:
+            self._report_touchdown(now_ns)
             due_ns = (now_ns // self._period_ns + 1) * self._period_ns
             for heartbeat in self._heartbeats.step_without_odometry(due_ns + self._period_ns):
                 self._publish(heartbeat)

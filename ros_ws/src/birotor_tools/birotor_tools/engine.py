@@ -46,7 +46,7 @@ from birotor_control.mode_heartbeat import (
     invalid_odometry,
     mode_manager_odometry,
 )
-from birotor_control.mode_manager import FlightModeId, ModeManager
+from birotor_control.mode_manager import FlightModeId, ModeManager, RotorCommandSample
 from birotor_control.mode_manager_parameters import PARAMETERS as MODE_MANAGER_PARAMETERS
 from birotor_control.mode_manager_parameters import config_from_parameters
 from birotor_control.supervisor import InputStatus
@@ -75,7 +75,7 @@ from birotor_tools.scenario import Scenario, resolve_hover, vehicle_parameters
 TABLES = {'simulator': SIMULATOR_PARAMETERS, 'mode_manager': MODE_MANAGER_PARAMETERS,
           'planner': PLANNER_PARAMETERS, 'controller': CONTROLLER_PARAMETERS}
 #: The nodes that get the vehicle file besides their own parameters (as the launcher does).
-VEHICLE_NODES = ('simulator', 'controller')
+VEHICLE_NODES = ('simulator', 'controller', 'mode_manager')
 #: The launcher ends a run this long after the first DISARMED heartbeat [ns].
 END_AFTER_DISARMED_NS = 1_000_000_000
 
@@ -129,6 +129,7 @@ class _Recorder:
 
     def __init__(self, topics: tuple[str, ...], trace: bool) -> None:
         self.ctrl, self.odom, self.setp = metrics.empty_records()
+        self.detector = metrics.empty_detector_records()
         self.trace: dict[str, list] | None = {
             't': [], 'angular_velocity_rad_s': [], 'rotor_speeds_rad_s': [], 'compute_s': [],
             'law_refusals': []} if trace else None
@@ -160,7 +161,8 @@ class _Recorder:
             self.setp if keep['setp'] else empty_setp, self.path if keep['path'] else None,
             self.modes_raw if keep['modes'] else [],
             dict(self.touchdown) if keep['touchdown'] and self.touchdown else None,
-            dict(self.fault) if keep['fault'] and self.fault else None, self.counts)
+            dict(self.fault) if keep['fault'] and self.fault else None, self.counts,
+            detector=self.detector if self.wants(metrics.TOPIC_DETECTOR) else None)
 
 
 class _Run:
@@ -189,6 +191,10 @@ class _Run:
                                          controller['max_position_jump_m'])
         self.setpoints: dict[int, SetpointSample] = {}
         self.modes: dict[int, FlightModeSample] = {}
+        self.annunciated = config.faults_annunciated
+        # the command of the last controller step, stamped: the failure detector's input
+        # with the next odometry (controller/state in the graph)
+        self.last_command: RotorCommandSample | None = None
         self.disarmed_ns: int | None = None
         self.record = _Recorder(scenario.record_topics, trace)
         self.record.path = self.planner.path()[2].tolist()
@@ -206,9 +212,11 @@ class _Run:
         odometry = invalid_odometry(stamp_ns) if sample is None else mode_manager_odometry(
             sample.time_s, sample.position_m, sample.velocity_mps, sample.orientation_wxyz,
             sample.angular_velocity_rad_s)
-        beats, _skipped = self.heartbeats.on_odometry(stamp_ns, odometry)
+        beats, _skipped = self.heartbeats.on_odometry(stamp_ns, odometry, self.last_command)
         for beat in beats:
             self._heartbeat(beat)
+        if beats and beats[-1].status.detector is not None:
+            self._record_detector(stamp_ns, beats[-1].status.detector)
         self._control(stamp_ns, sample)
 
     def _heartbeat(self, beat: Heartbeat) -> None:
@@ -269,6 +277,8 @@ class _Run:
             trace['compute_s'].append(step.compute_s)
             if step.refusal is not None:
                 trace['law_refusals'].append((stamp_ns * 1e-9, step.refusal))
+        self.last_command = RotorCommandSample(
+            stamp_ns * 1e-9, tuple(float(v) for v in step.result.rotor_speeds_rad_s))
         try:
             self.stepper.set_command(step.result.rotor_speeds_rad_s)
         except ValueError as error:
@@ -289,6 +299,19 @@ class _Run:
             trace['t'].append(output.time_ns * 1e-9)
             trace['angular_velocity_rad_s'].append(output.truth.angular_velocity_rad_s)
             trace['rotor_speeds_rad_s'].append(output.truth.rotor_speeds_rad_s)
+
+    def _record_detector(self, stamp_ns: int, status) -> None:
+        """failure_detector/state as the recorder keeps it (metrics' detector records)."""
+        det = self.record.detector
+        det['t'].append(stamp_ns)
+        for key in ('decision', 'cause', 'motor', 'candidate_motor'):
+            det[key].append(int(getattr(status, key)))
+        det['acting'].append(not self.annunciated)
+        det['effectiveness'].append(float(status.effectiveness))
+        when = status.decision_time_s
+        det['decision_t'].append(round(when * 1e9) if np.isfinite(when) else 0)
+        for key in ('residual', 'loss_estimate', 'score'):
+            det[key].append([float(v) for v in getattr(status, key)])
 
     def _record_touchdown(self, touchdown) -> None:
         if self.record.touchdown is None:

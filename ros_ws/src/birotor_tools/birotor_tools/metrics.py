@@ -26,6 +26,16 @@ saturation_fraction         fraction of controller/state samples with any_satura
 sim_time_s                  span of the recorded (sim) time
 fault_time_s, detection_time_s, landing_time_s  (relative to the start; None if unknown)
 final_mode                  name of the last flight mode
+detection_latency_s         the failure detector's first decision (the odometry time it
+                            decided on) minus the fault's onset (None: no decision or fault)
+detected_motor              the motor of that decision (None: none)
+detector_decision           FAILURE or PARTIAL_LOSS (None: no decision)
+detector_acting             True when the detector's decision drove the mode switch (fault
+                            not announced), False when it only monitored
+switch_latency_s            the first mode change away from NOMINAL minus the onset: the
+                            decision plus the mode manager's lookahead
+false_alarms                detector decisions with no fault before them or naming another
+                            motor than the fault's (None without the detector's topic)
 mode_transitions            [{t, mode, reason, detail}]
 =========================== ===============================================================
 
@@ -52,6 +62,12 @@ TOPIC_MODE = '/flight_mode'
 TOPIC_TOUCHDOWN = '/touchdown'
 TOPIC_FAULT = '/fault/injected'
 TOPIC_ROTOR_APPLIED = '/rotor_speeds/applied'
+TOPIC_DETECTOR = '/failure_detector/state'
+DECISION_SUSPECT = 3
+DECISION_PARTIAL_LOSS = 4
+DECISION_FAILURE = 5
+DECISION_NAMES = {0: 'DISABLED', 1: 'WAITING', 2: 'HEALTHY', 3: 'SUSPECT', 4: 'PARTIAL_LOSS',
+                  5: 'FAILURE'}
 
 MODE_NAMES = {0: 'NOMINAL', 1: 'FAILURE_DETECTED', 2: 'EMERGENCY_LANDING', 3: 'LANDED',
               4: 'DISARMED', 5: 'RECOVERY'}
@@ -83,6 +99,7 @@ class RunData:
     modes: list = field(default_factory=list)       # transitions: (t, mode, reason, detail)
     touchdown: dict | None = None
     fault: dict | None = None
+    detector: dict = field(default_factory=dict)    # t, decision, motor, residual (N,4), ...
     topic_counts: dict = field(default_factory=dict)
     truncated: bool = False
 
@@ -114,8 +131,9 @@ def load_run(bag_dir: str) -> RunData:
     topics = reader.topics()
     odom_topic = TOPIC_ODOM_TRUTH if TOPIC_ODOM_TRUTH in topics else TOPIC_ODOM
     wanted = [TOPIC_CONTROLLER, odom_topic, TOPIC_SETPOINT, TOPIC_PATH, TOPIC_MODE,
-              TOPIC_TOUCHDOWN, TOPIC_FAULT]
+              TOPIC_TOUCHDOWN, TOPIC_FAULT, TOPIC_DETECTOR]
     ctrl, odom, setp = empty_records()
+    det = empty_detector_records()
     path = None
     modes_raw: list[tuple[int, int, int, str]] = []
     touchdown = None
@@ -156,6 +174,15 @@ def load_run(bag_dir: str) -> RunData:
                          'vertical_speed': float(msg.vertical_speed),
                          'horizontal_speed': float(msg.horizontal_speed),
                          'tilt': float(msg.tilt), 'spin_rate': float(msg.spin_rate)}
+        elif topic == TOPIC_DETECTOR:
+            det['t'].append(t)
+            for k in ('decision', 'cause', 'motor', 'candidate_motor'):
+                det[k].append(int(getattr(msg, k)))
+            det['acting'].append(bool(msg.acting))
+            det['effectiveness'].append(float(msg.effectiveness))
+            det['decision_t'].append(_time_ns(msg.decision_stamp))
+            for k in ('residual', 'loss_estimate', 'score'):
+                det[k].append([float(v) for v in getattr(msg, k)])
         elif topic == TOPIC_FAULT and fault is None:
             onset = _time_ns(msg.onset)
             fault = {'t_ns': onset if onset > 0 else t, 'motor': int(msg.motor),
@@ -163,7 +190,7 @@ def load_run(bag_dir: str) -> RunData:
 
     return run_data_from_records(
         str(bag_dir), ctrl, odom, odom_topic, setp, path, modes_raw, touchdown, fault,
-        {k: v.message_count for k, v in topics.items()}, reader.truncated)
+        {k: v.message_count for k, v in topics.items()}, reader.truncated, detector=det)
 
 
 #: The controller/state fields a run keeps (RunData.controller's keys besides 't').
@@ -182,15 +209,24 @@ def empty_records() -> tuple[dict[str, list], dict[str, list], dict[str, list]]:
     return ctrl, odom, setp
 
 
+def empty_detector_records() -> dict[str, list]:
+    """The failure_detector/state lists run_data_from_records takes ('t', 'decision_t' in ns;
+    decision_t 0 before a decision)."""
+    return {k: [] for k in ('t', 'decision', 'cause', 'acting', 'motor', 'effectiveness',
+                            'decision_t', 'candidate_motor', 'residual', 'loss_estimate',
+                            'score')}
+
+
 def run_data_from_records(bag: str, ctrl: dict[str, list], odom: dict[str, list],
                           odom_topic: str, setp: dict[str, list], path: list | None,
                           modes_raw: list[tuple[int, int, int, str, int]],
                           touchdown: dict | None, fault: dict | None,
-                          topic_counts: dict[str, int], truncated: bool = False) -> RunData:
+                          topic_counts: dict[str, int], truncated: bool = False,
+                          detector: dict[str, list] | None = None) -> RunData:
     """A RunData from the messages of a run, however they were obtained (a bag, or the
     in-process engine's histories): times [ns] as stamped; modes_raw holds every heartbeat
     as (stamp, mode, reason, detail, transition stamp), touchdown and fault the first of
-    each (with 't_ns')."""
+    each (with 't_ns'); detector the failure_detector/state records (or None)."""
     firsts = [min(v) for v in (ctrl['t'], odom['t'], setp['t'], [m[0] for m in modes_raw])
               if v]
     t0 = min(firsts) if firsts else 0
@@ -218,6 +254,13 @@ def run_data_from_records(bag: str, ctrl: dict[str, list], odom: dict[str, list]
                         for k, v in setp.items()}
     if path:
         run.path = np.asarray(path, dtype=float)
+    det = detector
+    if det and det['t']:
+        order = np.argsort(np.asarray(det['t']), kind='stable')
+        decided = np.asarray(det['decision_t'], dtype=np.int64)
+        run.detector = {k: (rel(v) if k == 't' else np.asarray(v))[order]
+                        for k, v in det.items() if k != 'decision_t'}
+        run.detector['decision_t'] = np.where(decided > 0, (decided - t0) / 1e9, np.nan)[order]
     last_mode = None
     for t, mode, reason, detail, t_transition in sorted(modes_raw, key=lambda m: m[0]):
         if mode != last_mode:
@@ -347,6 +390,7 @@ def compute_summary(run: RunData) -> dict:
     for t, m, _r, _d in run.modes:
         if m != 0 and summary['detection_time_s'] is None:
             summary['detection_time_s'] = float(t)
+    summary.update(detector_summary(run))
     td = run.touchdown
     if td is not None:
         vz, vh = td['vertical_speed'], td['horizontal_speed']
@@ -405,6 +449,40 @@ def compute_summary(run: RunData) -> dict:
     return summary
 
 
+def detector_summary(run: RunData) -> dict:
+    """The failure detector's keys of the summary (see the module docstring)."""
+    out: dict = {'detection_latency_s': None, 'detected_motor': None,
+                 'detector_decision': None, 'detector_acting': None, 'switch_latency_s': None,
+                 'false_alarms': None}
+    fault = run.fault
+    switched = [t for t, m, _r, _d in run.modes if m != 0]
+    if fault is not None and switched and switched[0] >= fault['t'] - 1e-9:
+        out['switch_latency_s'] = float(switched[0] - fault['t'])
+    if not run.has('detector'):
+        return out
+    d = run.detector
+    out['detector_acting'] = bool(np.any(d['acting']))
+    latched = np.isin(d['decision'], (DECISION_PARTIAL_LOSS, DECISION_FAILURE))
+    decisions = []  # (decision time, motor, decision) of each latch or escalation
+    for i in np.flatnonzero(latched):
+        event = (float(d['decision_t'][i]), int(d['motor'][i]), int(d['decision'][i]))
+        if not decisions or event != decisions[-1]:
+            decisions.append(event)
+    false_alarms = 0
+    for when, motor, _decision in decisions:
+        before_fault = fault is None or when < fault['t'] - 1e-9
+        if before_fault or motor != fault['motor']:
+            false_alarms += 1
+    out['false_alarms'] = false_alarms
+    if decisions:
+        when, motor, decision = decisions[0]
+        out['detected_motor'] = motor
+        out['detector_decision'] = DECISION_NAMES[decision]
+        if fault is not None and when >= fault['t'] - 1e-9:
+            out['detection_latency_s'] = float(when - fault['t'])
+    return out
+
+
 def landed_within_tolerance(summary: dict, landing_tolerance_m: float,
                             max_touchdown_speed_mps: float) -> bool:
     """The verdict of a run: landed, with a landing error [m] within the tolerance and a
@@ -412,3 +490,4 @@ def landed_within_tolerance(summary: dict, landing_tolerance_m: float,
     return bool(summary.get('landed')) and summary.get('landing_error_m') is not None \
         and summary['landing_error_m'] <= landing_tolerance_m \
         and (summary.get('touchdown_speed_mps') or 0.0) <= max_touchdown_speed_mps
+

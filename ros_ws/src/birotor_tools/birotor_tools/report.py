@@ -95,24 +95,53 @@ def panel_roll(ax, run, label=True):
     _series(ax, run, 'roll', '(d) roll', 'phi [deg]', scale=180.0 / math.pi, label=label)
 
 
-def panel_rotor_speeds(ax, run, label=True):
-    ax.set_title('(e) commanded rotor speeds', fontsize=10)
+def _per_motor(ax, run, source: str, topic: str, key: str, title: str, ylabel: str,
+               linewidth: float = 1.0, clip: tuple[float, float] | None = None) -> bool:
+    """One line per motor of run.<source>[key] (N, 4); False (and said) without data."""
+    ax.set_title(title, fontsize=10)
     ax.set_xlabel('time [s]')
-    ax.set_ylabel('w [rad/s]')
+    ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
-    if not run.has('controller'):
-        _no_data(ax, 'controller/state')
-        return
-    w = run.controller['rotor_speed_command']
-    for i in range(min(4, w.shape[1] if w.ndim == 2 else 0)):
-        ax.plot(run.controller['t'], w[:, i], color=MOTOR_COLORS[i], linewidth=1.0,
+    if not run.has(source):
+        _no_data(ax, topic)
+        return False
+    data = getattr(run, source)
+    values = data[key] if clip is None else np.clip(data[key], *clip)
+    for i in range(min(4, values.shape[1] if values.ndim == 2 else 0)):
+        ax.plot(data['t'], values[:, i], color=MOTOR_COLORS[i], linewidth=linewidth,
                 label=f'motor {i + 1}')
+    return True
+
+
+def panel_rotor_speeds(ax, run, label=True):
+    if not _per_motor(ax, run, 'controller', 'controller/state', 'rotor_speed_command',
+                      '(e) commanded rotor speeds', 'w [rad/s]'):
+        return
     ax.legend(fontsize=7, loc='center right', ncol=2)
     _events(ax, run, label)
 
 
 # birotor_msgs/ControllerState.law of the momentum-aware LQR law
 LAW_BIROTOR_LQR = 3
+
+
+def panel_failure_detector(ax, run, label=True):
+    """Each motor's detector score ((loss - band) / sigma) and the detector's decision."""
+    if not _per_motor(ax, run, 'detector', 'failure_detector/state', 'score',
+                      '(i) failure detector: score per motor', 'score [sigma]',
+                      linewidth=0.8, clip=(-10.0, 40.0)):
+        return
+    d = run.detector
+    latched = np.flatnonzero(np.isin(d['decision'], (metrics.DECISION_PARTIAL_LOSS,
+                                                      metrics.DECISION_FAILURE)))
+    if latched.size:
+        i = latched[0]
+        what = metrics.DECISION_NAMES.get(int(d['decision'][i]), '?')
+        ax.axvline(d['decision_t'][i], color='k', linewidth=1.2)
+        ax.text(d['decision_t'][i], 0.5, f' detector: {what} motor {int(d["motor"][i])}',
+                transform=ax.get_xaxis_transform(), fontsize=7)
+    ax.legend(fontsize=7, loc='upper left', ncol=4)
+    _events(ax, run, label)
 
 
 def flies_momentum_law(run) -> bool:
@@ -185,6 +214,7 @@ PANELS = [
     ('f_path_3d', panel_path, True),
     ('g_alpha', panel_alpha, False),
     ('h_lyapunov_derivative', panel_lyapunov, False),
+    ('i_failure_detector', panel_failure_detector, False),
 ]
 
 
@@ -207,6 +237,11 @@ _ROWS = [
     ('tracking_window', 'window of the tracking metrics', None),
     ('fault_time_s', 'fault onset', 's'),
     ('detection_time_s', 'first mode change', 's'),
+    ('detection_latency_s', 'detector: decision - onset', 's'),
+    ('detected_motor', 'detector: motor named', None),
+    ('detector_decision', 'detector: decision', None),
+    ('switch_latency_s', 'mode switch - onset', 's'),
+    ('false_alarms', 'detector: false alarms', None),
     ('landing_time_s', 'touchdown', 's'),
     ('sim_time_s', 'recorded (sim) time', 's'),
     ('final_mode', 'final flight mode', None),
@@ -257,10 +292,11 @@ def write_report(run: metrics.RunData, out_dir: str, title: str, bag: str = '') 
     summary = metrics.compute_summary(run)
     os.makedirs(out_dir, exist_ok=True)
 
-    fig = plt.figure(figsize=(14, 16), constrained_layout=True)
+    rows = (len(PANELS) + 1) // 2
+    fig = plt.figure(figsize=(14, 4 * rows), constrained_layout=True)
     fig.suptitle(f'{title}: emergency landing', fontsize=13)
     for i, (_name, draw, is3d) in enumerate(PANELS):
-        ax = fig.add_subplot(4, 2, i + 1, projection='3d' if is3d else None)
+        ax = fig.add_subplot(rows, 2, i + 1, projection='3d' if is3d else None)
         draw(ax, run, label=True)
     overview = os.path.join(out_dir, 'overview.png')
     fig.savefig(overview, dpi=90)
