@@ -5,10 +5,10 @@ The paper's law (birotor_law.py, Lippiello, Ruggiero, Serra 2014) controls the p
 only and leaves the roll to the gyroscopic stiffness of the spinning vehicle. That stiffness is
 the TOTAL angular momentum about the body z axis, body plus rotors. With the rotor spin
 directions that give (3d) (docs/conventions.md) the rotors' momentum nearly cancels the body's
-(issue 8), so here the attitude loop is designed on the full model (1) with both momenta, after
-Mueller & D'Andrea (ICRA 2014, the paper's reference [23]): primary axis n fixed in the body
-(here the thrust axis, body z), state = the two tilting body rates and the body-frame components
-of the desired thrust direction, one actuated torque, LQR.
+(docs/birotor_stability.md), so here the attitude loop is designed on the full model (1) with
+both momenta, after Mueller & D'Andrea (ICRA 2014, the paper's reference [23]): primary axis
+n fixed in the body (here the thrust axis, body z), state = the two tilting body rates and the
+body-frame components of the desired thrust direction, one actuated torque, LQR.
 
 Frames are the paper's (world z down, body FRD; frames.py), like birotor_law.py.
 

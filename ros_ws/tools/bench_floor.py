@@ -3,7 +3,7 @@
     python ros_ws/tools/bench_floor.py [--steps N] [--messages typed|raw|both]
         [--layout separate|composed|both] [--cpu-placement auto|none|both]
 
-Why: issue #7 asks for the whole graph at 10x real time in lock-step on a 2-core machine.
+Why: the ceiling rclpy and Fast DDS give the lock-step graph on this machine.
 This runs the graph's exact message pattern (the topics, types, QoS, readers and the
 simulator -> controller -> simulator chain of one control step, docs/performance.md) between
 processes that do nothing else: no physics, no control law, no trajectory, no validation. Its

@@ -323,7 +323,7 @@ def test_a_foreign_publisher_on_the_domain_refuses_the_run(tmp_path):
 
 
 def test_paper_law_diverges_on_the_consistent_model_through_the_graph(tmp_path):
-    """Issue 8's finding, kept visible: the paper's law crashes on the consistent model."""
+    """The stability finding, kept visible: the paper's law crashes on the consistent model."""
     scenario = ROOT / 'ros_ws/scenarios/studies/study_paper_law_on_consistent_model.yaml'
     result = _launch(scenario, tmp_path)
     assert result.returncode == 1, result.stdout[-2000:] + result.stderr[-2000:]
