@@ -67,6 +67,7 @@ from birotor_msgs_py.conversions import (
     flight_mode_cdr,
     odometry_sample,
 )
+from birotor_msgs_py.executor import take_queued
 from birotor_msgs_py.node_support import StampCheck, declare_parameters, spin_node, uses_sim_time
 from birotor_msgs_py.stamps import NS_PER_S, from_nanoseconds, from_seconds, to_nanoseconds
 
@@ -172,8 +173,8 @@ class ModeManagerNode(_DetectorInputs, Node):
         # Every control period: the odometry in, the heartbeat out, as CDR bytes (conversions).
         self.create_subscription(Odometry, topics.ODOMETRY, self._on_odometry,
                                  topics.QOS_STREAM, raw=True)
-        self.create_subscription(Touchdown, topics.TOUCHDOWN, self._on_touchdown,
-                                 topics.QOS_LATCHED)
+        self._touchdown_sub = self.create_subscription(
+            Touchdown, topics.TOUCHDOWN, self._on_touchdown, topics.QOS_LATCHED)
         self.create_service(InjectFault, topics.INJECT_FAULT_SERVICE, self._on_inject)
         self.create_service(Disarm, topics.DISARM_SERVICE, self._on_disarm)
         self._touchdown_ns: int | None = None  # contact time of the first touchdown
@@ -209,6 +210,10 @@ class ModeManagerNode(_DetectorInputs, Node):
             self._heartbeats.report_touchdown(self._touchdown_ns)
 
     def _on_odometry(self, message: Odometry | bytes) -> None:
+        # The simulator publishes a step's touchdown before its odometry: take it first, so
+        # that the order in which the executor runs the two callbacks does not matter (the
+        # in-process engine reports it with the same odometry).
+        take_queued(self._touchdown_sub)
         try:
             sample = odometry_sample(message)
             stamp_ns = sample.stamp_ns

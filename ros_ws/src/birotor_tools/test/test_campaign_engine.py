@@ -30,7 +30,7 @@ from birotor_tools.engine import run_scenario
 from birotor_tools.scenario import load_scenario, resolve_hover
 
 ROOT = Path(__file__).resolve().parents[4]
-SAMPLES = 6
+SAMPLES = 16  # enough that a kill lands before the last batch on an idle machine
 CAMPAIGN = f"""\
 name: short_onsets
 base: {ROOT / 'ros_ws' / 'campaigns' / 'bases' / 'failure_at_onset_state.yaml'}
@@ -67,7 +67,7 @@ def reference(tmp_path_factory):
 
 def _cli(path: Path, out: Path, *extra: str) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, '-m', 'birotor_tools.campaign', str(path),
-                             '--out', str(out), '--workers', '2', '--no-progress', *extra],
+                             '--out', str(out), '--workers', '1', '--no-progress', *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env={**os.environ, 'BIROTOR_ROOT': str(ROOT)})
 
