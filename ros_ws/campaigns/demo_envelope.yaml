@@ -6,6 +6,10 @@ description: the main demo, failure time, motor and detection latency drawn
 base: demo_inflight_failure
 seed: 4
 samples: 200
+set:
+  # the latency is what is drawn: the failure is announced after it (the base flies
+  # unannounced, with the detector's own latency)
+  fault.annunciated: true
 vary:
   fault.onset_time_s: {uniform: [2.0, 10.0]}
   fault.motor: {choice: [1, 2, 3, 4]}
