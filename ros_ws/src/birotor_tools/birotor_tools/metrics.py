@@ -20,6 +20,7 @@ max_abs_roll_deg            max |roll| of controller/state (paper convention) in
 rms_tracking_error_m        RMS of controller/state.position_error_norm in the window
 max_tracking_error_m        max of the same
 tracking_window             'emergency_landing' (flight mode EMERGENCY_LANDING), else 'all'
+                            (from the start); either way it ends at touchdown
 rms_hold_error_m            RMS/max position error while the latest setpoint's phase is
 max_hold_error_m            PHASE_HOLD and a law is active (None if there is no hold)
 saturation_fraction         fraction of controller/state samples with any_saturated (window)
@@ -408,8 +409,10 @@ def compute_summary(run: RunData) -> dict:
         landed_t = [t for t, m, _r, _d in run.modes if m in (MODE_LANDED, MODE_DISARMED)]
         summary['landing_time_s'] = float(landed_t[0]) if landed_t else None
 
+    # The flight ends at touchdown: what comes after (on the ground, until the run is cut)
+    # is not flight and would make the window statistics depend on where the run stops.
+    t_stop = td['t'] if td is not None else t_end
     if run.has('odom'):
-        t_stop = td['t'] if td is not None else t_end
         mask = run.odom['t'] <= t_stop + 1e-9
         tilt = tilt_rad(run.odom['quaternion'][mask])
         summary['max_tilt_deg'] = math.degrees(float(np.max(tilt))) if tilt.size else None
@@ -422,15 +425,17 @@ def compute_summary(run: RunData) -> dict:
     if run.has('controller'):
         t = run.controller['t']
         err = run.controller['position_error_norm']
-        window = _in_intervals(t, emergency) if emergency else np.ones(t.shape, dtype=bool)
+        flight = t <= t_stop + 1e-9
+        window = flight & _in_intervals(t, emergency) if emergency else flight
         if emergency and not window.any():
-            window = np.ones(t.shape, dtype=bool)
+            window = flight
             summary['tracking_window'] = 'all'
         else:
             summary['tracking_window'] = 'emergency_landing' if emergency else 'all'
         summary['rms_tracking_error_m'] = _rms(err[window])
         summary['max_tracking_error_m'] = _max(err[window])
-        summary['saturation_fraction'] = float(np.mean(run.controller['any_saturated'][window]))
+        summary['saturation_fraction'] = (float(np.mean(run.controller['any_saturated'][window]))
+                                          if window.any() else None)
         roll = np.abs(run.controller['roll'][window])
         summary['max_abs_roll_deg'] = math.degrees(float(np.max(roll))) if roll.size else None
         hold = (_setpoint_phase_at(run, t) == PHASE_HOLD) & (run.controller['law'] != 0)
@@ -440,9 +445,10 @@ def compute_summary(run: RunData) -> dict:
     else:
         t, err = _tracking_error_from_odom(run)
         if t.size:
-            window = _in_intervals(t, emergency) if emergency else np.ones(t.shape, dtype=bool)
+            flight = t <= t_stop + 1e-9
+            window = flight & _in_intervals(t, emergency) if emergency else flight
             if not window.any():
-                window[:] = True
+                window = flight
             summary['tracking_window'] = ('emergency_landing' if emergency else 'all') + '_odom'
             summary['rms_tracking_error_m'] = _rms(err[window])
             summary['max_tracking_error_m'] = _max(err[window])

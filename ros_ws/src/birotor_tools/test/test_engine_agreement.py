@@ -95,8 +95,7 @@ def test_engine_agrees_with_the_graph(scenario, tmp_path):
     keys = DETERMINISTIC
     final_setpoint, trajectory_end = run.run_data.setpoint['position'][-1], run.run_data.path[-1]
     if not np.allclose(final_setpoint, trajectory_end, rtol=0.0, atol=1e-12):
-        # after a crash the run goes on until it is cut: the window statistics depend on where
-        keys = tuple(k for k in DETERMINISTIC if not k.startswith('landing_error')
-                     and k not in ('rms_tracking_error_m', 'saturation_fraction'))
+        # after a crash the setpoint still moves until the run is cut
+        keys = tuple(k for k in DETERMINISTIC if not k.startswith('landing_error'))
     found = differences({k: graph.get(k) for k in keys}, {k: engine.get(k) for k in keys})
     assert not found, '\n'.join(found)

@@ -229,6 +229,26 @@ def test_panels_g_and_h_follow_the_law(synthetic_bag):
     np.testing.assert_allclose(titles['lqr'][2], run.controller['thrust'])
 
 
+def test_tracking_window_ends_at_touchdown(synthetic_bag):
+    """Samples after the touchdown (on the ground until the run is cut) are not flight: the
+    window statistics do not change with them, with or without an emergency landing mode."""
+    import dataclasses
+
+    run = metrics.load_run(synthetic_bag)
+    ground = run.controller['t'] >= TOUCHDOWN_T + 0.05
+    controller = {k: np.array(v, copy=True) for k, v in run.controller.items()}
+    controller['position_error_norm'][ground] = 5.0
+    controller['any_saturated'][ground] = True
+    no_emergency = [(t, 5 if m == 2 else m, r, d) for t, m, r, d in run.modes]  # RECOVERY
+    for modes in (run.modes, no_emergency):
+        plain = metrics.compute_summary(dataclasses.replace(run, modes=modes))
+        spoiled = metrics.compute_summary(
+            dataclasses.replace(run, modes=modes, controller=controller))
+        for key in ('rms_tracking_error_m', 'max_tracking_error_m', 'saturation_fraction'):
+            assert spoiled[key] == plain[key], key
+    assert plain['tracking_window'] == 'all' and plain['max_tracking_error_m'] < 0.06
+
+
 def test_summary_of_a_bag_without_controller_state(tmp_path):
     from nav_msgs.msg import Odometry
     from rclpy.serialization import serialize_message
