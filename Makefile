@@ -9,7 +9,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export ROS_DOMAIN_ID ?= $(shell echo $$(( 100 + $$$$ % 100 )))
 ENV := source $(ROOT)/ros_ws/env.sh
 PYTEST := python -m pytest -q -p no:cacheprovider
-TEST_DIRS := birotor_msgs/test birotor_sim/test birotor_control/test birotor_planner/test ros_ws/src/birotor_tools/test
+TEST_DIRS := birotor_node_kit/test birotor_msgs/test birotor_sim/test birotor_control/test birotor_planner/test ros_ws/src/birotor_tools/test
 SCENARIO ?= ros_ws/scenarios/demo_inflight_failure.yaml
 
 .PHONY: help setup build test lint unit demo scenarios campaign bench report clean

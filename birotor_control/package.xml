@@ -12,10 +12,13 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>birotor_msgs</exec_depend>
+  <exec_depend>birotor_node_kit</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <test_depend>birotor_sim</test_depend>
   <test_depend>birotor_planner</test_depend>
+  <test_depend>rosgraph_msgs</test_depend>
+  <test_depend>python3-yaml</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -21,7 +21,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 
-# Python helpers for these interfaces (topic names, QoS, stamps, node plumbing), like
+# Python helpers about these interfaces (topic names, QoS, conversions), like
 # sensor_msgs_py for sensor_msgs.
 ament_python_install_package(birotor_msgs_py)
 

@@ -16,6 +16,16 @@
   <exec_depend>rosidl_default_runtime</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <!-- birotor_msgs_py: conversions between these messages, their CDR bytes and arrays -->
+  <exec_depend>birotor_node_kit</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <test_depend>rosidl_parser</test_depend>
+  <test_depend>sensor_msgs</test_depend>
+  <test_depend>diagnostic_msgs</test_depend>
+  <test_depend>visualization_msgs</test_depend>
+  <test_depend>python3-pytest</test_depend>
   <member_of_group>rosidl_interface_packages</member_of_group>
 
   <export>

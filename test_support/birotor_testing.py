@@ -33,7 +33,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 
-from birotor_msgs_py.node_support import reset_signals_in_child
+from birotor_node_kit.node_support import reset_signals_in_child
 
 LOCALHOST = 'LOCALHOST'
 

@@ -36,7 +36,7 @@ from birotor_msgs_py.samples import (
     OdometrySample,
     SetpointSample,
 )
-from birotor_msgs_py.stamps import split_nanoseconds
+from birotor_node_kit.stamps import split_nanoseconds
 
 
 @dataclass(frozen=True)

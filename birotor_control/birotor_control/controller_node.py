@@ -42,8 +42,8 @@ from birotor_msgs_py.conversions import (
     rotor_speed_cdr,
     setpoint_sample,
 )
-from birotor_msgs_py.executor import set_passive
-from birotor_msgs_py.node_support import (
+from birotor_node_kit.executor import set_passive
+from birotor_node_kit.node_support import (
     StampCheck,
     declare_parameters,
     log_at_exit,
@@ -51,7 +51,7 @@ from birotor_msgs_py.node_support import (
     timing_samples,
     uses_sim_time,
 )
-from birotor_msgs_py.wire import Codec
+from birotor_node_kit.wire import Codec
 
 _MAX_LOOKAHEAD_PERIODS = 10  # the range of the mode manager's and planner's lookahead_periods
 

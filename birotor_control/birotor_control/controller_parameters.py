@@ -1,7 +1,7 @@
 """The controller node's parameter table and the supervisor built from its values (no ROS).
 
 The node (controller_node.py) declares these parameters; the in-process engine resolves the
-same table (birotor_msgs_py.parameters.resolve_parameters) and builds the same supervisor.
+same table (birotor_node_kit.parameters.resolve_parameters) and builds the same supervisor.
 """
 
 from __future__ import annotations
@@ -12,14 +12,14 @@ from birotor_control.birotor_law import BirotorController
 from birotor_control.momentum_law import LqrWeights, MomentumAwareController
 from birotor_control.params import BirotorGains, ModelParams, NominalGains
 from birotor_control.supervisor import FlightControlSupervisor, LawId
-from birotor_msgs_py.parameters import (
+from birotor_node_kit.parameters import (
     STAMP_PARAMETERS,
     ParameterError,
     ParameterSpec,
     dataclass_parameter_table,
     section,
 )
-from birotor_msgs_py.vehicle import vehicle_parameter_table
+from birotor_node_kit.vehicle_parameters import vehicle_parameter_table
 
 _BIROTOR_DESCRIPTIONS = {
     'k_pz': ('altitude proportional gain (8)', '1/s^2'),

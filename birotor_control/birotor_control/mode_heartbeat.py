@@ -20,7 +20,7 @@ from birotor_control.mode_manager import (
     OdometrySample,
     RotorCommandSample,
 )
-from birotor_msgs_py.stamps import NS_PER_S
+from birotor_node_kit.stamps import NS_PER_S
 
 
 @dataclass(frozen=True)

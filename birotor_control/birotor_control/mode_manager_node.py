@@ -67,9 +67,9 @@ from birotor_msgs_py.conversions import (
     flight_mode_cdr,
     odometry_sample,
 )
-from birotor_msgs_py.executor import take_queued
-from birotor_msgs_py.node_support import StampCheck, declare_parameters, spin_node, uses_sim_time
-from birotor_msgs_py.stamps import NS_PER_S, from_nanoseconds, from_seconds, to_nanoseconds
+from birotor_node_kit.executor import take_queued
+from birotor_node_kit.node_support import StampCheck, declare_parameters, spin_node, uses_sim_time
+from birotor_node_kit.stamps import NS_PER_S, from_nanoseconds, from_seconds, to_nanoseconds
 
 
 class _DetectorInputs:

@@ -1,7 +1,7 @@
 """The mode manager node's parameter table and the configuration built from its values.
 
 No ROS: the node (mode_manager_node.py) declares these parameters; the in-process engine
-resolves the same table (birotor_msgs_py.parameters.resolve_parameters) and builds the same
+resolves the same table (birotor_node_kit.parameters.resolve_parameters) and builds the same
 ModeManager.
 """
 
@@ -17,14 +17,14 @@ from birotor_control.mode_manager import (
     scheduled_faults_from_lists,
 )
 from birotor_control.params import ModelParams
-from birotor_msgs_py.parameters import (
+from birotor_node_kit.parameters import (
     LOOKAHEAD_PERIODS,
     STAMP_PARAMETERS,
     ParameterError,
     ParameterSpec,
     section,
 )
-from birotor_msgs_py.vehicle import vehicle_parameter_table
+from birotor_node_kit.vehicle_parameters import vehicle_parameter_table
 
 _DEFAULTS = ModeManagerConfig()
 _DETECTOR = FailureDetectorConfig()

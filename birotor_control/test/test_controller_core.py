@@ -6,12 +6,12 @@ import pytest
 from birotor_control.controller_core import ControllerCore, controller_state_fields
 from birotor_control.controller_parameters import PARAMETERS, supervisor_from_parameters
 from birotor_control.supervisor import InputStatus, LawId
-from birotor_msgs_py.parameters import ParameterError, resolve_parameters
 from birotor_msgs_py.samples import (
     FlightModeSample,
     odometry_sample_from_fields,
     setpoint_sample_from_fields,
 )
+from birotor_node_kit.parameters import ParameterError, resolve_parameters
 
 PERIOD_NS = 10_000_000
 ZERO = (0.0, 0.0, 0.0)

@@ -19,8 +19,8 @@ from birotor_control.params import ModelParams
 from birotor_msgs.msg import ControllerState, FlightMode, TrajectorySetpoint
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import odometry_cdr, odometry_message, setpoint_message
-from birotor_msgs_py.executor import PASSIVE_ATTRIBUTE
-from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
+from birotor_node_kit.executor import PASSIVE_ATTRIBUTE
+from birotor_node_kit.stamps import from_nanoseconds, to_nanoseconds
 from birotor_testing import NodeProcess, RosTestNode, in_process_node
 
 PERIOD_NS = 10_000_000
@@ -209,7 +209,7 @@ def test_controller_bad_parameter_exits_2_naming_it():
 
 
 def test_step_inputs_wake_the_node_only_while_a_step_waits():
-    """Exact sync: the setpoint and mode subscriptions are passive (birotor_msgs_py.executor)
+    """Exact sync: the setpoint and mode subscriptions are passive (birotor_node_kit.executor)
     except while an odometry step waits for them; then they wake the node."""
     with in_process_node(ControllerNode, input_sync='exact', use_sim_time=True) as node:
         def passive() -> list[bool]:

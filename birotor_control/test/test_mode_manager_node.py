@@ -21,7 +21,7 @@ from birotor_msgs_py.conversions import (
     odometry_cdr,
     odometry_message,
 )
-from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
+from birotor_node_kit.stamps import from_nanoseconds, to_nanoseconds
 from birotor_testing import NodeProcess, RosTestNode, in_process_node
 
 PERIOD_NS = 10_000_000

@@ -9,7 +9,7 @@ Readers take the message or its CDR bytes (a raw subscription). Writers build th
 (``*_cdr``, what the nodes publish); each ``*_message`` is those bytes read back by rclpy, so
 a message is built in one place only. Why bytes: rclpy's conversion between message objects
 and CDR costs 20-40 us per message on this machine, and the lock-step graph moves some twenty
-per control step (docs/performance.md); birotor_msgs_py.wire does it with ``struct`` in a few
+per control step (docs/performance.md); birotor_node_kit.wire does it with ``struct`` in a few
 microseconds. Tests check that the message path and the bytes path give the same samples.
 """
 
@@ -40,9 +40,9 @@ from birotor_msgs_py.samples import (  # noqa: F401 - the samples are read from 
     rotation_matrix_wxyz,
     setpoint_sample_from_fields,
 )
-from birotor_msgs_py.stamps import join_nanoseconds, split_nanoseconds, to_nanoseconds
 from birotor_msgs_py.topics import BODY_FRAME, WORLD_FRAME
-from birotor_msgs_py.wire import Codec, WireError
+from birotor_node_kit.stamps import join_nanoseconds, split_nanoseconds, to_nanoseconds
+from birotor_node_kit.wire import Codec, WireError
 
 
 def _decode(codec: Codec, data: bytes, name: str) -> tuple:

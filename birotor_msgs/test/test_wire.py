@@ -1,9 +1,13 @@
-"""birotor_msgs_py.wire: the CDR codec against rclpy's own serialization (no DDS needed).
+"""birotor_node_kit.wire: the CDR codec against rclpy's own serialization (no DDS needed).
 
 encode must write what rclpy.serialization.serialize_message writes. rmw_fastrtps leaves its
 alignment and end padding uninitialised (heap garbage), so "the same bytes" is checked as:
 the same length, and wherever the two differ, a byte deserialize_message ignores (flipping
 it gives the same message) that is zero in ours.
+
+The test lives with the interfaces because its vectors include them (FlightMode,
+TrajectorySetpoint, ...): birotor_node_kit knows no birotor message, and birotor_msgs_py
+relies on the codec reading and writing exactly these.
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ from birotor_msgs.msg import (
     Touchdown,
     TrajectorySetpoint,
 )
-from birotor_msgs_py.wire import CDR_LE_HEADER, Codec, WireError
+from birotor_node_kit.wire import CDR_LE_HEADER, Codec, WireError
 
 TYPES = (Odometry, Float64MultiArray, Clock, TransformStamped, FlightMode, TrajectorySetpoint,
          ControllerState, MotorFault, Touchdown)

@@ -31,9 +31,9 @@ from birotor_msgs_py.conversions import (
     odometry_stamp_ns,
     setpoint_cdr,
 )
-from birotor_msgs_py.executor import set_passive
-from birotor_msgs_py.node_support import StampCheck, declare_parameters, spin_node
-from birotor_msgs_py.stamps import from_nanoseconds
+from birotor_node_kit.executor import set_passive
+from birotor_node_kit.node_support import StampCheck, declare_parameters, spin_node
+from birotor_node_kit.stamps import from_nanoseconds
 from birotor_planner.landing import InfeasiblePlanError
 from birotor_planner.planner_core import LandingStarted, PlannerCore, PlannerReaction
 from birotor_planner.planner_parameters import PARAMETERS, planner_setup_from_parameters

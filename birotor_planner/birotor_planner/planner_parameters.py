@@ -1,7 +1,7 @@
 """The planner node's parameter table and what it is built from (no ROS).
 
 The node (planner_node.py) declares these parameters; the in-process engine resolves the same
-table (birotor_msgs_py.parameters.resolve_parameters) and builds the same PlannerCore.
+table (birotor_node_kit.parameters.resolve_parameters) and builds the same PlannerCore.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from birotor_msgs_py.parameters import (
+from birotor_node_kit.parameters import (
     LOOKAHEAD_PERIODS,
     STAMP_PARAMETERS,
     ParameterError,

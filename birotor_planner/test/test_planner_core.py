@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from birotor_msgs_py.parameters import resolve_parameters
 from birotor_msgs_py.samples import odometry_sample_from_fields
+from birotor_node_kit.parameters import resolve_parameters
 from birotor_planner.planner_core import MODE_EMERGENCY_LANDING, MODE_RECOVERY, PlannerCore
 from birotor_planner.planner_parameters import PARAMETERS, planner_setup_from_parameters
 from birotor_planner.schedule import Phase

@@ -17,8 +17,8 @@ from birotor_msgs.msg import FlightMode, TrajectorySetpoint
 from birotor_msgs.srv import PlanLanding
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import odometry_message
-from birotor_msgs_py.executor import PASSIVE_ATTRIBUTE
-from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
+from birotor_node_kit.executor import PASSIVE_ATTRIBUTE
+from birotor_node_kit.stamps import from_nanoseconds, to_nanoseconds
 from birotor_planner.landing import LandingLimits, plan_emergency_landing
 from birotor_planner.planner_node import PlannerNode
 from birotor_testing import NodeProcess, RosTestNode, in_process_node
@@ -224,7 +224,7 @@ def test_planner_bad_parameter_exits_2_naming_it(parameters, named):
 
 
 def test_odometry_wakes_the_planner_only_while_a_plan_waits_for_it():
-    """The odometry subscription is passive (birotor_msgs_py.executor) except while the plan
+    """The odometry subscription is passive (birotor_node_kit.executor) except while the plan
     of a switch waits for the odometry it was decided on."""
     with in_process_node(PlannerNode, use_sim_time=True) as node:
         def passive() -> bool:

@@ -57,14 +57,14 @@ from birotor_msgs_py.conversions import (
     rotor_speed_cdr,
     rotor_speeds,
 )
-from birotor_msgs_py.node_support import (
+from birotor_node_kit.node_support import (
     FatalNodeError,
     declare_parameters,
     log_at_exit,
     spin_node,
     timing_samples,
 )
-from birotor_msgs_py.stamps import from_nanoseconds, to_nanoseconds
+from birotor_node_kit.stamps import from_nanoseconds, to_nanoseconds
 from birotor_sim.sim_parameters import PARAMETERS, simulation_from_parameters
 from birotor_sim.simulator import Simulator, State, Touchdown
 from birotor_sim.stepping import ControlPeriodStepper, StepOutput

@@ -1,7 +1,7 @@
 """The simulator node's parameter table and the core objects built from its values (no ROS).
 
 The node (sim_node.py) declares these parameters; the in-process engine resolves the same
-table (birotor_msgs_py.parameters.resolve_parameters) and builds the same Simulator.
+table (birotor_node_kit.parameters.resolve_parameters) and builds the same Simulator.
 """
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 import math
 
-from birotor_msgs_py.parameters import ParameterError, ParameterSpec, section
-from birotor_msgs_py.vehicle import vehicle_parameter_table
+from birotor_node_kit.parameters import ParameterError, ParameterSpec, section
+from birotor_node_kit.vehicle_parameters import vehicle_parameter_table
 from birotor_sim.simulator import GyroscopicModel, InitialState, NoiseConfig, SimConfig
 from birotor_sim.vehicle import VehicleParams
 

@@ -20,8 +20,8 @@ from std_msgs.msg import Float64MultiArray, Int32
 from birotor_msgs.msg import MotorFault
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import rotor_speed_message
-from birotor_msgs_py.node_support import set_parameters_refusal, set_parameters_request
-from birotor_msgs_py.stamps import from_seconds, to_nanoseconds
+from birotor_node_kit.node_support import set_parameters_refusal, set_parameters_request
+from birotor_node_kit.stamps import from_seconds, to_nanoseconds
 from birotor_sim.vehicle import VehicleParams
 from birotor_testing import NodeProcess, RosTestNode
 

@@ -7,7 +7,7 @@ std_msgs/Float64MultiArray, birotor_msgs FlightMode, TrajectorySetpoint, Control
 prints the best time of 7 repeats, in microseconds, to decode the CDR bytes a subscription
 hands over and to encode them again, with
 
-* ``wire``: birotor_msgs_py.wire.Codec (bytes <-> a flat tuple of leaf values);
+* ``wire``: birotor_node_kit.wire.Codec (bytes <-> a flat tuple of leaf values);
 * ``rclpy``: rclpy.serialization.deserialize_message / serialize_message (message objects);
 * ``rosbags``: rosbags' typestore deserialize_cdr / serialize_cdr (Jazzy store, the project's
   types registered from their .msg text);
@@ -33,7 +33,7 @@ from std_msgs.msg import Float64MultiArray
 
 from birotor_msgs.msg import ControllerState, FlightMode, TrajectorySetpoint
 from birotor_msgs_py import conversions
-from birotor_msgs_py.wire import Codec
+from birotor_node_kit.wire import Codec
 from birotor_tools.bag_format import MessageDefinitionSource
 
 

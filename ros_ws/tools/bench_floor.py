@@ -87,7 +87,7 @@ def _topic(name: str) -> str:
 
 
 def _subscribe(node, name: str, callback, raw: bool, passive: bool = False):
-    from birotor_msgs_py.executor import set_passive
+    from birotor_node_kit.executor import set_passive
     subscription = node.create_subscription(_types()[name], _topic(name), callback,
                                             _qos(), raw=raw)
     set_passive(subscription, passive)
@@ -117,7 +117,7 @@ def _make_role_node(role: str, raw: bool):
         _subscribe(node, 'heartbeat', lambda _m: setpoint.publish(), raw)
         _subscribe(node, 'odometry', lambda _m: None, raw, passive=True)
     elif role == 'recorder':
-        from birotor_msgs_py.executor import take_queued
+        from birotor_node_kit.executor import take_queued
         subscriptions = [_subscribe(node, name, lambda _m: None, True, passive=True)
                          for name in _types() if name != 'clock']
         subscriptions.append(node.create_subscription(
@@ -145,7 +145,7 @@ def run_roles(roles: list[str], raw: bool) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    from birotor_msgs_py.executor import StaticSingleThreadedExecutor
+    from birotor_node_kit.executor import StaticSingleThreadedExecutor
     rclpy.init()
     executor = StaticSingleThreadedExecutor()
     nodes = [_make_role_node(role, raw) for role in roles]
@@ -170,8 +170,8 @@ def run_simulator(steps: int, raw: bool, warmup: int) -> int:
     import rclpy
     from rclpy.node import Node
 
-    from birotor_msgs_py.executor import StaticSingleThreadedExecutor
-    from birotor_msgs_py.stamps import from_nanoseconds
+    from birotor_node_kit.executor import StaticSingleThreadedExecutor
+    from birotor_node_kit.stamps import from_nanoseconds
     rclpy.init()
     node = Node('floor_simulator')
     executor = StaticSingleThreadedExecutor()

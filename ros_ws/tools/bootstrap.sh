@@ -64,7 +64,7 @@ fi
 export PATH="$VENV/bin:$PATH"
 
 # 2. colcon build, skipped when no package file changed since the last successful build.
-packages=("$ROOT/birotor_msgs" "$ROOT/birotor_sim" "$ROOT/birotor_control" \
+packages=("$ROOT/birotor_node_kit" "$ROOT/birotor_msgs" "$ROOT/birotor_sim" "$ROOT/birotor_control" \
           "$ROOT/birotor_planner" "$WS/src/birotor_tools")
 build_stamp="$WS/.setup-stamp"
 changed=1

@@ -8,16 +8,32 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>birotor_msgs</exec_depend>
+  <exec_depend>birotor_node_kit</exec_depend>
   <!-- the in-process engine (engine.py) runs their cores -->
   <exec_depend>birotor_sim</exec_depend>
   <exec_depend>birotor_control</exec_depend>
   <exec_depend>birotor_planner</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <!-- from PyPI (requirements-py.txt): the bag format, campaigns, the Foxglove bridge -->
+  <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
+  <exec_depend>python3-pyarrow</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-distributed-pip</exec_depend>
+  <exec_depend>python3-foxglove-sdk-pip</exec_depend>
+  <test_depend>rosidl_parser</test_depend>
+  <test_depend>python3-pandas</test_depend>
+  <test_depend>python3-rosbags-pip</test_depend>
+  <test_depend>python3-websockets</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

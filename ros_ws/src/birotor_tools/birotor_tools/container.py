@@ -58,7 +58,7 @@ def main(args: list[str] | None = None) -> int:
     except ValueError as error:
         print(f'container: {error}\n{USAGE}', file=sys.stderr)
         return 2
-    from birotor_msgs_py.node_support import spin_nodes
+    from birotor_node_kit.node_support import spin_nodes
     return spin_nodes(classes, [argv[0], *argv[cut:]])
 
 

@@ -50,7 +50,6 @@ from birotor_control.mode_manager import FlightModeId, ModeManager, RotorCommand
 from birotor_control.mode_manager_parameters import PARAMETERS as MODE_MANAGER_PARAMETERS
 from birotor_control.mode_manager_parameters import config_from_parameters
 from birotor_control.supervisor import InputStatus
-from birotor_msgs_py.parameters import ParameterError, resolve_parameters
 from birotor_msgs_py.samples import (
     WORLD_FRAME,
     FlightModeSample,
@@ -61,6 +60,7 @@ from birotor_msgs_py.samples import (
     odometry_sample_from_fields,
     setpoint_sample_from_fields,
 )
+from birotor_node_kit.parameters import ParameterError, resolve_parameters
 from birotor_planner.planner_core import PlannerCore, PlannerReaction
 from birotor_planner.planner_parameters import PARAMETERS as PLANNER_PARAMETERS
 from birotor_planner.planner_parameters import planner_setup_from_parameters

@@ -357,7 +357,7 @@ class BridgeListener:
 # ------------------------------------------------------------------------------------------
 
 def _parameter_table():
-    from birotor_msgs_py.node_support import ParameterSpec
+    from birotor_node_kit.node_support import ParameterSpec
     d = BridgeConfig()
     return (
         ParameterSpec('address', d.address, 'address the WebSocket server binds (127.0.0.1: '
@@ -387,7 +387,7 @@ def _parameter_table():
 
 def config_from_parameters(values: dict) -> BridgeConfig:
     """BridgeConfig from the declared parameters (ParameterError naming a bad one)."""
-    from birotor_msgs_py.node_support import ParameterError
+    from birotor_node_kit.node_support import ParameterError
 
     def names(key: str) -> tuple[str, ...]:
         return tuple(str(v) for v in values[key] if str(v).strip())
@@ -415,8 +415,8 @@ def _make_bridge_class():
     from rosgraph_msgs.msg import Clock as ClockMessage
 
     from birotor_msgs_py.conversions import InvalidMessageError, clock_stamp_ns
-    from birotor_msgs_py.executor import set_passive, take_queued
-    from birotor_msgs_py.node_support import declare_parameters, log_at_exit
+    from birotor_node_kit.executor import set_passive, take_queued
+    from birotor_node_kit.node_support import declare_parameters, log_at_exit
     from birotor_tools.record_node import ReceiptClock, import_message_class
 
     def import_service_class(type_name: str):
@@ -607,7 +607,7 @@ def _make_bridge_class():
                 self.destroy_subscription(subscription)
 
         def _batched(self, subscription):
-            """With batch_period_s > 0, a passive subscription (birotor_msgs_py.executor):
+            """With batch_period_s > 0, a passive subscription (birotor_node_kit.executor):
             taken, with all the others, when the batch timer wakes the node, instead of one
             wake-up per message (a wake-up costs about a message's CPU on this machine)."""
             if self.config.batch_period_s > 0.0:
@@ -752,7 +752,7 @@ def bridge_class():
 
 
 def main(args: list[str] | None = None) -> int:
-    from birotor_msgs_py.node_support import spin_node
+    from birotor_node_kit.node_support import spin_node
     return spin_node(lambda: bridge_class()(), args)
 
 

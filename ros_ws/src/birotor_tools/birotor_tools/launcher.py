@@ -187,7 +187,7 @@ def start_process(name: str, arguments: list[str], log_path: Path,
     """Start a node's executable, pinned to ``cpus`` (None: the launcher's CPUs)."""
     package, exe = _EXECUTABLES[name]
     log = open(log_path, 'w')  # noqa: SIM115 - closed when the process ends
-    from birotor_msgs_py.node_support import reset_signals_in_child
+    from birotor_node_kit.node_support import reset_signals_in_child
     # SIGTERM when the launcher dies, even by SIGKILL (lifeline.py): no node outlives its run.
     popen = subprocess.Popen([executable(package, exe), *arguments], stdout=log,
                              stderr=subprocess.STDOUT, env=child_environment(),
@@ -257,7 +257,7 @@ class Monitor:
 
         from birotor_msgs.msg import FlightMode, Touchdown
         from birotor_msgs_py import topics
-        from birotor_msgs_py.executor import make_executor, set_passive
+        from birotor_node_kit.executor import make_executor, set_passive
         self._rclpy = rclpy
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context)
@@ -620,7 +620,7 @@ def _release_simulator(monitor: Monitor, processes: list[Process],
     """
     from rcl_interfaces.srv import SetParameters
 
-    from birotor_msgs_py.node_support import (
+    from birotor_node_kit.node_support import (
         call_service,
         set_parameters_refusal,
         set_parameters_request,

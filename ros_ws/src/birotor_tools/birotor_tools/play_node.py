@@ -262,7 +262,7 @@ def main(args=None) -> int:
     from rclpy.executors import ExternalShutdownException
     from rclpy.utilities import remove_ros_args
 
-    from birotor_msgs_py.executor import make_executor
+    from birotor_node_kit.executor import make_executor
 
     argv = sys.argv if args is None else args
     plain = remove_ros_args(args=argv)[1:]

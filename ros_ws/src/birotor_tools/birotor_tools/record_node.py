@@ -120,7 +120,7 @@ def _make_recorder_class():
     from rosgraph_msgs.msg import Clock as ClockMessage
 
     from birotor_msgs_py.conversions import InvalidMessageError, clock_stamp_ns
-    from birotor_msgs_py.executor import set_passive, take_queued
+    from birotor_node_kit.executor import set_passive, take_queued
 
     class Recorder(Node):
         """Records to one bag; :meth:`close` finishes it and returns the stats."""
@@ -295,7 +295,7 @@ def _make_recorder_class():
             return clock.now().nanoseconds
 
         def _take_in_batches(self, subscription) -> None:
-            """With batch_period > 0: a passive subscription (birotor_msgs_py.executor), taken
+            """With batch_period > 0: a passive subscription (birotor_node_kit.executor), taken
             with everything else queued when spin_until_stopped spins."""
             if self.batch_period_s > 0.0:
                 set_passive(subscription)
@@ -385,7 +385,7 @@ def spin_until_stopped(node, executor, stop: threading.Event, drain_idle_s: floa
     wake-up costs about as much CPU as a message, and the recorder receives every message
     of the graph.
     """
-    from birotor_msgs_py.executor import StaticSingleThreadedExecutor
+    from birotor_node_kit.executor import StaticSingleThreadedExecutor
     batch_s = getattr(node, 'batch_period_s', 0.0)
     if not isinstance(executor, StaticSingleThreadedExecutor):
         batch_s = 0.0  # rclpy's executor ignores passive: one callback per spin_once
@@ -434,7 +434,7 @@ def main(args=None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    from birotor_msgs_py.executor import make_executor
+    from birotor_node_kit.executor import make_executor
 
     argv = sys.argv if args is None else args
     # Our own SIGINT/SIGTERM handlers: stop spinning, drain, close the bag, exit 0.

@@ -400,7 +400,7 @@ def cmd_service_call(service: str, type_name: str, values: str, rate_hz: float |
     request and the response as ros2cli's `service call` does."""
     import rclpy
 
-    from birotor_msgs_py.node_support import call_service
+    from birotor_node_kit.node_support import call_service
     try:
         service_class = interface_class(type_name, 'srv')
         request = parse_values(values, service_class.Request)
@@ -463,7 +463,7 @@ def _call_parameter_service(node, node_name: str, service: str, service_type, re
     """Call <node>/<service> (rcl_interfaces); the response, or LookupError."""
     import rclpy
 
-    from birotor_msgs_py.node_support import call_service
+    from birotor_node_kit.node_support import call_service
     name = f"/{node_name.lstrip('/')}/{service}"
     client = node.create_client(service_type, name)
     try:
@@ -510,7 +510,7 @@ def cmd_param_set(node_name: str, name: str, value_text: str) -> int:
     from rcl_interfaces.srv import SetParameters
     import yaml
 
-    from birotor_msgs_py.node_support import set_parameters_refusal, set_parameters_request
+    from birotor_node_kit.node_support import set_parameters_refusal, set_parameters_request
     value = yaml.safe_load(value_text)
     if value is None:
         value = value_text

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from birotor_msgs_py.parameters import resolve_parameters
+from birotor_node_kit.parameters import resolve_parameters
 from birotor_sim.sim_parameters import PARAMETERS, simulation_from_parameters
 from birotor_tools.scenario import (
     ScenarioError,

@@ -13,7 +13,7 @@ import sys
 import pytest
 import yaml
 
-from birotor_msgs_py.parameters import ParameterError
+from birotor_node_kit.parameters import ParameterError
 from birotor_tools import metrics
 from birotor_tools.engine import node_values, run_scenario
 from birotor_tools.launcher import main as launcher_main

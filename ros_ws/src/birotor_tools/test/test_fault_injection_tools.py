@@ -18,7 +18,7 @@ import time
 
 import pytest
 
-from birotor_msgs_py.node_support import reset_signals_in_child
+from birotor_node_kit.node_support import reset_signals_in_child
 from birotor_testing import RosTestNode, ensure_test_environment
 from birotor_tools.launcher import DOMAIN_SETTLE_S, domain_occupants
 

@@ -24,7 +24,7 @@ from mcap_ros2._dynamic import generate_dynamic
 import pytest
 from test_scenarios_e2e import NON_DETERMINISTIC, _env, _summary
 
-from birotor_msgs_py.node_support import reset_signals_in_child
+from birotor_node_kit.node_support import reset_signals_in_child
 from birotor_tools import bag_format
 from birotor_tools.foxglove_bridge import (
     BridgeConfig,

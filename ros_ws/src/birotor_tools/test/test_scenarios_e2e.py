@@ -18,7 +18,7 @@ import time
 import pytest
 import yaml
 
-from birotor_msgs_py.node_support import reset_signals_in_child
+from birotor_node_kit.node_support import reset_signals_in_child
 from birotor_tools.cpu_latency import DEVICE
 from birotor_tools.cpu_placement import plan_placement, recorder_batch_period_s, usable_cpus
 from birotor_tools.scenario import ScenarioError, build_scenario, load_scenario

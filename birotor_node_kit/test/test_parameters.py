@@ -2,7 +2,7 @@
 
 import pytest
 
-from birotor_msgs_py.parameters import ParameterError, ParameterSpec, resolve_parameters
+from birotor_node_kit.parameters import ParameterError, ParameterSpec, resolve_parameters
 
 TABLE = (
     ParameterSpec('period_s', 0.01, 'a period', 's', 1e-3, 0.1),

@@ -1,7 +1,7 @@
 """Node plumbing shared by the birotor nodes: parameter tables and the Jazzy main().
 
 Parameters follow the generate_parameter_library pattern: one table per node
-(birotor_msgs_py.parameters, ROS-free), each entry with name, default, description, unit and
+(birotor_node_kit.parameters, ROS-free), each entry with name, default, description, unit and
 valid range; every parameter is declared with a ParameterDescriptor and validated in one
 place, and a bad value is refused with its name and its range.
 """
@@ -25,14 +25,14 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from birotor_msgs_py.executor import make_executor
-from birotor_msgs_py.parameters import (  # noqa: F401 - the nodes import them from here too
+from birotor_node_kit.executor import make_executor
+from birotor_node_kit.parameters import (  # noqa: F401 - the nodes import them from here too
     ParameterError,
     ParameterSpec,
     dataclass_parameter_table,
     section,
 )
-from birotor_msgs_py.stamps import NS_PER_S, stamp_problem
+from birotor_node_kit.stamps import NS_PER_S, stamp_problem
 
 
 def declare_parameters(node: Node, table: Iterable[ParameterSpec]) -> dict[str, Any]:
@@ -88,7 +88,7 @@ def refuse_unknown_overrides(nodes: Sequence[Node]) -> None:
     Nodes composed in one process share the process's `-p name:=value` overrides, so a name
     one of them declares is not unknown to the others (see unknown_overrides).
     """
-    from birotor_msgs_py.vehicle import VEHICLE_PARAMETER_NAMES
+    from birotor_node_kit.vehicle_parameters import VEHICLE_PARAMETER_NAMES
     declared = {name for node in nodes for name in node._parameters}
     for node in nodes:
         unknown = unknown_overrides(node, VEHICLE_PARAMETER_NAMES | declared)

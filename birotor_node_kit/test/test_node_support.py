@@ -5,7 +5,7 @@ from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rcl_interfaces.srv import SetParameters
 from rclpy.task import Future
 
-from birotor_msgs_py.node_support import (
+from birotor_node_kit.node_support import (
     ParameterSpec,
     call_service,
     set_parameters_refusal,
@@ -91,7 +91,7 @@ def test_overrides_nobody_declares_are_named_with_a_close_match():
     from rclpy.node import Node
     from rclpy.parameter import Parameter
 
-    from birotor_msgs_py.node_support import (
+    from birotor_node_kit.node_support import (
         ParameterError,
         refuse_unknown_overrides,
         unknown_overrides,

@@ -1,11 +1,11 @@
-"""birotor_msgs_py.stamps: nanosecond conversions and the plausibility rule of received stamps.
+"""birotor_node_kit.stamps: nanosecond conversions and the plausibility rule of received stamps.
 
 Plain pytest (no rclpy): the rule every node applies before a stamp may drive its stepping.
 """
 
 import pytest
 
-from birotor_msgs_py.stamps import NS_PER_S, join_nanoseconds, stamp_problem
+from birotor_node_kit.stamps import NS_PER_S, join_nanoseconds, stamp_problem
 
 PERIOD_NS = 10_000_000
 LEAD_NS = 250_000_000

@@ -7,7 +7,7 @@ core's dataclass, so no number is written twice here.
 from collections.abc import Mapping
 from typing import Any
 
-from birotor_msgs_py.parameters import ParameterSpec
+from birotor_node_kit.parameters import ParameterSpec
 
 _ROWS = (
     # name, description, unit, minimum, maximum, length

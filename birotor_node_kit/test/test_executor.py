@@ -10,6 +10,7 @@ import threading
 import time
 
 import pytest
+from rcl_interfaces.srv import ListParameters as Trigger  # any request/response service
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -17,8 +18,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray, String
 
-from birotor_msgs.srv import InjectFault as Trigger  # any request/response service
-from birotor_msgs_py.executor import (
+from birotor_node_kit.executor import (
     EXECUTOR_ENV,
     StaticSingleThreadedExecutor,
     make_executor,
@@ -114,7 +114,7 @@ def test_service_round_trip(sides, static_side):
     server = sides('server', **executor_of('server'))
     client_side = sides('client', **executor_of('client'))
     server.node.create_service(
-        Trigger, 'ping', lambda _req, res: setattr(res, 'accepted', True) or res)
+        Trigger, 'ping', lambda _req, res: setattr(res.result, 'names', ['pong']) or res)
     client = client_side.node.create_client(Trigger, 'ping')
     answered = threading.Event()
 
@@ -130,7 +130,7 @@ def test_service_round_trip(sides, static_side):
     client_side.executor.spin_until_future_complete(future, timeout_sec=10.0)
     answered.set()
     spinner.join()
-    assert future.done() and future.result().accepted
+    assert future.done() and future.result().result.names == ['pong']
 
 
 def test_passive_subscription_does_not_wake_but_runs_first(sides):

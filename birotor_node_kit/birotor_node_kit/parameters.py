@@ -2,7 +2,7 @@
 
 The generate_parameter_library pattern: one table per node, each row with name, default,
 description, unit and valid range. The nodes declare their tables through
-birotor_msgs_py.node_support.declare_parameters (a ParameterDescriptor per row); code that runs
+birotor_node_kit.node_support.declare_parameters (a ParameterDescriptor per row); code that runs
 the same cores without ROS (the in-process engine, tests) resolves a table with
 :func:`resolve_parameters`, which applies the same coercions and checks, so a value a node
 refuses is refused there too, with the same message.

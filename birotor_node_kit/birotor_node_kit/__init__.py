@@ -1,0 +1,13 @@
+"""What the birotor nodes are built with, apart from their messages.
+
+* ``parameters``: the parameter tables (ROS-free): one row per parameter, validated once;
+* ``vehicle_parameters``: the ``vehicle.*`` table the simulator and the controller share;
+* ``node_support``: declaring a table on a node, the Jazzy ``main()`` (``spin_node``,
+  ``spin_nodes``), service calls, stamp checks, per-callback profiling;
+* ``executor``: a single-threaded executor that builds its wait list once;
+* ``wire``: a CDR codec for raw subscriptions and pre-serialized publishing;
+* ``stamps``: builtin_interfaces/Time arithmetic on the nanosecond grid.
+
+The messages and what is about them (topic names, QoS, conversions) are in birotor_msgs and
+birotor_msgs_py; this package knows none of them.
+"""
