@@ -33,14 +33,16 @@ from birotor_control.supervisor import InputStatus, StepResult
 from birotor_msgs.msg import ControllerState, FlightMode, TrajectorySetpoint
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import (
-    FlightModeSample,
-    InvalidMessageError,
-    OdometrySample,
-    SetpointSample,
     flight_mode_sample,
     odometry_sample,
     rotor_speed_cdr,
     setpoint_sample,
+)
+from birotor_msgs_py.samples import (
+    FlightModeSample,
+    InvalidMessageError,
+    OdometrySample,
+    SetpointSample,
 )
 from birotor_node_kit.executor import set_passive
 from birotor_node_kit.node_support import (

@@ -61,12 +61,12 @@ from birotor_msgs.msg import (
 from birotor_msgs.srv import Disarm, InjectFault
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import (
-    InvalidMessageError,
     controller_command_sample,
     failure_detector_state_cdr,
     flight_mode_cdr,
     odometry_sample,
 )
+from birotor_msgs_py.samples import InvalidMessageError
 from birotor_node_kit.executor import take_queued
 from birotor_node_kit.node_support import StampCheck, declare_parameters, spin_node, uses_sim_time
 from birotor_node_kit.stamps import NS_PER_S, from_nanoseconds, from_seconds, to_nanoseconds

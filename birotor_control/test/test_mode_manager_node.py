@@ -15,12 +15,8 @@ from birotor_control.mode_manager_node import ModeManagerNode
 from birotor_msgs.msg import FlightMode, MotorFault, Touchdown
 from birotor_msgs.srv import Disarm, InjectFault
 from birotor_msgs_py import topics
-from birotor_msgs_py.conversions import (
-    FlightModeSample,
-    flight_mode_sample,
-    odometry_cdr,
-    odometry_message,
-)
+from birotor_msgs_py.conversions import flight_mode_sample, odometry_cdr, odometry_message
+from birotor_msgs_py.samples import FlightModeSample
 from birotor_node_kit.stamps import from_nanoseconds, to_nanoseconds
 from birotor_testing import NodeProcess, RosTestNode, in_process_node
 

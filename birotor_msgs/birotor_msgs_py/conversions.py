@@ -30,17 +30,17 @@ from birotor_msgs.msg import (
     FlightMode,
     TrajectorySetpoint,
 )
-from birotor_msgs_py.samples import (  # noqa: F401 - the samples are read from here too
+from birotor_msgs_py.samples import (
+    BODY_FRAME,
+    WORLD_FRAME,
     FlightModeSample,
     InvalidMessageError,
     OdometrySample,
     SetpointSample,
     odometry_body_velocity,
     odometry_sample_from_fields,
-    rotation_matrix_wxyz,
     setpoint_sample_from_fields,
 )
-from birotor_msgs_py.topics import BODY_FRAME, WORLD_FRAME
 from birotor_node_kit.stamps import join_nanoseconds, split_nanoseconds, to_nanoseconds
 from birotor_node_kit.wire import Codec, WireError
 

@@ -12,8 +12,6 @@ from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Float64MultiArray
 
 from birotor_msgs_py.conversions import (
-    FlightModeSample,
-    InvalidMessageError,
     clock_cdr,
     clock_stamp_ns,
     flight_mode_cdr,
@@ -30,6 +28,7 @@ from birotor_msgs_py.conversions import (
     setpoint_message,
     setpoint_sample,
 )
+from birotor_msgs_py.samples import FlightModeSample, InvalidMessageError
 
 RNG = np.random.default_rng(20261213)
 

@@ -26,12 +26,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from birotor_node_kit.executor import make_executor
-from birotor_node_kit.parameters import (  # noqa: F401 - the nodes import them from here too
-    ParameterError,
-    ParameterSpec,
-    dataclass_parameter_table,
-    section,
-)
+from birotor_node_kit.parameters import ParameterError, ParameterSpec
 from birotor_node_kit.stamps import NS_PER_S, stamp_problem
 
 

@@ -6,11 +6,11 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.task import Future
 
 from birotor_node_kit.node_support import (
-    ParameterSpec,
     call_service,
     set_parameters_refusal,
     set_parameters_request,
 )
+from birotor_node_kit.parameters import ParameterSpec
 
 
 def test_set_parameters_request_carries_each_value_with_its_type():
@@ -91,11 +91,8 @@ def test_overrides_nobody_declares_are_named_with_a_close_match():
     from rclpy.node import Node
     from rclpy.parameter import Parameter
 
-    from birotor_node_kit.node_support import (
-        ParameterError,
-        refuse_unknown_overrides,
-        unknown_overrides,
-    )
+    from birotor_node_kit.node_support import refuse_unknown_overrides, unknown_overrides
+    from birotor_node_kit.parameters import ParameterError
     context = Context()
     rclpy.init(context=context)
     try:

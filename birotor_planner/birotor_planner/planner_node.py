@@ -24,13 +24,12 @@ from birotor_msgs.msg import FlightMode, TrajectorySetpoint
 from birotor_msgs.srv import PlanLanding
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import (
-    InvalidMessageError,
-    OdometrySample,
     flight_mode_sample,
     odometry_sample,
     odometry_stamp_ns,
     setpoint_cdr,
 )
+from birotor_msgs_py.samples import InvalidMessageError, OdometrySample
 from birotor_node_kit.executor import set_passive
 from birotor_node_kit.node_support import StampCheck, declare_parameters, spin_node
 from birotor_node_kit.stamps import from_nanoseconds

@@ -50,13 +50,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 from birotor_msgs.msg import MotorFault as MotorFaultMessage
 from birotor_msgs.msg import Touchdown as TouchdownMessage
 from birotor_msgs_py import topics
-from birotor_msgs_py.conversions import (
-    InvalidMessageError,
-    clock_cdr,
-    odometry_cdr,
-    rotor_speed_cdr,
-    rotor_speeds,
-)
+from birotor_msgs_py.conversions import clock_cdr, odometry_cdr, rotor_speed_cdr, rotor_speeds
+from birotor_msgs_py.samples import InvalidMessageError
 from birotor_node_kit.node_support import (
     FatalNodeError,
     declare_parameters,

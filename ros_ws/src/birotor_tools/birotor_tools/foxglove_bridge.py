@@ -357,7 +357,7 @@ class BridgeListener:
 # ------------------------------------------------------------------------------------------
 
 def _parameter_table():
-    from birotor_node_kit.node_support import ParameterSpec
+    from birotor_node_kit.parameters import ParameterSpec
     d = BridgeConfig()
     return (
         ParameterSpec('address', d.address, 'address the WebSocket server binds (127.0.0.1: '
@@ -387,7 +387,7 @@ def _parameter_table():
 
 def config_from_parameters(values: dict) -> BridgeConfig:
     """BridgeConfig from the declared parameters (ParameterError naming a bad one)."""
-    from birotor_node_kit.node_support import ParameterError
+    from birotor_node_kit.parameters import ParameterError
 
     def names(key: str) -> tuple[str, ...]:
         return tuple(str(v) for v in values[key] if str(v).strip())
@@ -414,7 +414,8 @@ def _make_bridge_class():
     from rclpy.serialization import deserialize_message, serialize_message
     from rosgraph_msgs.msg import Clock as ClockMessage
 
-    from birotor_msgs_py.conversions import InvalidMessageError, clock_stamp_ns
+    from birotor_msgs_py.conversions import clock_stamp_ns
+    from birotor_msgs_py.samples import InvalidMessageError
     from birotor_node_kit.executor import set_passive, take_queued
     from birotor_node_kit.node_support import declare_parameters, log_at_exit
     from birotor_tools.record_node import ReceiptClock, import_message_class

@@ -284,7 +284,8 @@ class Monitor:
                                       topics.QOS_LATCHED)
 
     def _on_mode(self, message: bytes) -> None:
-        from birotor_msgs_py.conversions import InvalidMessageError, flight_mode_sample
+        from birotor_msgs_py.conversions import flight_mode_sample
+        from birotor_msgs_py.samples import InvalidMessageError
         try:
             heartbeat = flight_mode_sample(message)
         except InvalidMessageError:

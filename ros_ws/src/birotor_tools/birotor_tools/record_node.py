@@ -119,7 +119,8 @@ def _make_recorder_class():
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock as ClockMessage
 
-    from birotor_msgs_py.conversions import InvalidMessageError, clock_stamp_ns
+    from birotor_msgs_py.conversions import clock_stamp_ns
+    from birotor_msgs_py.samples import InvalidMessageError
     from birotor_node_kit.executor import set_passive, take_queued
 
     class Recorder(Node):
