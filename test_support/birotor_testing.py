@@ -3,6 +3,8 @@
 * `NodeProcess`: a node executable (`<prefix>/lib/<package>/<executable>`, what `ros2 run`
   starts) as a subprocess with `--ros-args`, its stdout and stderr in files that can be read
   while it runs, stopped with SIGINT (or SIGTERM) and checked: exit code, no Traceback.
+* `RecorderProcess`: the recorder (``python -m birotor_tools.record_node``) the same way,
+  its result (exit code, recording_stats.json, output) returned by `stop`.
 * `RosTestNode`: the test's own rclpy Context, node and executor (as rclpy's and
   rosbag2_py's own tests do), torn down in reverse order; `wait_for` spins the executor
   until a condition holds or a timeout expires (never a guessed sleep); `observe` spins for
@@ -17,11 +19,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 import contextlib
+from dataclasses import dataclass
+import json
 import os
 from pathlib import Path
 import shutil
 import signal
 import subprocess
+import sys
 import tempfile
 import time
 from typing import Any
@@ -33,7 +38,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 
-from birotor_node_kit.node_support import reset_signals_in_child
+from birotor_node_kit import processes
+from birotor_node_kit.processes import ChildProcess, executable_path
 
 LOCALHOST = 'LOCALHOST'
 
@@ -48,120 +54,69 @@ def ensure_test_environment() -> None:
 
 
 def child_environment(extra: Mapping[str, str] | None = None) -> dict[str, str]:
-    """The environment of a node subprocess: this one, unbuffered ROS logs, loopback DDS."""
+    """A node subprocess's environment (processes.child_environment) once the test
+    environment is checked: loopback discovery and a domain of this run."""
     ensure_test_environment()
-    env = dict(os.environ)
-    env['RCUTILS_LOGGING_BUFFERED_STREAM'] = '0'  # stderr readable while the node runs
-    env['PYTHONUNBUFFERED'] = '1'
-    env.update(extra or {})
-    return env
+    return processes.child_environment(extra)
 
 
-def parameter_text(value: Any) -> str:
-    """A parameter value as `-p name:=value` wants it (YAML): 1.0 stays a double."""
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, (list, tuple)):
-        return '[' + ', '.join(parameter_text(v) for v in value) + ']'
-    return str(value)
-
-
-def executable_path(package: str, executable: str) -> str:
-    """`<prefix>/lib/<package>/<executable>`, the lookup of `ros2 run`."""
-    from ament_index_python.packages import get_package_prefix
-
-    path = Path(get_package_prefix(package)) / 'lib' / package / executable
-    if not os.access(path, os.X_OK):
-        raise FileNotFoundError(f'no executable {path} (is ros_ws/env.sh sourced and built?)')
-    return str(path)
-
-
-class NodeProcess:
-    """A node executable run as a subprocess; use as a context manager (stops it on exit)."""
+class NodeProcess(ChildProcess):
+    """A node executable run as a subprocess, with the tests' checks; use as a context
+    manager (stops it on exit, then removes its output files, keeping their text)."""
 
     def __init__(self, package: str, executable: str,
                  parameters: Mapping[str, Any] | None = None,
                  ros_arguments: Sequence[str] = (), command: Sequence[str] | None = None,
                  env: Mapping[str, str] | None = None) -> None:
-        args = ['--ros-args']
-        for name, value in (parameters or {}).items():
-            args += ['-p', f'{name}:={parameter_text(value)}']
-        args += list(ros_arguments)
-        self.name = f'{package}/{executable}'
-        self.command = list(command) if command is not None else [
-            executable_path(package, executable), *args]
-        self._env = child_environment(env)
-        self._directory = Path(tempfile.mkdtemp(prefix=f'birotor_{executable}_'))
-        self._env.setdefault('ROS_LOG_DIR', str(self._directory / 'ros_log'))
-        self._stdout_path = self._directory / 'stdout.txt'
-        self._stderr_path = self._directory / 'stderr.txt'
-        self._process: subprocess.Popen | None = None
+        directory = Path(tempfile.mkdtemp(prefix=f'birotor_{executable}_'))
+        env = child_environment(env)
+        env.setdefault('ROS_LOG_DIR', str(directory / 'ros_log'))
+        if command is None:
+            command = [executable_path(package, executable),
+                       *processes.ros_arguments(parameters, ros_arguments)]
+        super().__init__(f'{package}/{executable}', command, directory / 'stdout.txt',
+                         stderr_path=directory / 'stderr.txt', env=env)
+        self._directory = directory
         self._final_output: tuple[str, str] | None = None  # kept once the files are gone
-
-    # ---- life cycle -----------------------------------------------------------------------
-    def start(self) -> NodeProcess:
-        with open(self._stdout_path, 'wb') as stdout, open(self._stderr_path, 'wb') as stderr:
-            self._process = subprocess.Popen(self.command, stdout=stdout, stderr=stderr,
-                                             stdin=subprocess.DEVNULL, env=self._env,
-                                             preexec_fn=reset_signals_in_child)
-        return self
 
     def __enter__(self) -> NodeProcess:
         return self.start()
 
     def __exit__(self, *_exc) -> None:
-        if self._process is not None and self._process.poll() is None:
-            self._process.send_signal(signal.SIGINT)
-            try:
-                self._process.wait(timeout=10.0)
-            except subprocess.TimeoutExpired:
-                self._process.kill()
-                self._process.wait()
+        if self.popen is not None:
+            ChildProcess.stop(self, signal.SIGINT, 10.0)  # killed after 10 s, no assertion
         if self._final_output is None:
             self._final_output = (self.stdout(), self.stderr())
             shutil.rmtree(self._directory, ignore_errors=True)
 
-    @property
-    def returncode(self) -> int | None:
-        """Exit code once the process has ended, else None."""
-        return None if self._process is None else self._process.poll()
-
-    def running(self) -> bool:
-        return self._process is not None and self._process.poll() is None
-
     def wait_exit(self, timeout_s: float = 10.0) -> int:
         """Wait for the process to end by itself; its exit code (AssertionError on timeout)."""
-        assert self._process is not None, f'{self.name} was never started'
         try:
-            return self._process.wait(timeout=timeout_s)
+            return self.wait(timeout_s)
         except subprocess.TimeoutExpired:
             raise AssertionError(f'{self.name} still running after {timeout_s} s\n'
                                  f'{self.output_tail()}') from None
 
     def stop(self, signal_number: int = signal.SIGINT, timeout_s: float = 10.0) -> int:
-        """Send the signal (SIGINT: Ctrl-C) and wait for the exit; return the exit code."""
-        assert self._process is not None, f'{self.name} was never started'
-        if self._process.poll() is None:
-            self._process.send_signal(signal_number)
-        return self.wait_exit(timeout_s)
+        """Send the signal (SIGINT: Ctrl-C) and wait for the exit; return the exit code
+        (AssertionError when it has not ended after timeout_s; it is then killed)."""
+        self.send_signal(signal_number)
+        try:
+            return self.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            super().stop(signal.SIGKILL, timeout_s)
+            raise AssertionError(f'{self.name} still running {timeout_s} s after '
+                                 f'{signal.Signals(signal_number).name}\n'
+                                 f'{self.output_tail()}') from None
 
-    # ---- output ---------------------------------------------------------------------------
     def stdout(self) -> str:
-        if self._final_output is not None:
-            return self._final_output[0]
-        return self._stdout_path.read_text(errors='replace')
+        return super().stdout() if self._final_output is None else self._final_output[0]
 
     def stderr(self) -> str:
-        if self._final_output is not None:
-            return self._final_output[1]
-        return self._stderr_path.read_text(errors='replace')
+        return super().stderr() if self._final_output is None else self._final_output[1]
 
     def output_tail(self, lines: int = 30) -> str:
-        text = (self.stdout() + self.stderr()).splitlines()
-        return f'--- output of {self.name} (last {lines} lines) ---\n' + '\n'.join(
-            text[-lines:])
+        return f'--- output of {self.name} (last {lines} lines) ---\n' + self.tail(lines)
 
     def wait_for_output(self, text: str, timeout_s: float = 20.0) -> None:
         """Poll stdout and stderr until text shows; AssertionError on timeout or exit."""
@@ -182,6 +137,84 @@ class NodeProcess:
                                   f'{self.output_tail()}')
         output = self.stdout() + self.stderr()
         assert 'Traceback' not in output, f'{self.name} printed a traceback\n{output}'
+
+
+@dataclass
+class RecordingResult:
+    returncode: int
+    bag_dir: str
+    stats: dict | None
+    stdout: str
+    stderr: str
+
+
+class RecorderProcess(ChildProcess):
+    """``python -m birotor_tools.record_node`` as a subprocess; :meth:`stop` sends SIGINT and
+    returns the result (exit code, recording_stats.json, output)."""
+
+    def __init__(self, output: str, topics: list[str] | None = None, *,
+                 compression: str = 'none', use_sim_time: bool = False,
+                 extra_params: dict | None = None, env: dict | None = None,
+                 python: str | None = None) -> None:
+        self.bag_dir = os.path.abspath(output)
+        params = {'output': self.bag_dir, 'compression': compression,
+                  'use_sim_time': use_sim_time}
+        if topics:
+            params['topics'] = list(topics)
+        params.update(extra_params or {})
+        self._directory = tempfile.mkdtemp(prefix='birotor_recorder_')
+        super().__init__('recorder', [python or sys.executable, '-m', 'birotor_tools.record_node',
+                                      *processes.ros_arguments(params)],
+                         Path(self._directory) / 'stdout.txt',
+                         stderr_path=Path(self._directory) / 'stderr.txt',
+                         env=child_environment(env))
+        self.start()
+
+    def wait_started(self, timeout: float = 15.0) -> bool:
+        """True once the bag file exists (the recorder runs); False if it died or timed out."""
+        mcap = os.path.join(self.bag_dir, os.path.basename(self.bag_dir) + '_0.mcap')
+        return self._poll(lambda: os.path.exists(mcap), timeout)
+
+    def wait_subscribed(self, topics: list[str], timeout: float = 15.0) -> bool:
+        """True once the recorder has subscribed to every one of ``topics`` (from its log)."""
+        wanted = {t if t.startswith('/') else '/' + t for t in topics}
+        return self._poll(lambda: all(f'subscribed to {t} [' in self.stderr() for t in wanted),
+                          timeout)
+
+    def _poll(self, condition, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if not self.running():
+                return False
+            if condition():
+                return True
+            time.sleep(0.02)
+        return False
+
+    def stop(self, timeout: float = 20.0, sig: int = signal.SIGINT) -> RecordingResult:
+        """Stop the recorder with ``sig`` (SIGINT or SIGTERM) and collect its result."""
+        code = super().stop(sig, timeout)
+        out, err = self.stdout(), self.stderr()
+        shutil.rmtree(self._directory, ignore_errors=True)
+        stats = None
+        from birotor_tools import bag_format
+        stats_path = os.path.join(self.bag_dir, bag_format.STATS_FILE)
+        if os.path.exists(stats_path):
+            with open(stats_path, encoding='utf-8') as f:
+                stats = json.load(f)
+        return RecordingResult(code, self.bag_dir, stats, out, err)
+
+    def kill(self) -> RecordingResult:
+        """SIGKILL (crash simulation); the bag is left as the crash leaves it."""
+        return self.stop(timeout=10.0, sig=signal.SIGKILL)
+
+    def __enter__(self) -> RecorderProcess:
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        """A recorder still running when the block ends (a failed test) is killed."""
+        if self.running():
+            self.kill()
 
 
 @contextlib.contextmanager

@@ -333,16 +333,3 @@ def uses_sim_time(node: Node) -> bool:
         'with --ros-args -p use_sim_time:=true (the sim-time watchdogs and the checks of '
         'received stamps against the clock are off until then)')
     return False
-
-
-def reset_signals_in_child() -> None:
-    """preexec_fn for node processes: default, unblocked SIGINT and SIGTERM.
-
-    A child inherits its parent's blocked-signal mask and ignored signals across exec. A
-    parent that ran rclpy in-process (a test, the launcher's own node) can have SIGINT
-    blocked, and a node started from it would then never see Ctrl-C.
-    """
-    import signal
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)

@@ -30,10 +30,9 @@ import tempfile
 import threading
 import time
 
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / 'ros_ws/src/birotor_tools/test'))
+from birotor_tools.foxglove_client import FoxgloveClient, decoder
 
-from foxglove_ws_client import FoxgloveClient, decoder  # noqa: E402
+ROOT = Path(__file__).resolve().parents[2]
 
 PERIOD_S = 0.01
 

@@ -29,7 +29,6 @@ package.
 from __future__ import annotations
 
 from dataclasses import dataclass
-import datetime as dt
 import json
 from pathlib import Path
 import time
@@ -404,12 +403,8 @@ def run_and_write(scenario: Scenario, bags_dir: Path, make_report: bool) -> int:
     except (ParameterError, EngineError) as error:
         print(f'launcher: FAILED (in-process): {error}')
         return 2
-    stamp = dt.datetime.now().strftime('%Y%m%d-%H%M%S')
-    run_dir = bags_dir / f'{scenario.name}-{stamp}-in-process'
-    suffix = 1
-    while run_dir.exists():
-        run_dir = bags_dir / f'{scenario.name}-{stamp}-in-process-{suffix}'
-        suffix += 1
+    from birotor_tools.run_summary import SUMMARY_KEYS, print_summary, print_verdict, run_dir_name
+    run_dir = run_dir_name(bags_dir, scenario.name, 'in-process')
     run_dir.mkdir(parents=True)
     summary = result.summary
     (run_dir / 'summary.json').write_text(json.dumps(summary, indent=2, sort_keys=True) + '\n')
@@ -421,11 +416,5 @@ def run_and_write(scenario: Scenario, bags_dir: Path, make_report: bool) -> int:
         report.write_report(result.run_data, str(run_dir / 'report'), scenario.name)
         print(f'launcher: report  {run_dir / "report"}')
     print(f'launcher: summary {run_dir / "summary.json"}')
-    for key in ('landed', 'landing_error_m', 'touchdown_speed_mps', 'max_tilt_deg',
-                'rms_tracking_error_m', 'max_tracking_error_m', 'saturation_fraction',
-                'sim_time_s'):
-        print(f'  {key:22} {summary.get(key)}')
-    landed = summary['landed_within_tolerance']
-    verdict = 'LANDED within tolerance' if landed else 'NOT landed within tolerance'
-    print(f'launcher: {verdict} ({scenario.landing_tolerance_m:g} m)')
-    return 0 if landed else 1
+    print_summary(summary, SUMMARY_KEYS)
+    return print_verdict(summary, scenario.landing_tolerance_m)

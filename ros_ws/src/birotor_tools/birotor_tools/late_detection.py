@@ -25,8 +25,7 @@ import yaml
 
 from birotor_tools import metrics
 from birotor_tools.engine import EngineRun, run_scenario
-from birotor_tools.paper_cases import repo_root
-from birotor_tools.scenario import Scenario, build_scenario
+from birotor_tools.scenario import Scenario, build_scenario, repo_root
 
 BASE_SCENARIO = Path('ros_ws/scenarios/demo_late_detection.yaml')
 HOVER_ONSET_S = 3.0

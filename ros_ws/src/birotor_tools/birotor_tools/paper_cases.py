@@ -38,8 +38,7 @@ from birotor_planner.cases import (
 )
 from birotor_sim.vehicle import VehicleParams
 from birotor_tools.engine import EngineRun, run_scenario
-from birotor_tools.launcher import repo_root
-from birotor_tools.scenario import Scenario, build_scenario
+from birotor_tools.scenario import Scenario, build_scenario, repo_root
 
 CONTROL_PERIOD_S = 0.01
 # Position error beyond which a run is declared diverged (the landings span ~1.7 m).

@@ -24,14 +24,9 @@ to ``DIR/recording_stats.json``; exit code 0 (1 on an error, e.g. the output exi
 from __future__ import annotations
 
 import bisect
-from dataclasses import dataclass
 import importlib
-import json
-import os
 import signal
-import subprocess
 import sys
-import tempfile
 import threading
 import time
 
@@ -473,118 +468,6 @@ def main(args=None) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return code
-
-
-# ------------------------------------------------------------------------------------------
-# Python API for the scenario launcher: the recorder as a subprocess
-# ------------------------------------------------------------------------------------------
-
-@dataclass
-class RecordingResult:
-    returncode: int
-    bag_dir: str
-    stats: dict | None
-    stdout: str
-    stderr: str
-
-
-class RecorderProcess:
-    """Runs ``record`` in a subprocess; :meth:`stop` sends SIGINT and returns the result.
-
-    ``env`` defaults to the current environment (ROS_DOMAIN_ID etc. are inherited); the
-    recorder is started as ``python -m birotor_tools.record_node`` so it works without
-    ``ros2 run``. Its output goes to temporary files (no pipe can fill up and block it).
-    """
-
-    def __init__(self, output: str, topics: list[str] | None = None, *,
-                 compression: str = 'none', use_sim_time: bool = False,
-                 extra_params: dict | None = None, env: dict | None = None,
-                 python: str | None = None):
-        self.bag_dir = os.path.abspath(output)
-        params = {'output': self.bag_dir, 'compression': compression,
-                  'use_sim_time': use_sim_time}
-        if topics:
-            params['topics'] = list(topics)
-        params.update(extra_params or {})
-        cmd = [python or sys.executable, '-m', 'birotor_tools.record_node', '--ros-args']
-        for key, value in params.items():
-            cmd += ['-p', f'{key}:={_param_text(value)}']
-        self.cmd = cmd
-        self._out = tempfile.TemporaryFile(mode='w+', encoding='utf-8')
-        self._err = tempfile.TemporaryFile(mode='w+', encoding='utf-8')
-        self.proc = subprocess.Popen(cmd, env=env, stdout=self._out, stderr=self._err,
-                                     stdin=subprocess.DEVNULL, text=True)
-
-    def _log(self) -> str:
-        self._err.flush()
-        self._err.seek(0)
-        return self._err.read()
-
-    def wait_started(self, timeout: float = 15.0) -> bool:
-        """True once the bag file exists (the recorder runs); False if it died or timed out."""
-        mcap = os.path.join(self.bag_dir, os.path.basename(self.bag_dir) + '_0.mcap')
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if self.proc.poll() is not None:
-                return False
-            if os.path.exists(mcap):
-                return True
-            time.sleep(0.02)
-        return False
-
-    def wait_subscribed(self, topics: list[str], timeout: float = 15.0) -> bool:
-        """True once the recorder has subscribed to every one of ``topics`` (from its log)."""
-        wanted = {t if t.startswith('/') else '/' + t for t in topics}
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if self.proc.poll() is not None:
-                return False
-            log = self._log()
-            if all(f'subscribed to {t} [' in log for t in wanted):
-                return True
-            time.sleep(0.02)
-        return False
-
-    def stop(self, timeout: float = 20.0, sig: int = signal.SIGINT) -> RecordingResult:
-        """Stop the recorder with ``sig`` (SIGINT or SIGTERM) and collect its result."""
-        if self.proc.poll() is None:
-            self.proc.send_signal(sig)
-        try:
-            self.proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-        self._out.seek(0)
-        out = self._out.read()
-        err = self._log()
-        self._out.close()
-        self._err.close()
-        stats = None
-        stats_path = os.path.join(self.bag_dir, bag_format.STATS_FILE)
-        if os.path.exists(stats_path):
-            with open(stats_path, encoding='utf-8') as f:
-                stats = json.load(f)
-        return RecordingResult(self.proc.returncode, self.bag_dir, stats, out, err)
-
-    def kill(self) -> RecordingResult:
-        """SIGKILL (crash simulation); the bag is left as the crash leaves it."""
-        return self.stop(timeout=10.0, sig=signal.SIGKILL)
-
-    def __enter__(self) -> RecorderProcess:
-        return self
-
-    def __exit__(self, *_exc) -> None:
-        """A recorder still running when the block ends (a failed test) is killed."""
-        if self.proc.poll() is None:
-            self.kill()
-
-
-def _param_text(value) -> str:
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, (list, tuple)):
-        return '[' + ','.join(f"'{v}'" for v in value) + ']'
-    return str(value)
 
 
 if __name__ == '__main__':

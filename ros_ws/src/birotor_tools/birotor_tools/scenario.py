@@ -62,6 +62,7 @@ from collections.abc import Mapping
 import copy
 from dataclasses import dataclass, field
 import math
+import os
 from pathlib import Path
 import re
 from typing import Any
@@ -266,6 +267,11 @@ def _check_overrides(data: Mapping[str, Any]) -> None:
 
 def _floats(values) -> list[float]:
     return [float(v) for v in values]
+
+
+def repo_root() -> Path:
+    """The repository root: $BIROTOR_ROOT (set by ros_ws/env.sh) or the working directory."""
+    return Path(os.environ.get('BIROTOR_ROOT', os.getcwd())).resolve()
 
 
 #: Where shipped scenarios are found by name: the repository's folders, then the installed

@@ -8,13 +8,11 @@ import warnings
 import pytest
 import yaml
 
-PKG_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if PKG_DIR not in sys.path:
-    sys.path.insert(0, PKG_DIR)
+from birotor_tools import bag_format
+from birotor_tools.bag_reader import BagError, BagReader, TruncatedBagWarning
+from birotor_tools.bag_writer import BagWriter
 
-from birotor_tools import bag_format  # noqa: E402
-from birotor_tools.bag_reader import BagError, BagReader, TruncatedBagWarning  # noqa: E402
-from birotor_tools.bag_writer import BagWriter  # noqa: E402
+PKG_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 SEP = '=' * 80 + '\n'
 

@@ -8,12 +8,10 @@ import time
 import numpy as np
 import pytest
 
-PKG_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if PKG_DIR not in sys.path:
-    sys.path.insert(0, PKG_DIR)
+from birotor_tools.bag_format import qos_dict
+from birotor_tools.bag_writer import BagWriter
 
-from birotor_tools.bag_format import qos_dict  # noqa: E402
-from birotor_tools.bag_writer import BagWriter  # noqa: E402
+PKG_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'

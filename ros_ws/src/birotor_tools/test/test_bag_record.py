@@ -4,23 +4,21 @@ Each test has its own rclpy Context; waits poll a condition with a timeout; the 
 as a subprocess (``python -m birotor_tools.record_node``) and is stopped with SIGINT.
 """
 
+from __future__ import annotations
+
 import math
 import os
 import signal
-import sys
 import time
 import warnings
 
 import pytest
 import yaml
 
-PKG_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if PKG_DIR not in sys.path:
-    sys.path.insert(0, PKG_DIR)
-
-from birotor_tools import bag_format  # noqa: E402
-from birotor_tools.bag_reader import BagReader  # noqa: E402
-from birotor_tools.record_node import ReceiptClock, RecorderProcess  # noqa: E402
+from birotor_testing import RecorderProcess, child_environment
+from birotor_tools import bag_format
+from birotor_tools.bag_reader import BagReader
+from birotor_tools.record_node import ReceiptClock
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
@@ -34,12 +32,6 @@ def wait_for(condition, timeout, what):
         time.sleep(0.01)
     raise AssertionError(f'timed out after {timeout} s waiting for {what}')
 
-
-def _env():
-    env = dict(os.environ)
-    env['PYTHONPATH'] = PKG_DIR + os.pathsep + env.get('PYTHONPATH', '')
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    return env
 
 
 @pytest.fixture
@@ -183,7 +175,7 @@ def test_record_real_publishers_at_1khz(ros, tmp_path, batch_period):
     rec = RecorderProcess(bag, list(pubs) + ['/not_published'], compression='zstd',
                           extra_params={'custom_data': ['scenario=unit test', 'seed=7'],
                                         'batch_period': batch_period},
-                          env=_env())
+                          env=child_environment())
     with rec:
         assert rec.wait_started(20), rec.stop().stderr
         wait_for(lambda: all(p.get_subscription_count() > 0 for p in pubs.values()), 20,
@@ -264,7 +256,7 @@ def test_sigkilled_recording_is_readable(ros, tmp_path):
     pub = node.create_publisher(Float64MultiArray, 'killed/array', _qos())
     bag = str(tmp_path / 'killed_run')
     rec = RecorderProcess(bag, ['/killed/array'], extra_params={'flush_interval': 0.2},
-                          env=_env())
+                          env=child_environment())
     with rec:
         assert rec.wait_started(20)
         wait_for(lambda: pub.get_subscription_count() > 0, 20, 'the recorder to subscribe')
@@ -308,7 +300,7 @@ def test_use_sim_time_log_times_are_sim_time(ros, tmp_path):
                                   QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
     pub = node.create_publisher(Float64MultiArray, 'sim/array', _qos())
     bag = str(tmp_path / 'sim_run')
-    rec = RecorderProcess(bag, ['/sim/array'], use_sim_time=True, env=_env())
+    rec = RecorderProcess(bag, ['/sim/array'], use_sim_time=True, env=child_environment())
     with rec:
         assert rec.wait_subscribed(['/sim/array'], 20), rec.stop().stderr
         wait_for(lambda: pub.get_subscription_count() > 0 and clock.get_subscription_count()
@@ -365,7 +357,7 @@ def test_log_times_are_the_tick_before_each_message(ros, tmp_path, batch_period)
     clock = node.create_publisher(Clock, '/clock', _qos(depth=1000))
     pub = node.create_publisher(Float64MultiArray, 'sim/burst', _qos(depth=1000))
     bag = str(tmp_path / 'burst_run')
-    rec = RecorderProcess(bag, ['/sim/burst'], use_sim_time=True, env=_env(),
+    rec = RecorderProcess(bag, ['/sim/burst'], use_sim_time=True, env=child_environment(),
                           extra_params={'batch_period': batch_period})
     steps = 300
     with rec:
@@ -395,8 +387,8 @@ def test_recorder_refuses_an_existing_output(tmp_path):
     out = tmp_path / 'taken'
     out.mkdir()
     (out / 'something').write_text('x')
-    rec = RecorderProcess(str(out), ['/x'], env=_env())
-    rec.proc.wait(timeout=30)  # it exits by itself
+    rec = RecorderProcess(str(out), ['/x'], env=child_environment())
+    rec.wait(30)  # it exits by itself
     result = rec.stop()
     assert result.returncode == 1
     assert 'record: error:' in result.stderr and str(out) in result.stderr
@@ -404,9 +396,9 @@ def test_recorder_refuses_an_existing_output(tmp_path):
 
 
 def test_recorder_refuses_a_bad_batch_period(tmp_path):
-    rec = RecorderProcess(str(tmp_path / 'bag'), ['/x'], env=_env(),
+    rec = RecorderProcess(str(tmp_path / 'bag'), ['/x'], env=child_environment(),
                           extra_params={'batch_period': 5.0})
-    rec.proc.wait(timeout=30)  # it exits by itself
+    rec.wait(30)  # it exits by itself
     result = rec.stop()
     assert result.returncode == 2
     assert 'batch_period must be in [0, 1] s' in result.stderr
@@ -420,7 +412,7 @@ def test_sequence_gaps_are_not_invented_by_a_second_publisher(ros, tmp_path):
     _context, node = ros
     first = node.create_publisher(Float64MultiArray, 'two/pubs', _qos())
     bag = str(tmp_path / 'two_pubs')
-    rec = RecorderProcess(bag, ['/two/pubs'], env=_env())
+    rec = RecorderProcess(bag, ['/two/pubs'], env=child_environment())
     with rec:
         assert rec.wait_subscribed(['/two/pubs'], 20), rec.stop().stderr
         wait_for(lambda: first.get_subscription_count() > 0, 20, 'the recorder to match')
@@ -452,7 +444,7 @@ def test_many_messages_before_any_clock_are_warned_about(ros, tmp_path, count):
     _context, node = ros
     publisher = node.create_publisher(Float64MultiArray, 'no/clock', _qos())
     rec = RecorderProcess(str(tmp_path / 'no_clock'), ['/no/clock'], use_sim_time=True,
-                          env=_env())
+                          env=child_environment())
     with rec:
         assert rec.wait_subscribed(['/no/clock'], 20), rec.stop().stderr
         wait_for(lambda: publisher.get_subscription_count() > 0, 20, 'the recorder to match')

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from birotor_testing import NodeProcess, executable_path
+from birotor_node_kit.processes import executable_path
+from birotor_testing import NodeProcess
 from birotor_tools import container
 
 

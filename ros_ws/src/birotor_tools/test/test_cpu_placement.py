@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from birotor_tools import launcher
+from birotor_tools import launcher, run_summary, supervision
 from birotor_tools.cpu_placement import (
     CHAIN,
     GROUPS,
@@ -72,7 +72,7 @@ def test_every_process_the_launcher_starts_has_a_place(layout):
     assert set(first) | set(second) == started
     assert not set(first) & set(second)
     assert set(CHAIN[layout]) <= started
-    assert started - {'launcher'} <= set(launcher._EXECUTABLES)
+    assert started - {'launcher'} <= set(supervision.EXECUTABLES)
 
 
 @pytest.mark.skipif(not LINUX, reason='CPU affinity is Linux only')
@@ -116,7 +116,7 @@ def test_the_summary_record_warns_where_a_process_ran_elsewhere(capsys):
     placement = plan_placement('auto', {0, 1}, 'separate')
     applied = {name: sorted(cpus) for name, cpus in placement.cpus.items()}
     applied['planner'] = [0, 1]  # not where it was planned
-    record = launcher.cpu_placement_record(placement, applied, 0.0)
+    record = run_summary.cpu_placement_record(placement, applied, 0.0)
     assert record['planned']['planner'] == [1] and record['applied']['planner'] == [0, 1]
     assert record['recorder_batch_period_s'] == 0.0 and record['policy'] == 'auto'
     err = capsys.readouterr().err

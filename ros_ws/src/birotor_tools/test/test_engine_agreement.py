@@ -24,7 +24,7 @@ import sys
 import numpy as np
 import pytest
 
-from birotor_node_kit.node_support import reset_signals_in_child
+from birotor_node_kit.processes import reset_signals_in_child
 from birotor_tools.engine import run_scenario
 from birotor_tools.scenario import load_scenario
 

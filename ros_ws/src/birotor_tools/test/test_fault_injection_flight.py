@@ -28,7 +28,7 @@ from std_msgs.msg import Float64MultiArray
 from birotor_msgs.msg import FlightMode
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import odometry_cdr
-from birotor_node_kit.node_support import reset_signals_in_child
+from birotor_node_kit.processes import reset_signals_in_child
 from birotor_node_kit.stamps import NS_PER_S, to_nanoseconds
 from birotor_testing import NodeProcess, RosTestNode, child_environment
 

@@ -18,9 +18,9 @@ import time
 
 import pytest
 
-from birotor_node_kit.node_support import reset_signals_in_child
-from birotor_testing import RosTestNode, ensure_test_environment
-from birotor_tools.launcher import DOMAIN_SETTLE_S, domain_occupants
+from birotor_node_kit.processes import reset_signals_in_child
+from birotor_testing import RecorderProcess, RosTestNode, ensure_test_environment
+from birotor_tools.start_gate import DOMAIN_SETTLE_S, domain_occupants
 
 ROOT = Path(__file__).resolve().parents[4]
 CASE_A = ROOT / 'ros_ws/scenarios/paper_case_a.yaml'
@@ -222,14 +222,13 @@ def test_a_full_disk_stops_the_recorder_with_one_line_and_the_bag_recovers(small
                                                                            tmp_path):
     from std_msgs.msg import Float64MultiArray
 
-    from birotor_tools.record_node import RecorderProcess
     bag = small_disk / 'full'
     with RosTestNode('disk_filler') as ros:
         publisher = ros.node.create_publisher(Float64MultiArray, '/filler', 100)
         with RecorderProcess(str(bag), ['/filler'], env=_env()) as recorder:
             assert recorder.wait_started(30.0)
             deadline = time.monotonic() + 60.0
-            while recorder.proc.poll() is None and time.monotonic() < deadline:
+            while recorder.running() and time.monotonic() < deadline:
                 publisher.publish(Float64MultiArray(data=[float(i) for i in range(64)]))
                 ros.executor.spin_once(timeout_sec=0.0005)
             result = recorder.stop()

@@ -18,13 +18,12 @@ import sys
 import time
 
 import foxglove
-from foxglove_ws_client import FoxgloveClient, decoder, encoder
 from mcap.reader import make_reader
 from mcap_ros2._dynamic import generate_dynamic
 import pytest
 from test_scenarios_e2e import NON_DETERMINISTIC, _env, _summary
 
-from birotor_node_kit.node_support import reset_signals_in_child
+from birotor_node_kit.processes import reset_signals_in_child
 from birotor_tools import bag_format
 from birotor_tools.foxglove_bridge import (
     BridgeConfig,
@@ -35,6 +34,7 @@ from birotor_tools.foxglove_bridge import (
     allowed,
     service_schema,
 )
+from birotor_tools.foxglove_client import FoxgloveClient, decoder, encoder
 
 ROOT = Path(__file__).resolve().parents[4]
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from birotor_tools.launcher import progress_line
+from birotor_tools.run_monitor import progress_line
 
 
 def test_before_any_input_the_line_says_dash_not_nan():

@@ -12,7 +12,9 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
 from birotor_testing import ensure_test_environment
-from birotor_tools.launcher import LaunchError, Monitor, _release_simulator
+from birotor_tools.run_monitor import Monitor
+from birotor_tools.start_gate import release_simulator
+from birotor_tools.supervision import LaunchError
 
 
 @pytest.fixture
@@ -36,7 +38,7 @@ def test_a_refused_release_is_a_launch_error_with_the_reason(monitor):
     spinner.start()
     try:
         with pytest.raises(LaunchError, match='^the simulator refused to start: not today$'):
-            _release_simulator(monitor, [], timeout_s=20.0)
+            release_simulator(monitor, [], timeout_s=20.0)
         assert node.get_parameter('paused').value is True
     finally:
         executor.shutdown()
@@ -48,4 +50,4 @@ def test_a_refused_release_is_a_launch_error_with_the_reason(monitor):
 def test_no_simulator_times_out_naming_its_service(monitor):
     with pytest.raises(LaunchError, match='^timed out after 1 s waiting for service '
                                           r'/simulator/set_parameters \(the simulator'):
-        _release_simulator(monitor, [], timeout_s=1.0)
+        release_simulator(monitor, [], timeout_s=1.0)

@@ -9,14 +9,12 @@ import sys
 import numpy as np
 import pytest
 
-PKG_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if PKG_DIR not in sys.path:
-    sys.path.insert(0, PKG_DIR)
+from birotor_tools import metrics, report
+from birotor_tools.bag_format import qos_dict
+from birotor_tools.bag_reader import BagError
+from birotor_tools.bag_writer import BagWriter
 
-from birotor_tools import metrics, report  # noqa: E402
-from birotor_tools.bag_format import qos_dict  # noqa: E402
-from birotor_tools.bag_reader import BagError  # noqa: E402
-from birotor_tools.bag_writer import BagWriter  # noqa: E402
+PKG_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 T_START_NS = 0  # sim time of the first sample (the graph's clock starts at 0)
 FAULT_T = 2.0

@@ -18,7 +18,7 @@ import time
 import pytest
 import yaml
 
-from birotor_node_kit.node_support import reset_signals_in_child
+from birotor_node_kit.processes import reset_signals_in_child
 from birotor_tools.cpu_latency import DEVICE
 from birotor_tools.cpu_placement import plan_placement, recorder_batch_period_s, usable_cpus
 from birotor_tools.scenario import ScenarioError, build_scenario, load_scenario
@@ -90,7 +90,7 @@ def test_bad_scenarios_name_the_key(change, message):
 
 
 def test_log_warnings_are_counted_per_node(tmp_path):
-    from birotor_tools.launcher import count_log_warnings
+    from birotor_tools.run_summary import count_log_warnings
     (tmp_path / 'planner.log').write_text('[INFO] [1.0] [planner]: ready\n'
                                           '[WARN] [2.0] [planner]: no heartbeat\n'
                                           '[ERROR] [3.0] [planner]: bad\n')

@@ -1,4 +1,4 @@
-"""A minimal Foxglove WebSocket client for the bridge's tests and benchmark.
+"""A minimal Foxglove WebSocket client: what Foxglove's live connection does, from a script.
 
 What Foxglove's live connection does, with the `websockets` package: subprotocol
 ``foxglove.sdk.v1``; JSON ops for server info, channels, services and status; binary frames
