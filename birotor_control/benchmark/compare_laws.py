@@ -31,6 +31,7 @@ import sys
 
 import numpy as np
 
+from birotor_control.params import EmergencyLaw
 from birotor_tools.paper_cases import fly, hover_failure, paper_case
 
 CASES = ('A', 'B', 'C')
@@ -41,10 +42,6 @@ RATE_DIRECTIONS = ((1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0))
 SWEEP_START_M = (0.0, 0.0, 3.0)
 SWEEP_OK_ERROR_M = 0.10
 SWEEP_OK_TILT_RAD = math.radians(10.0)
-
-
-#: The table's law names -> the scenario's controller.emergency_law.
-EMERGENCY_LAWS = {'backstepping': 'paper', 'momentum_lqr': 'momentum'}
 
 
 def _max_tilt_deg(result) -> float:
@@ -61,9 +58,9 @@ def _cm(x: float) -> str:
 
 def print_cases(seed: int) -> None:
     """Table 1."""
-    rows = [('backstepping', s, None) for s in SETTINGS]
-    rows += [('momentum_lqr', s, s) for s in SETTINGS]
-    rows += [('momentum_lqr', s, d) for s, d in (('paper', 'consistent'),
+    rows = [(EmergencyLaw.PAPER, s, None) for s in SETTINGS]
+    rows += [(EmergencyLaw.MOMENTUM, s, s) for s in SETTINGS]
+    rows += [(EmergencyLaw.MOMENTUM, s, d) for s, d in (('paper', 'consistent'),
                                                  ('consistent', 'paper'))]
     header = ('law           setting     design      case | traj RMS   max  | landing | '
               'max tilt | sat  | us  | outcome')
@@ -71,7 +68,7 @@ def print_cases(seed: int) -> None:
     print('-' * len(header))
     for law, setting, design in rows:
         for case in CASES:
-            result = fly(paper_case(case, setting, seed=seed, law=EMERGENCY_LAWS[law],
+            result = fly(paper_case(case, setting, seed=seed, law=law,
                                     lqr_design=design))
             m = result.metrics()
             outcome = (f'DIVERGED at {m.divergence_time_s:.2f} s' if m.diverged else 'ok')
@@ -83,12 +80,12 @@ def print_cases(seed: int) -> None:
 
 
 def sweep_cell(setting: str, rate: float, tilt_deg: float, direction: tuple[float, float],
-               law: str = 'backstepping') -> tuple[float, str, bool]:
+               law: str = EmergencyLaw.PAPER) -> tuple[float, str, bool]:
     """One failure from hover: (badness: error [m] or inf, cell text, ok)."""
     t = math.radians(tilt_deg) / math.sqrt(2.0)
     d = np.asarray(direction) / math.sqrt(2.0)
     result = fly(hover_failure(2, SWEEP_START_M, fault_onset_s=0.0, duration_s=30.0,
-                               gyroscopic_model=setting, law=EMERGENCY_LAWS[law],
+                               gyroscopic_model=setting, law=law,
                                roll_rad=t, pitch_rad=t,
                                angular_velocity_rad_s=(rate * d[0], rate * d[1], 0.0)))
     m = result.metrics()
@@ -105,8 +102,8 @@ def sweep_cell(setting: str, rate: float, tilt_deg: float, direction: tuple[floa
 
 def print_sweep(directions: int) -> None:
     """Table 2."""
-    for law, setting in (('backstepping', 'paper'), ('backstepping', 'consistent'),
-                         ('momentum_lqr', 'paper'), ('momentum_lqr', 'consistent')):
+    for law, setting in ((EmergencyLaw.PAPER, 'paper'), (EmergencyLaw.PAPER, 'consistent'),
+                         (EmergencyLaw.MOMENTUM, 'paper'), (EmergencyLaw.MOMENTUM, 'consistent')):
         print(f'{law} on {setting} (touchdown error [cm], worst of {directions} rate '
               'directions)')
         print('  |w| [rad/s] \\ tilt [deg]: '

@@ -53,9 +53,8 @@ from birotor_node_kit.node_support import (
     timing_samples,
     uses_sim_time,
 )
+from birotor_node_kit.shared_parameters import MAX_LOOKAHEAD_PERIODS
 from birotor_node_kit.wire import Codec
-
-_MAX_LOOKAHEAD_PERIODS = 10  # the range of the mode manager's and planner's lookahead_periods
 
 
 class ControllerNode(Node):
@@ -72,7 +71,7 @@ class ControllerNode(Node):
         self._period_ns = round(values['control_period_s'] * 1e9)
         # Setpoints and modes are stamped up to the mode manager's lookahead ahead (at most
         # its range, 10 periods): allowed on top of the stamp tolerance.
-        self._inputs_ahead_ns = _MAX_LOOKAHEAD_PERIODS * self._period_ns
+        self._inputs_ahead_ns = MAX_LOOKAHEAD_PERIODS * self._period_ns
         self._exact = values['input_sync'] == 'exact'
         self._sync_timeout_s = values['input_sync_timeout_s']
         self._stale_ns = values['odometry_timeout_periods'] * self._period_ns
@@ -219,6 +218,7 @@ class ControllerNode(Node):
         self._state_pub.publish(_state_cdr(stamp_ns, result, compute_s))
 
     def destroy_node(self) -> None:
+        """Log the step statistics once, then destroy the node."""
         times = np.asarray(self.compute_times_s)
         waits = np.asarray(self.input_waits_s)
         if waits.size:
@@ -258,6 +258,7 @@ def _state_cdr(stamp_ns: int, result: StepResult, compute_s: float) -> bytes:
 
 
 def main(args: list[str] | None = None) -> int:
+    """``ros2 run birotor_control controller``: spin the node until Ctrl-C; the exit code."""
     return spin_node(ControllerNode, args)
 
 

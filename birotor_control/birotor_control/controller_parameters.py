@@ -10,7 +10,7 @@ from dataclasses import asdict
 
 from birotor_control.birotor_law import BirotorController
 from birotor_control.momentum_law import LqrWeights, MomentumAwareController
-from birotor_control.params import BirotorGains, ModelParams, NominalGains
+from birotor_control.params import BirotorGains, EmergencyLaw, ModelParams, NominalGains
 from birotor_control.supervisor import FlightControlSupervisor, LawId
 from birotor_node_kit.parameters import (
     STAMP_PARAMETERS,
@@ -19,7 +19,7 @@ from birotor_node_kit.parameters import (
     dataclass_parameter_table,
     section,
 )
-from birotor_node_kit.vehicle_parameters import vehicle_parameter_table
+from birotor_node_kit.shared_parameters import vehicle_parameter_table
 
 _BIROTOR_DESCRIPTIONS = {
     'k_pz': ('altitude proportional gain (8)', '1/s^2'),
@@ -56,9 +56,10 @@ _NOMINAL_DESCRIPTIONS = {
 
 NODE_PARAMETERS = (
     ParameterSpec('control_period_s', 0.01, 'control period', 's', 1e-3, 0.1),
-    ParameterSpec('emergency_law', 'paper',
+    ParameterSpec('emergency_law', EmergencyLaw.PAPER.value,
                   "birotor law: 'paper' (backstepping, Lippiello et al.) or 'momentum' "
-                  '(momentum-aware reduced-attitude LQR)', choices=('paper', 'momentum')),
+                  '(momentum-aware reduced-attitude LQR)',
+                  choices=tuple(law.value for law in EmergencyLaw)),
     ParameterSpec('input_sync', 'latest',
                   "'exact': wait for the setpoint and mode of each step (lock-step); "
                   "'latest': use the latest ones", choices=('exact', 'latest')),
@@ -90,14 +91,31 @@ _MOMENTUM_DESCRIPTIONS = {
 }
 
 
+def make_emergency_controller(law: EmergencyLaw | str, model: ModelParams,
+                              gains: BirotorGains, failed_motor: int,
+                              lqr: LqrWeights | None = None
+                              ) -> BirotorController | MomentumAwareController:
+    """Build the selected emergency law (same update()/reset() interface and output); a law
+    that is not an EmergencyLaw is a ValueError naming the valid ones."""
+    try:
+        law = EmergencyLaw(law)
+    except ValueError:
+        raise ValueError(f'law must be one of {[v.value for v in EmergencyLaw]}, '
+                         f'got {law!r}') from None
+    if law is EmergencyLaw.PAPER:
+        return BirotorController(model, gains, failed_motor)
+    return MomentumAwareController(model, gains, failed_motor, lqr)
+
+
 def _law_factory(name: str, momentum: dict):
     """(law id, constructor with BirotorController's signature) of an emergency law."""
-    if name == 'paper':
+    law = EmergencyLaw(name)
+    if law is EmergencyLaw.PAPER:
         return LawId.BIROTOR_PAPER, BirotorController
     weights = LqrWeights.from_mapping(momentum)
 
     def make(model: ModelParams, gains: BirotorGains, failed_motor: int):
-        return MomentumAwareController(model, gains, failed_motor, weights)
+        return make_emergency_controller(law, model, gains, failed_motor, weights)
     return LawId.BIROTOR_LQR, make
 
 

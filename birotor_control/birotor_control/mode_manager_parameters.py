@@ -18,13 +18,12 @@ from birotor_control.mode_manager import (
 )
 from birotor_control.params import ModelParams
 from birotor_node_kit.parameters import (
-    LOOKAHEAD_PERIODS,
     STAMP_PARAMETERS,
     ParameterError,
     ParameterSpec,
     section,
 )
-from birotor_node_kit.vehicle_parameters import vehicle_parameter_table
+from birotor_node_kit.shared_parameters import LOOKAHEAD_PARAMETER, vehicle_parameter_table
 
 _DEFAULTS = ModeManagerConfig()
 _DETECTOR = FailureDetectorConfig()
@@ -121,9 +120,7 @@ PARAMETERS = (
                   'implausible position jump per period', 'm', 1e-3, 100.0),
     ParameterSpec('max_velocity_jump_mps', _DEFAULTS.max_velocity_jump_mps,
                   'implausible velocity jump per period', 'm/s', 1e-3, 100.0),
-    ParameterSpec('lookahead_periods', LOOKAHEAD_PERIODS,
-                  'the mode decided on the odometry of step k applies from step k + this; the '
-                  'planner must use the same value', '', 1, 10),
+    LOOKAHEAD_PARAMETER,
     ParameterSpec('recovery.enabled', True,
                   'after the failure, right the vehicle holding the switch position '
                   '(RECOVERY) before planning the landing from the recovered state'),

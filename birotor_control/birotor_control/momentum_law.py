@@ -84,7 +84,6 @@ from scipy.linalg import expm, solve_discrete_are
 
 from birotor_control.allocation import PITCH_PAIR, ROLL_PAIR, birotor_squared_speeds
 from birotor_control.birotor_law import (
-    BirotorController,
     BirotorOutput,
     BirotorPair,
     ControlledAxis,
@@ -469,38 +468,3 @@ class MomentumAwareController(BirotorPair):
         squared = birotor_squared_speeds(model, self._pair, total * rho, diff * arm * rho)
         speeds = np.sqrt(np.clip(squared, 0.0, w2_max))
         return speeds, saturated, diff * arm * rho
-
-
-class EmergencyLaw(str, enum.Enum):
-    """The selectable emergency laws."""
-
-    BACKSTEPPING = 'backstepping'  # the paper's law (birotor_law.BirotorController)
-    MOMENTUM_LQR = 'momentum_lqr'  # this module's MomentumAwareController
-
-    def __str__(self) -> str:
-        return self.value
-
-
-def make_emergency_controller(law: EmergencyLaw | str, model: ModelParams, gains: BirotorGains,
-                              failed_motor: int, lqr: LqrWeights | None = None
-                              ) -> BirotorController | MomentumAwareController:
-    """Build the selected emergency law (same update()/reset() interface and output)."""
-    try:
-        law = EmergencyLaw(law)
-    except ValueError:
-        raise ValueError(f'law must be one of {[v.value for v in EmergencyLaw]}, '
-                         f'got {law!r}') from None
-    if law is EmergencyLaw.BACKSTEPPING:
-        return BirotorController(model, gains, failed_motor)
-    return MomentumAwareController(model, gains, failed_motor, lqr)
-
-
-def emergency_controller_factory(law: EmergencyLaw | str, lqr: LqrWeights | None = None):
-    """A callable (model, gains, failed_motor) -> controller, the signature of
-    BirotorController's constructor, for code that builds the law itself (closed loops)."""
-    law = EmergencyLaw(law)
-
-    def factory(model: ModelParams, gains: BirotorGains, failed_motor: int):
-        return make_emergency_controller(law, model, gains, failed_motor, lqr)
-
-    return factory

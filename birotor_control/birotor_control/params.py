@@ -11,8 +11,20 @@ gains of the four-rotor geometric controller (Lee, Leok, McClamroch 2010).
 
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
+import enum
 import math
 from typing import Any
+
+
+class EmergencyLaw(str, enum.Enum):
+    """The emergency laws the controller's ``emergency_law`` parameter selects (and a
+    scenario's ``controller.emergency_law``)."""
+
+    PAPER = 'paper'  # the paper's backstepping law (birotor_law.BirotorController)
+    MOMENTUM = 'momentum'  # the momentum-aware reduced-attitude LQR (momentum_law)
+
+    def __str__(self) -> str:
+        return self.value
 
 # Keys of a vehicle mapping that only the simulator uses (the controller's design model (2)
 # neglects the air friction F_o of (1b)).

@@ -15,7 +15,7 @@ from birotor_control.mode_manager import (
     TransitionReason,
 )
 from birotor_control.mode_manager_parameters import PARAMETERS as MODE_MANAGER_PARAMETERS
-from birotor_node_kit.parameters import LOOKAHEAD_PERIODS
+from birotor_node_kit.shared_parameters import LOOKAHEAD_PERIODS
 from birotor_planner.planner_parameters import PARAMETERS as PLANNER_PARAMETERS
 
 PERIOD_NS = 10_000_000

@@ -13,18 +13,17 @@ import numpy as np
 import pytest
 
 from birotor_control.birotor_law import BirotorController, ControlledAxis
+from birotor_control.controller_parameters import make_emergency_controller
 from birotor_control.frames import hold_reference_paper, paper_state_from_euler
 from birotor_control.momentum_law import (
-    EmergencyLaw,
     GyroscopicSetting,
     LqrWeights,
     MomentumAwareController,
     design_attitude_lqr,
-    make_emergency_controller,
     spin_equilibrium,
     tilt_error,
 )
-from birotor_control.params import BirotorGains, ModelParams
+from birotor_control.params import BirotorGains, EmergencyLaw, ModelParams
 
 
 # ----------------------------------------------------------------------------- the design
@@ -50,9 +49,9 @@ def test_roll_pair_spins_the_other_way_with_the_same_cancellation():
 # ---------------------------------------------------------------------------- the interface
 def test_factory_and_output():
     model, gains = ModelParams(), BirotorGains()
-    assert isinstance(make_emergency_controller('backstepping', model, gains, 2),
+    assert isinstance(make_emergency_controller('paper', model, gains, 2),
                       BirotorController)
-    ctrl = make_emergency_controller(EmergencyLaw.MOMENTUM_LQR, model, gains, 3)
+    ctrl = make_emergency_controller(EmergencyLaw.MOMENTUM, model, gains, 3)
     assert isinstance(ctrl, MomentumAwareController)
     assert ctrl.controlled_axis is ControlledAxis.ROLL and ctrl.motors_off == (1, 3)
     with pytest.raises(ValueError):
@@ -84,7 +83,7 @@ def test_motor_lag_adds_the_applied_torque_to_the_design_and_to_the_law():
     assert lagged.K.shape == (1, 5) and lagged.A.shape == (5, 5)
     assert np.all(np.abs(lagged.closed_loop_eigenvalues()) < 1.0)
     assert design_attitude_lqr(model, LqrWeights(), ControlledAxis.PITCH, 0.01).K.shape == (1, 4)
-    law = make_emergency_controller('momentum_lqr', model, gains, 2,
+    law = make_emergency_controller('momentum', model, gains, 2,
                                     LqrWeights(motor_time_constant_s=0.03))
     state = paper_state_from_euler(np.zeros(3), np.zeros(3), (0.0, 0.2, 0.0),
                                    (0.0, 0.0, -7.47))
@@ -99,7 +98,7 @@ def test_motor_lag_adds_the_applied_torque_to_the_design_and_to_the_law():
 
 def test_the_law_flies_past_the_euler_configuration_space():
     """Tilted 100 deg the law still answers (reduced attitude: no Euler-angle limit)."""
-    law = make_emergency_controller('momentum_lqr', ModelParams(), BirotorGains(), 2)
+    law = make_emergency_controller('momentum', ModelParams(), BirotorGains(), 2)
     state = paper_state_from_euler(np.zeros(3), np.zeros(3), (math.radians(100.0), 0.0, 0.0),
                                    (0.0, 0.0, -7.47))
     out = law.update(state, hold_reference_paper(np.zeros(3)))

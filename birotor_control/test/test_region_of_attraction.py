@@ -18,9 +18,10 @@ import math
 import numpy as np
 import pytest
 
+from birotor_control.controller_parameters import make_emergency_controller
 from birotor_control.frames import paper_reference_from_rep103, paper_state_from_rep103
 from birotor_control.mode_manager import ModeManagerConfig, OdometrySample, is_recovered
-from birotor_control.momentum_law import LqrWeights, make_emergency_controller
+from birotor_control.momentum_law import LqrWeights
 from birotor_control.params import BirotorGains, ModelParams
 from birotor_sim.rotations import quat_from_rotation_vector, quat_to_rotation_matrix
 from birotor_sim.simulator import GyroscopicModel, InitialState, MotorFault, SimConfig, Simulator
@@ -38,7 +39,7 @@ def settle_from(tilt_deg: float, direction_deg: float, rates_flu, lag_s: float =
     about the horizontal axis at direction_deg (0 = body x: a roll) with body rates (FLU)."""
     vehicle = VehicleParams()
     model = _model(vehicle)
-    law = make_emergency_controller('momentum_lqr', model, BirotorGains(), 2,
+    law = make_emergency_controller('momentum', model, BirotorGains(), 2,
                                     LqrWeights(motor_time_constant_s=lag_s))
     a = math.radians(direction_deg)
     q = quat_from_rotation_vector(np.array([math.cos(a), math.sin(a), 0.0])

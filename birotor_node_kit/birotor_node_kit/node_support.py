@@ -83,7 +83,7 @@ def refuse_unknown_overrides(nodes: Sequence[Node]) -> None:
     Nodes composed in one process share the process's `-p name:=value` overrides, so a name
     one of them declares is not unknown to the others (see unknown_overrides).
     """
-    from birotor_node_kit.vehicle_parameters import VEHICLE_PARAMETER_NAMES
+    from birotor_node_kit.shared_parameters import VEHICLE_PARAMETER_NAMES
     declared = {name for node in nodes for name in node._parameters}
     for node in nodes:
         unknown = unknown_overrides(node, VEHICLE_PARAMETER_NAMES | declared)

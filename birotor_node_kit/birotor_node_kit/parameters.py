@@ -16,11 +16,6 @@ import enum
 import math
 from typing import Any
 
-#: The mode manager decides the mode of step k + LOOKAHEAD_PERIODS on the odometry of step k,
-#: and the planner plans from the odometry stamped lookahead periods before the heartbeat: the
-#: two must agree, so both tables take their default from here.
-LOOKAHEAD_PERIODS = 2
-
 
 class ParameterError(ValueError):
     """A parameter value outside its valid range (the message names both)."""

@@ -12,11 +12,11 @@ import math
 import numpy as np
 
 from birotor_node_kit.parameters import (
-    LOOKAHEAD_PERIODS,
     STAMP_PARAMETERS,
     ParameterError,
     ParameterSpec,
 )
+from birotor_node_kit.shared_parameters import LOOKAHEAD_PARAMETER
 from birotor_planner.cases import case_a_trajectory, case_c_trajectory
 from birotor_planner.landing import LandingLimits
 from birotor_planner.mission import nominal_mission
@@ -62,9 +62,7 @@ PARAMETERS = (
                   'tilt of the thrust axis the plan may need', 'rad', 1e-3, 1.5),
     ParameterSpec('limits.thrust_margin', _LIMITS.thrust_margin,
                   'thrust above hover the plan may use, fraction of m g', '', 1e-3, 10.0),
-    ParameterSpec('lookahead_periods', LOOKAHEAD_PERIODS,
-                  "the mode manager's lookahead: a mode stamped s was decided on the odometry "
-                  'stamped s - lookahead_periods * control_period_s', '', 1, 10),
+    LOOKAHEAD_PARAMETER,
     ParameterSpec('path_samples', 200, 'poses in the published planned path', '', 2, 100000),
 ) + STAMP_PARAMETERS
 

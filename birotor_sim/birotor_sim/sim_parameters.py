@@ -10,7 +10,7 @@ from dataclasses import asdict, dataclass
 import math
 
 from birotor_node_kit.parameters import ParameterError, ParameterSpec, section
-from birotor_node_kit.vehicle_parameters import vehicle_parameter_table
+from birotor_node_kit.shared_parameters import vehicle_parameter_table
 from birotor_sim.simulator import GyroscopicModel, InitialState, NoiseConfig, SimConfig
 from birotor_sim.vehicle import VehicleParams
 
@@ -116,6 +116,7 @@ class SimulationSetup:
 
     @property
     def period_ns(self) -> int:
+        """The physics step, ns."""
         return round(self.period_s * 1e9)
 
 

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from birotor_control.birotor_law import ControlledAxis
+from birotor_control.params import EmergencyLaw
 from birotor_planner.cases import (
     CASE_A_STEADY_STATE_S,
     CASE_C_P1,
@@ -51,13 +52,14 @@ _PHASE_EMERGENCY_LANDING = 1
 _NEVER_DISARM = {'disarm_delay_s': 60.0}
 
 
-def _controller(law: str, lqr_design: str | None, vehicle: VehicleParams) -> dict:
+def _controller(law: EmergencyLaw | str, lqr_design: str | None,
+                vehicle: VehicleParams) -> dict:
     """The scenario's controller section: the paper's law, or the LQR designed for the
     gyroscopic setting lqr_design (its design model's friction from the vehicle)."""
-    if law == 'paper':
-        return {'emergency_law': 'paper'}
+    if EmergencyLaw(law) is EmergencyLaw.PAPER:
+        return {'emergency_law': EmergencyLaw.PAPER.value}
     friction = vehicle.friction_coefficients
-    return {'emergency_law': 'momentum', 'momentum': {
+    return {'emergency_law': EmergencyLaw.MOMENTUM.value, 'momentum': {
         'gyroscopic_setting': lqr_design, 'yaw_friction_n_m_s': float(friction[2]),
         'tilt_friction_n_m_s': [float(friction[0]), float(friction[1])]}}
 

@@ -69,6 +69,8 @@ from typing import Any
 
 import yaml
 
+from birotor_control.params import EmergencyLaw
+
 
 class ScenarioError(ValueError):
     """A scenario file that cannot run; the message names the key."""
@@ -124,8 +126,8 @@ SCHEMA: dict[str, Any] = {
         'max_speed_mps': _NUMBER, 'max_acceleration_mps2': _NUMBER, 'max_tilt_rad': _NUMBER,
         'thrust_margin': _NUMBER,
     },
-    'controller': {'emergency_law': {'paper', 'momentum'}, 'birotor': dict, 'nominal': dict,
-                   'momentum': dict},
+    'controller': {'emergency_law': {law.value for law in EmergencyLaw}, 'birotor': dict,
+                   'nominal': dict, 'momentum': dict},
     'mode_manager': dict,
     'success': {'landing_tolerance_m': _NUMBER, 'max_touchdown_speed_mps': _NUMBER},
     'record': {'topics': _ANY, 'compression': {'none', 'zstd', 'lz4'}},

@@ -26,6 +26,7 @@ gyroscopic setting of the simulator (docs/conventions.md):
 
 from collections.abc import Callable
 from dataclasses import replace
+import itertools
 import math
 import sys
 
@@ -462,14 +463,21 @@ def print_lqr(vehicle: VehicleParams) -> None:
     """Section 4."""
     model = model_from_vehicle(vehicle)
     print('4. Momentum-aware LQR (designed for the setting it flies on unless said)')
-    for setting in SETTINGS:
+    # The matched designs first (in detail), then each design flown on the other setting.
+    for setting, design in sorted(itertools.product(SETTINGS, SETTINGS),
+                                  key=lambda pair: pair[0] != pair[1]):
+        if setting != design:
+            full = discrete_eigenvalues(lqr_full_map(vehicle, setting, design, 2),
+                                        lqr_equilibrium(vehicle, 2, full=True))
+            print(f'   mismatch: designed {design}, flown on {setting}: max |lambda| = '
+                  f'{np.max(np.abs(full)):.4f}')
+            continue
         for failed in (2, 1):
             axis = axis_for_failed_motor(failed)
-            design = design_attitude_lqr(model, lqr_weights_for(setting, vehicle), axis,
-                                         PERIOD_S)
+            lqr = design_attitude_lqr(model, lqr_weights_for(setting, vehicle), axis, PERIOD_S)
             print(f'   {setting}, motor {failed} ({axis}): K = '
-                  + np.array2string(design.K[0], precision=3))
-            print(f'     design model Ad - Bd K: {_fmt_d(design.closed_loop_eigenvalues())}')
+                  + np.array2string(lqr.K[0], precision=3))
+            print(f'     design model Ad - Bd K: {_fmt_d(lqr.closed_loop_eigenvalues())}')
             att = discrete_eigenvalues(lqr_attitude_map(vehicle, setting, setting, failed),
                                        lqr_equilibrium(vehicle, failed))
             print(f'     simulator, attitude loop (phi, theta, p, q, r): {_fmt_d(att)}')
@@ -477,11 +485,6 @@ def print_lqr(vehicle: VehicleParams) -> None:
                                         lqr_equilibrium(vehicle, failed, full=True))
             print(f'     simulator, full loop (11 states): max |lambda| = '
                   f'{np.max(np.abs(full)):.4f}; {_fmt_d(full)}')
-    for setting, design in (('paper', 'consistent'), ('consistent', 'paper')):
-        full = discrete_eigenvalues(lqr_full_map(vehicle, setting, design, 2),
-                                    lqr_equilibrium(vehicle, 2, full=True))
-        print(f'   mismatch: designed {design}, flown on {setting}: max |lambda| = '
-              f'{np.max(np.abs(full)):.4f}')
     print()
 
 

@@ -1,13 +1,30 @@
-"""The `vehicle.*` parameters: one vehicle file (e.g. birotor_sim/config/pelican.yaml) feeds
-the simulator (the truth) and the controller (its design model), so both nodes declare the
-same names, descriptions and ranges from this one table. The defaults come from the calling
-core's dataclass, so no number is written twice here.
+"""The parameters several nodes must agree on, declared by each from one row here.
+
+* ``vehicle.*``: one vehicle file (e.g. birotor_sim/config/pelican.yaml) feeds the simulator
+  (the truth) and the controller (its design model), so both nodes declare the same names,
+  descriptions and ranges from this one table. The defaults come from the calling core's
+  dataclass, so no number is written twice here.
+* ``lookahead_periods``: the mode manager decides the mode of step k + n on the odometry of
+  step k, and the planner plans from the odometry stamped n periods before the heartbeat; the
+  controller accepts inputs stamped up to :data:`MAX_LOOKAHEAD_PERIODS` periods ahead.
 """
 
 from collections.abc import Mapping
 from typing import Any
 
 from birotor_node_kit.parameters import ParameterSpec
+
+#: The default lookahead n, in control periods, of the mode manager and the planner.
+LOOKAHEAD_PERIODS = 2
+#: The largest lookahead either accepts (the controller's window for inputs stamped ahead).
+MAX_LOOKAHEAD_PERIODS = 10
+
+#: One row for both tables (mode manager, planner): the two must agree.
+LOOKAHEAD_PARAMETER = ParameterSpec(
+    'lookahead_periods', LOOKAHEAD_PERIODS,
+    'the mode decided on the odometry of step k applies from step k + this (a heartbeat '
+    'stamped s was decided on the odometry stamped s - lookahead_periods * control_period_s); '
+    'the mode manager and the planner must use the same value', '', 1, MAX_LOOKAHEAD_PERIODS)
 
 _ROWS = (
     # name, description, unit, minimum, maximum, length
