@@ -32,6 +32,7 @@ import time
 from typing import Any
 
 import rclpy
+from rclpy.client import Client
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -110,12 +111,15 @@ class NodeProcess(ChildProcess):
                                  f'{self.output_tail()}') from None
 
     def stdout(self) -> str:
+        """Its standard output so far (kept once the files are gone)."""
         return super().stdout() if self._final_output is None else self._final_output[0]
 
     def stderr(self) -> str:
+        """Its standard error so far (kept once the files are gone)."""
         return super().stderr() if self._final_output is None else self._final_output[1]
 
     def output_tail(self, lines: int = 30) -> str:
+        """The last lines of its output, headed by its name."""
         return f'--- output of {self.name} (last {lines} lines) ---\n' + self.tail(lines)
 
     def wait_for_output(self, text: str, timeout_s: float = 20.0) -> None:
@@ -141,6 +145,8 @@ class NodeProcess(ChildProcess):
 
 @dataclass
 class RecordingResult:
+    """What a stopped recorder left: exit code, bag folder, recording_stats.json, output."""
+
     returncode: int
     bag_dir: str
     stats: dict | None
@@ -273,6 +279,7 @@ class RosTestNode:
         self.close()
 
     def close(self) -> None:
+        """Destroy the node and shut its context down."""
         if self.context is None:
             return
         self.executor.shutdown()
@@ -327,8 +334,8 @@ class RosTestNode:
         self.wait_for(lambda: subscription.get_publisher_count() >= count, timeout_s,
                       f'{count} publisher(s) on {subscription.topic_name}', processes)
 
-    def call(self, client, request, timeout_s: float = 10.0,
-             processes: Sequence[NodeProcess] = ()):
+    def call(self, client: Client, request: Any, timeout_s: float = 10.0,
+             processes: Sequence[NodeProcess] = ()) -> Any:
         """Call a service once it is available; the response."""
         self.wait_for(client.service_is_ready, timeout_s, f'service {client.srv_name}',
                       processes)

@@ -110,6 +110,7 @@ def engine_fault_free(seed: int) -> dict:
 
 
 def main() -> int:
+    """Print the false-alarm and detection tables; the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--hours', type=float, default=1.0, help='fault-free hours to fly')
     parser.add_argument('--flight-s', type=float, default=60.0)

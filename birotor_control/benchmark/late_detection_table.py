@@ -25,6 +25,7 @@ STARTS = {'hover 1.5 m': ('hover', 1.5), 'hover 3 m': ('hover', 3.0),
 
 
 def main() -> int:
+    """Print the late-detection table; the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--motor', type=int, default=2)
     parser.add_argument('--latency-ms', type=float, nargs='+',

@@ -101,7 +101,7 @@ def desaturated_quadrotor_squared_speeds(model: ModelParams, thrust_n: float,
     """
     (3) inverted with priorities when a rotor would leave [0, w_max^2], after PX4's
     ControlAllocationSequentialDesaturation (roll and pitch first, then yaw, the thrust
-    giving way to both):
+    giving way to both).
 
     1. roll, pitch and thrust: w^2 = b. If b leaves the range, the same squared speed c is
        added to every rotor (thrust changes, roll/pitch/yaw torques do not), c the value

@@ -220,6 +220,7 @@ class DetectorStatus:
 
     @property
     def latched(self) -> bool:
+        """True once a failure is latched (only reset() clears it)."""
         return self.decision in (Decision.PARTIAL_LOSS, Decision.FAILURE)
 
 
@@ -286,6 +287,7 @@ class FailureDetector:
 
     @property
     def config(self) -> FailureDetectorConfig:
+        """The configuration the detector runs with."""
         return self._config
 
     def configure(self, config: FailureDetectorConfig) -> None:

@@ -61,6 +61,7 @@ class HeartbeatSchedule:
 
     @property
     def lookahead_ns(self) -> int:
+        """The lookahead, ns: a heartbeat is stamped this far after its odometry."""
         return self._lookahead * self._period_ns
 
     def on_odometry(self, stamp_ns: int, odometry: OdometrySample | None,

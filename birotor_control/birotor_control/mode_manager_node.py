@@ -333,6 +333,7 @@ class ModeManagerNode(_DetectorInputs, Node):
 
 
 def main(args: list[str] | None = None) -> int:
+    """``ros2 run birotor_control mode_manager``: spin the node until Ctrl-C; the exit code."""
     return spin_node(ModeManagerNode, args)
 
 

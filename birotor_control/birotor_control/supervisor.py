@@ -135,6 +135,7 @@ class FlightControlSupervisor:
 
     @property
     def active_law(self) -> LawId:
+        """The law that gave the last command."""
         return self._active
 
     def step(self, t_s: float, state: PaperState | None, reference: PaperReference | None,

@@ -290,7 +290,8 @@ _CS_STAMP = _CONTROLLER_STATE.index('header.stamp.sec')
 _CS_SPEEDS = _CONTROLLER_STATE.index('rotor_speed_command[0]')
 
 
-def controller_command_sample(message) -> tuple[int, tuple[float, float, float, float]]:
+def controller_command_sample(message: ControllerState | bytes
+                              ) -> tuple[int, tuple[float, float, float, float]]:
     """(stamp_ns, rotor_speed_command) of a ControllerState or its CDR bytes.
 
     The stamp is the step the command was computed for (held until the next step).

@@ -51,6 +51,7 @@ class OdometrySample:
 
     @property
     def time_s(self) -> float:
+        """The stamp in seconds."""
         return self.stamp_ns * 1e-9
 
 

@@ -25,12 +25,14 @@ variable away: ``BIROTOR_EXECUTOR=rclpy`` (see :func:`make_executor`).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import inspect
 import itertools
 import os
 import sys
 import time
 
+from rclpy.context import Context
 from rclpy.event_handler import EventHandler
 from rclpy.executors import (
     Executor,
@@ -39,8 +41,9 @@ from rclpy.executors import (
     timeout_sec_to_nsec,
 )
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
 from rclpy.subscription import Subscription
-from rclpy.task import Task
+from rclpy.task import Future, Task
 from rclpy.waitable import NumberOfEntities
 
 EXECUTOR_ENV = 'BIROTOR_EXECUTOR'
@@ -87,14 +90,15 @@ class StaticSingleThreadedExecutor(Executor):
         self._changes += 1
         super().wake()
 
-    def add_node(self, node) -> bool:
+    def add_node(self, node: Node) -> bool:
         """Add a node; the callbacks of nodes added earlier run first when both are ready."""
         added = super().add_node(node)
         if added:
             self._added[node] = next(self._add_count)
         return added
 
-    def remove_node(self, node) -> None:
+    def remove_node(self, node: Node) -> None:
+        """Remove the node; its entities leave the wait list at the next spin."""
         super().remove_node(node)
         self._added.pop(node, None)
 
@@ -126,7 +130,9 @@ class StaticSingleThreadedExecutor(Executor):
         """Wait up to ``timeout_sec`` (forever if None or negative) and run what is ready."""
         self._spin_once_impl(timeout_sec)
 
-    def spin_once_until_future_complete(self, future, timeout_sec=None) -> None:
+    def spin_once_until_future_complete(self, future: Future,
+                                        timeout_sec: float | None = None) -> None:
+        """Spin once, returning early when the future completes (rclpy's signature)."""
         future.add_done_callback(lambda _: self.wake())
         if not future.done():
             self._spin_once_impl(getattr(timeout_sec, 'timeout', timeout_sec))
@@ -281,7 +287,7 @@ class StaticSingleThreadedExecutor(Executor):
 PASSIVE_ATTRIBUTE = 'birotor_passive'
 
 
-def set_passive(subscription, passive: bool = True) -> None:
+def set_passive(subscription: Subscription, passive: bool = True) -> None:
     """Let a subscription's messages not wake the executor (StaticSingleThreadedExecutor).
 
     Why: on this machine a process's wake-up costs about as much CPU as a callback, and in
@@ -295,7 +301,8 @@ def set_passive(subscription, passive: bool = True) -> None:
     setattr(subscription, PASSIVE_ATTRIBUTE, passive)
 
 
-def take_queued(subscription, limit: int | None = None, call=None) -> int:
+def take_queued(subscription: Subscription, limit: int | None = None,
+                call: Callable[..., object] | None = None) -> int:
     """Take the messages queued on ``subscription`` and call its callback; the count.
 
     At most ``limit`` messages (default: the subscription's history depth), so that a
@@ -338,7 +345,7 @@ RCLPY_INTERNALS = (
 )
 
 
-def missing_rclpy_internals(context=None) -> list[str]:
+def missing_rclpy_internals(context: Context | None = None) -> list[str]:
     """The entries of RCLPY_INTERNALS this rclpy lacks ('owner.attribute'); [] when all are there.
 
     ``context``: an initialised rclpy Context to build the probe Executor in (the default
@@ -364,7 +371,7 @@ def missing_rclpy_internals(context=None) -> list[str]:
         probe.shutdown()
 
 
-def make_executor(context=None) -> Executor:
+def make_executor(context: Context | None = None) -> Executor:
     """The executor the birotor nodes spin in: static unless ``BIROTOR_EXECUTOR=rclpy``.
 
     The one seam between the nodes and StaticSingleThreadedExecutor: if this rclpy lacks an

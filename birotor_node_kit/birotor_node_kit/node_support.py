@@ -21,6 +21,7 @@ from typing import Any
 from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.client import Client
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -133,8 +134,8 @@ class StampCheck:
         return True
 
 
-def call_service(client, request, spin: Callable[[], None], timeout_s: float,
-                 check: Callable[[], None] | None = None):
+def call_service(client: Client, request: Any, spin: Callable[[], None], timeout_s: float,
+                 check: Callable[[], None] | None = None) -> Any:
     """Call a service once it is available and wait for its answer; the response.
 
     ``spin()`` spins the client's node briefly (the caller's executor); ``check()``, if

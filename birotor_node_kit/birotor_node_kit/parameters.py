@@ -14,7 +14,10 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
 import enum
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from rcl_interfaces.msg import ParameterDescriptor
 
 
 class ParameterError(ValueError):
@@ -56,7 +59,7 @@ class ParameterSpec:
             parts.append(f'{self.length} elements')
         return ', '.join(parts) or 'any value of its type'
 
-    def descriptor(self):
+    def descriptor(self) -> ParameterDescriptor:
         """The rcl_interfaces/ParameterDescriptor of this row (imported here: ROS only)."""
         from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
         unit = f' [{self.unit}]' if self.unit else ''

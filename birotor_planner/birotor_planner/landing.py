@@ -273,7 +273,6 @@ def shortest_duration(
     limit broken just below T, or 'min_duration_s').
     Raises InfeasiblePlanError(OUT_OF_REACH) naming the violations at max_duration_s.
     """
-
     if not 0.0 < min_duration_s <= max_duration_s < math.inf:
         raise ValueError(
             f'need 0 < min_duration_s <= max_duration_s < inf, got {min_duration_s}, '

@@ -68,6 +68,7 @@ class LinePath(Path):
 
     @property
     def length_m(self) -> float:
+        """Arc length of the path, m."""
         return self._length
 
     @property
@@ -77,10 +78,12 @@ class LinePath(Path):
 
     @property
     def start(self) -> np.ndarray:
+        """Position at arc length 0, m (odom)."""
         return self._start.copy()
 
     @property
     def end(self) -> np.ndarray:
+        """Position at the end of the path, m (odom)."""
         return self._end.copy()
 
     def distance_to(self, points: ArrayLike) -> np.ndarray:
@@ -90,6 +93,7 @@ class LinePath(Path):
         return np.linalg.norm(rel - along[:, None] * self._direction, axis=1)
 
     def derivatives(self, s_m: ArrayLike) -> np.ndarray:
+        """Position and its derivatives in arc length at s_m, shape (N_ORDERS, len(s_m), 3)."""
         s = np.array(s_m, dtype=float).reshape(-1)
         out = np.zeros((N_ORDERS, s.shape[0], 3))
         out[0] = self._start + s[:, None] * self._direction
@@ -163,6 +167,7 @@ class ArcPath(Path):
 
     @property
     def length_m(self) -> float:
+        """Arc length of the path, m."""
         return self._radius * self._sweep
 
     def distance_to_circle(self, points: ArrayLike) -> np.ndarray:
@@ -174,6 +179,7 @@ class ArcPath(Path):
         return np.hypot(height, in_plane - self._radius)
 
     def derivatives(self, s_m: ArrayLike) -> np.ndarray:
+        """Position and its derivatives in arc length at s_m, shape (N_ORDERS, len(s_m), 3)."""
         s = np.array(s_m, dtype=float).reshape(-1)
         angle = s / self._radius
         out = np.empty((N_ORDERS, s.shape[0], 3))

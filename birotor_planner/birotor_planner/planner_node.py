@@ -194,6 +194,7 @@ class PlannerNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
+    """``ros2 run birotor_planner planner``: spin the node until Ctrl-C; the exit code."""
     return spin_node(PlannerNode, args)
 
 

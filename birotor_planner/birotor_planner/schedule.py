@@ -84,22 +84,27 @@ class ReferenceSchedule:
 
     @property
     def trajectory(self) -> Trajectory:
+        """The trajectory flown now."""
         return self._trajectory
 
     @property
     def start_time_s(self) -> float:
+        """Sim time at which the trajectory starts, s."""
         return self._start_s
 
     @property
     def phase(self) -> Phase:
+        """The phase the schedule is in."""
         return self._phase
 
     @property
     def plan_id(self) -> int:
+        """Id of the plan flown (changes with every new plan)."""
         return self._plan_id
 
     @property
     def landing_point(self) -> np.ndarray:
+        """Where the trajectory ends, m (odom)."""
         return self._landing_point.copy()
 
     def sample(self, t_s: float) -> ScheduledPoint:

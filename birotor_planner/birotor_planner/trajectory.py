@@ -177,14 +177,17 @@ class FixedEndsTrajectory(Trajectory):
 
     @property
     def duration_s(self) -> float:
+        """Duration of the trajectory, s."""
         return self._duration_s
 
     @property
     def start_position(self) -> np.ndarray:
+        """Position at t = 0, m (odom)."""
         return self._start.copy()
 
     @property
     def end_position(self) -> np.ndarray:
+        """Position at the end, m (odom)."""
         return self._end.copy()
 
 
@@ -258,14 +261,17 @@ class PiecewiseTrajectory(Trajectory):
 
     @property
     def duration_s(self) -> float:
+        """Duration of the trajectory, s."""
         return self._duration_s
 
     @property
     def start_position(self) -> np.ndarray:
+        """Position at t = 0, m (odom)."""
         return self._pieces[0].start_position
 
     @property
     def end_position(self) -> np.ndarray:
+        """Position at the end, m (odom)."""
         return self._pieces[-1].end_position
 
     def _evaluate(self, times_s: np.ndarray) -> np.ndarray:

@@ -7,7 +7,9 @@ one call. Prints physics steps per second and the real-time factor for the jitte
 the pure-Python path (a child process with NUMBA_DISABLE_JIT=1), and the first-call latency of
 the JIT with a cold and a warm numba cache.
 
-Run: cd /work/main && PYTHONPATH=birotor_sim .venv/bin/python birotor_sim/benchmark/bench_core.py
+Run from the repository root, after `source ros_ws/env.sh`:
+
+    python birotor_sim/benchmark/bench_core.py
 """
 
 import argparse
@@ -72,6 +74,7 @@ def _run_child(mode: str, env_extra: dict) -> dict:
 
 
 def main() -> None:
+    """Print the physics core's step rates."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--child', choices=['latency', 'flight'], help=argparse.SUPPRESS)
     args = parser.parse_args()

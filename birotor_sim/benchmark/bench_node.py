@@ -27,6 +27,7 @@ from birotor_sim.vehicle import VehicleParams
 
 
 def main() -> int:
+    """Print the simulator node's lock-step rate against a trivial hover controller."""
     parser = argparse.ArgumentParser()
     parser.add_argument('--sim-time-s', type=float, default=30.0)
     args = parser.parse_args()

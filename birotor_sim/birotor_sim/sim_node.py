@@ -368,6 +368,7 @@ class SimulatorNode(Node):
             self._trail_pub.publish(self._trail)
 
     def destroy_node(self) -> None:
+        """Log the step statistics once, then destroy the node."""
         if self.step_times_s:
             log_at_exit(self, _timing_summary(self.command_waits_s, self.step_times_s))
         if self.rejected_commands or self.clamped_commands:
@@ -439,6 +440,7 @@ def _point(x: float, y: float, z: float) -> Point:
 
 
 def main(args: list[str] | None = None) -> int:
+    """``ros2 run birotor_sim simulator``: spin the node until Ctrl-C; the exit code."""
     return spin_node(SimulatorNode, args)
 
 

@@ -400,9 +400,7 @@ class Simulator:
             self._cmd = cmd
 
     def add_fault(self, fault: MotorFault) -> None:
-        """
-        Schedule a motor fault. It acts from fault.onset_time_s on (from now if that is past).
-        """
+        """Schedule a motor fault: it acts from fault.onset_time_s on (now if that is past)."""
         if not isinstance(fault, MotorFault):
             raise ValueError(f'add_fault expects a MotorFault, got {fault!r}')
         k_float = fault.onset_time_s / self._dt

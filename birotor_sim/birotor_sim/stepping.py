@@ -51,10 +51,12 @@ class ControlPeriodStepper:
 
     @property
     def time_ns(self) -> int:
+        """Sim time of the last step, ns."""
         return self._step * self._period_ns
 
     @property
     def finished(self) -> bool:
+        """True once the configured duration is stepped."""
         return bool(self._end_ns) and self.time_ns >= self._end_ns
 
     def start(self) -> StepOutput:

@@ -97,6 +97,7 @@ def _print(row: dict) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Print the campaign throughput rows; the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--runs', type=int, default=100, help='samples per row')
     parser.add_argument('--full', type=int, default=0,

@@ -83,10 +83,12 @@ def _odometry_position(message: Any) -> tuple[float, float, float]:
 
 
 def best_us(function: Callable[[], Any], number: int) -> float:
+    """Best time of one call over seven repeats, us."""
     return min(timeit.repeat(function, number=number, repeat=7)) / number * 1e6
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Print the codec table (module docstring); the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--number', type=int, default=2000, help='calls per repeat')
     args = parser.parse_args(argv)

@@ -77,6 +77,7 @@ def profile(path: Path, top: int) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Print the in-process engine's rates; the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('scenarios', nargs='*', type=Path, default=[DEMO])
     parser.add_argument('--repeat', type=int, default=5, help='flights per scenario')

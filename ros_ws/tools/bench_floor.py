@@ -272,6 +272,7 @@ def measure(steps: int, raw: bool, composed: bool, cpu_placement: str = 'none'
 
 
 def main() -> int:
+    """Print the message floor of the lock-step graph; the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--steps', type=int, default=3000, help='control steps measured')
     parser.add_argument('--messages', choices=('typed', 'raw', 'both'), default='both')

@@ -145,6 +145,7 @@ def cpu_per_step(scenario: Path, with_client: bool) -> tuple[float, float, float
 
 
 def main() -> int:
+    """Print the bridge's latency and CPU per step; the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--scenario', default=str(ROOT / 'ros_ws/scenarios/paper_case_a.yaml'))
     parser.add_argument('--messages', type=int, default=1000)

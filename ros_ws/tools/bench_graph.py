@@ -38,6 +38,7 @@ CLOCK_TICKS = os.sysconf('SC_CLK_TCK') if hasattr(os, 'sysconf') else 100
 
 
 def compute_times(run_dir: Path) -> np.ndarray:
+    """The controller's compute time per step, from the run's /controller/state."""
     from birotor_tools.bag_reader import open_bag
     bag = open_bag(str(run_dir))
     return np.array([m.compute_time for _, _, _, m in bag.iter_messages(['/controller/state'])])
@@ -95,6 +96,8 @@ def sample_cpu(root_pid: int, labels: dict[int, str | None]
 
 def run_one(name: str, bags: str, env: dict, layout: str, placement: str = 'auto',
             latency: str = 'none') -> tuple[dict | None, np.ndarray | None, dict]:
+    """Fly one scenario through the launcher, sampling its processes' CPU; (summary, compute times,
+    CPU per step), Nones when the run failed."""
     scenario = ROOT / 'ros_ws' / 'scenarios' / f'{name}.yaml'
     before = set(Path(bags).glob(f'{name}-*'))
     compose = ['--compose'] if layout == 'composed' else []
@@ -147,6 +150,7 @@ def cpu_per_step(run_dir: Path, summary: dict, samples: list, period_s: float) -
 
 
 def main(argv: list[str]) -> int:
+    """Print the lock-step graph's rates; the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('scenarios', nargs='*', default=list(DEFAULT))
     parser.add_argument('--repeat', type=int, default=1, help='runs per scenario')

@@ -36,6 +36,7 @@ def fix_prefix(prefix: Path) -> int:
 
 
 def main() -> int:
+    """Rewrite the CMake exports under PREFIX (the one argument); the exit code."""
     if len(sys.argv) != 2:
         print('usage: fix_wheel_cmake.py PREFIX', file=sys.stderr)
         return 2

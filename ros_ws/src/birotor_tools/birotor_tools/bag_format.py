@@ -211,6 +211,7 @@ class MessageDefinitionSource:
 
     @staticmethod
     def delimiter(type_name: str, fmt: str) -> str:
+        """The separator line before type_name's definition in a concatenated schema."""
         return DELIMITER + ('MSG: ' if fmt == 'msg' else 'IDL: ') + type_name + '\n'
 
     def _full_text(self, root: str, fmt: str) -> str:

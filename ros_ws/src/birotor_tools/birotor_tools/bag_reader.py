@@ -36,6 +36,8 @@ class TruncatedBagWarning(UserWarning):
 
 @dataclass
 class TopicInfo:
+    """A topic of a bag: name, type, serialization format, QoS, message count."""
+
     name: str
     type: str
     serialization_format: str = bag_format.MESSAGE_ENCODING
@@ -46,6 +48,8 @@ class TopicInfo:
 
 @dataclass
 class RawMessage:
+    """One message as stored: topic, log time (ns) and CDR bytes."""
+
     topic: str
     type: str
     log_time: int
@@ -221,6 +225,7 @@ class BagReader:
                           stacklevel=3)
 
     def topics(self) -> dict[str, TopicInfo]:
+        """The bag's topics by name."""
         if self._topics is None:
             self._scan()
         return dict(self._topics)
@@ -246,6 +251,7 @@ class BagReader:
 
     # ------------------------------------------------------------------- message iteration
     def iter_raw(self, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
+        """The stored messages in log-time order, of ``topics`` only when given."""
         from mcap.records import Message
 
         wanted = None if topics is None else {_abs(t) for t in topics}

@@ -136,6 +136,7 @@ def _install(staged: str, target: str, replaced: str | None, keep_backup: bool) 
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``ros2 run birotor_tools bag_recover``: rebuild a bag's index and metadata; exit code."""
     parser = argparse.ArgumentParser(prog='bag_recover', description=__doc__.split('\n\n')[0])
     parser.add_argument('bag', help='the bag directory (metadata.yaml and its .mcap file)')
     parser.add_argument('-o', '--output', default=None,

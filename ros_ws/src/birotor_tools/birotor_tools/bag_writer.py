@@ -56,6 +56,8 @@ class BagWriteError(BagError):
 
 @dataclass
 class TopicRecord:
+    """What the writer counts of one topic (received, written)."""
+
     name: str
     type: str
     qos_profiles: list[dict]
@@ -171,6 +173,7 @@ class BagWriter:
 
     # ------------------------------------------------------------------------------ messages
     def note_received(self, topic: str) -> None:
+        """Count a message received on topic (written or not)."""
         with self._lock:
             self.topics[topic].received += 1
 

@@ -62,10 +62,13 @@ import signal
 import sys
 import time
 import traceback
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
+
+if TYPE_CHECKING:  # imported where used: a campaign without results needs no pyarrow
+    import pyarrow as pa
 
 from birotor_tools.scenario import (
     SCHEMA,
@@ -558,7 +561,7 @@ def read_rows(out_dir: Path) -> list[dict]:
     return rows
 
 
-def read_table(out_dir: Path):
+def read_table(out_dir: Path) -> pa.Table:
     """The results as one pyarrow Table (schemas of the batch files unified)."""
     import pyarrow as pa
     import pyarrow.dataset as ds

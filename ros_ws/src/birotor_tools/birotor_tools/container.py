@@ -1,6 +1,6 @@
-"""``container``: several birotor nodes in one process and one executor (manual composition).
+r"""``container``: several birotor nodes in one process and one executor (manual composition).
 
-    ros2 run birotor_tools container controller mode_manager planner \\
+    ros2 run birotor_tools container controller mode_manager planner \
         --ros-args --params-file A.yaml --params-file B.yaml ...
 
 rclpy has no component container (rclcpp_components' is C++), so this is the small part of
@@ -51,6 +51,7 @@ def node_classes(names: list[str]) -> list[type]:
 
 
 def main(args: list[str] | None = None) -> int:
+    """``ros2 run birotor_tools container NODE...``: spin the nodes together; the exit code."""
     argv = sys.argv if args is None else args
     cut = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
     try:

@@ -53,6 +53,7 @@ class LatencyRequest:
             self._file = None
 
     def as_dict(self) -> dict:
+        """The request as summary.json records it."""
         return {'policy': self.policy, 'held': self.held, 'latency_us': self.latency_us,
                 'reason': self.reason}
 

@@ -61,6 +61,7 @@ class Placement:
         return self.cpus.get(name)
 
     def as_dict(self) -> dict:
+        """The plan as summary.json records it."""
         return {'policy': self.policy, 'reason': self.reason,
                 'planned': {name: sorted(cpus) for name, cpus in sorted(self.cpus.items())}}
 

@@ -187,10 +187,12 @@ class ChannelTable:
             return self._by_id.get(channel_id)
 
     def keys(self) -> list[ChannelKey]:
+        """The advertised channels' keys."""
         with self._lock:
             return sorted(self._channels)
 
     def close(self) -> None:
+        """Unadvertise every channel."""
         self.update(())
 
 
@@ -271,14 +273,17 @@ class ClientPublishing:
         return None
 
     def unadvertise(self, client_id: int, channel_id: int) -> None:
+        """Forget a client's channel."""
         with self._lock:
             self._channels.pop((client_id, channel_id), None)
 
     def lookup(self, client_id: int, channel_id: int) -> ChannelKey | None:
+        """The (topic, type) of a client's channel, None if unknown."""
         with self._lock:
             return self._channels.get((client_id, channel_id))
 
     def topics(self) -> set[ChannelKey]:
+        """Every (topic, type) a client publishes on."""
         with self._lock:
             return set(self._channels.values())
 
@@ -320,16 +325,19 @@ class BridgeListener:
         self.client_messages_dropped = 0
 
     def on_subscribe(self, client, channel) -> None:
+        """A client subscribed to a channel (SDK callback)."""
         if self.counts.subscribe(client.id, channel.id):
             self.work.put(('subscribe', channel.id))
             self._wake()
 
     def on_unsubscribe(self, client, channel) -> None:
+        """A client unsubscribed from a channel (SDK callback)."""
         if self.counts.unsubscribe(client.id, channel.id):
             self.work.put(('unsubscribe', channel.id))
             self._wake()
 
     def on_client_advertise(self, client, channel) -> None:
+        """A client advertised a channel to publish on (SDK callback)."""
         refusal = self.publishing.advertise(client.id, channel.id, channel.topic,
                                             channel.encoding, channel.schema_name)
         if refusal is not None:
@@ -339,9 +347,11 @@ class BridgeListener:
         self._wake()
 
     def on_client_unadvertise(self, client, client_channel_id: int) -> None:
+        """A client withdrew a channel (SDK callback)."""
         self.publishing.unadvertise(client.id, client_channel_id)
 
     def on_message_data(self, client, client_channel_id: int, data: bytes) -> None:
+        """A client published a message (SDK callback)."""
         key = self.publishing.lookup(client.id, client_channel_id)
         if key is None:
             self.client_messages_dropped += 1  # not admitted (the refusal was sent)
@@ -744,7 +754,7 @@ def _make_bridge_class():
 _BRIDGE_CLASS = None
 
 
-def bridge_class():
+def bridge_class() -> type:
     """The rclpy Node class (built lazily: importing this module needs no rclpy)."""
     global _BRIDGE_CLASS
     if _BRIDGE_CLASS is None:
@@ -753,6 +763,7 @@ def bridge_class():
 
 
 def main(args: list[str] | None = None) -> int:
+    """``ros2 run birotor_tools foxglove_bridge``: serve the graph until Ctrl-C; the exit code."""
     from birotor_node_kit.node_support import spin_node
     return spin_node(lambda: bridge_class()(), args)
 

@@ -10,9 +10,11 @@ mcap_ros2 (as Foxglove decodes ``ros2msg`` + ``cdr``).
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Callable
 import json
 import struct
 import time
+from typing import Any
 
 from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 from websockets.sync.client import connect
@@ -46,6 +48,7 @@ class FoxgloveClient:
         self._next = 1
 
     def topic(self, name: str) -> dict | None:
+        """The advertised channel of a topic, None if not (yet) advertised."""
         return next((c for c in self.channels.values() if c['topic'] == name), None)
 
     def poll(self, seconds: float) -> None:
@@ -58,7 +61,9 @@ class FoxgloveClient:
                 return
             self._handle(frame)
 
-    def wait_for(self, condition, timeout_s: float, what: str) -> None:
+    def wait_for(self, condition: Callable[[], bool], timeout_s: float, what: str) -> None:
+        """Read from the server until condition() holds; AssertionError naming what after
+        timeout_s."""
         deadline = time.monotonic() + timeout_s
         while not condition():
             if time.monotonic() > deadline:
@@ -94,6 +99,7 @@ class FoxgloveClient:
             self.responses[call] = bytes(frame[13 + length:])
 
     def subscribe(self, topic: str) -> None:
+        """Subscribe to the advertised channel of a topic."""
         channel = self.topic(topic)
         assert channel is not None, f'{topic} not advertised'
         sub = self._next
@@ -103,6 +109,7 @@ class FoxgloveClient:
                                  'subscriptions': [{'id': sub, 'channelId': channel['id']}]}))
 
     def advertise(self, topic: str, schema_name: str) -> int:
+        """Advertise a client channel on topic; its id."""
         channel = self._next
         self._next += 1
         self.ws.send(json.dumps({'op': 'advertise', 'channels': [
@@ -110,9 +117,11 @@ class FoxgloveClient:
         return channel
 
     def publish(self, channel: int, payload: bytes) -> None:
+        """Publish CDR bytes on a client channel."""
         self.ws.send(bytes([1]) + struct.pack('<I', channel) + payload)
 
     def call(self, service: str, payload: bytes, timeout_s: float = 10.0) -> bytes:
+        """Call a service with a CDR request; the CDR response."""
         call = self._next
         self._next += 1
         self.ws.send(bytes([2]) + struct.pack('<III', self.services[service]['id'], call, 3)
@@ -138,10 +147,11 @@ class FoxgloveClient:
         self.close()
 
 
-def decoder(channel: dict):
+def decoder(channel: dict) -> Callable[[bytes], Any]:
     """Decode a channel's CDR with its advertised schema (mcap_ros2, as Foxglove does)."""
     return generate_dynamic(channel['schemaName'], channel['schema'])[channel['schemaName']]
 
 
-def encoder(schema_name: str, text: str):
+def encoder(schema_name: str, text: str) -> Callable[[dict], bytes]:
+    """A function encoding a dict as CDR with the schema text of schema_name."""
     return serialize_dynamic(schema_name, text)[schema_name]

@@ -258,6 +258,7 @@ def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``ros2 run birotor_tools scenario``: the command line (module docstring); the exit code."""
     parser = argparse.ArgumentParser(prog='scenario', description=__doc__.split('\n\n')[0])
     parser.add_argument('scenario', help='scenario YAML file, or the name of a shipped one '
                         '(demo_inflight_failure)')

@@ -105,6 +105,7 @@ class RunData:
     truncated: bool = False
 
     def has(self, name: str) -> bool:
+        """True if the run has samples of the named source (odometry, controller, ...)."""
         d = getattr(self, name)
         return bool(d) and len(d.get('t', ())) > 0
 

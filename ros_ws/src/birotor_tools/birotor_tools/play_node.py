@@ -242,7 +242,8 @@ def _make_player_class():
 _PLAYER_CLASS = None
 
 
-def player_class():
+def player_class() -> type:
+    """The Player node class (rclpy imported only when a player is made)."""
     global _PLAYER_CLASS
     if _PLAYER_CLASS is None:
         _PLAYER_CLASS = _make_player_class()
@@ -257,7 +258,8 @@ def _names(value) -> list[str]:
     return [n if n.startswith('/') else '/' + n for n in value if n]
 
 
-def main(args=None) -> int:
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run birotor_tools play``: play a bag until its end or Ctrl-C; the exit code."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.utilities import remove_ros_args

@@ -83,7 +83,7 @@ class ReceiptClock:
         return self._sim[at - 1] if at else None
 
 
-def import_message_class(type_name: str):
+def import_message_class(type_name: str) -> type | None:
     """The Python class of 'pkg/msg/Type' (None if the package is not installed)."""
     try:
         package, namespace, name = bag_format.split_type_name(type_name)
@@ -104,6 +104,7 @@ def qos_profile_to_dict(qos) -> dict:
 
 
 def is_hidden_topic(name: str) -> bool:
+    """True for the topics ros2 bag leaves out (hidden: a path element starts with '_')."""
     return any(part.startswith('_') for part in name.split('/') if part)
 
 
@@ -350,7 +351,7 @@ def _make_recorder_class():
 _RECORDER_CLASS = None
 
 
-def recorder_class():
+def recorder_class() -> type:
     """The rclpy Node class (built lazily so that importing this module needs no rclpy)."""
     global _RECORDER_CLASS
     if _RECORDER_CLASS is None:
@@ -359,6 +360,7 @@ def recorder_class():
 
 
 def format_stats(stats: dict) -> str:
+    """The recording statistics as a table: topic, type, received, written."""
     lines = [f'recorder: bag {stats["bag"]}',
              f'{"topic":<40} {"type":<40} {"received":>9} {"written":>9}']
     for name, t in sorted(stats['topics'].items()):
@@ -405,7 +407,7 @@ def spin_until_stopped(node, executor, stop: threading.Event, drain_idle_s: floa
             break
 
 
-def init_with_stop_signals(argv) -> threading.Event:
+def init_with_stop_signals(argv: list[str] | None) -> threading.Event:
     """rclpy.init without rclpy's signal handlers; SIGINT/SIGTERM set the returned event.
 
     The recorder and the player stop on it themselves (drain, close, report); a second
@@ -426,7 +428,8 @@ def init_with_stop_signals(argv) -> threading.Event:
     return stop
 
 
-def main(args=None) -> int:
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run birotor_tools record``: record until Ctrl-C or SIGTERM; the exit code."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
 

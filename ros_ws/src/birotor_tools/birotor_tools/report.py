@@ -24,11 +24,15 @@ import json
 import math
 import os
 import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from birotor_tools import metrics
 from birotor_tools.bag_reader import BagError, cli_warnings
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 MOTOR_COLORS = ('tab:blue', 'tab:green', 'tab:red', 'tab:orange')  # paper: 1 blue, 3 red
 MODE_COLORS = {0: '0.5', 1: 'tab:orange', 2: 'tab:red', 3: 'tab:green', 4: 'k'}
@@ -72,12 +76,14 @@ def _series(ax, run, key, title, ylabel, scale=1.0, label=True):
     _events(ax, run, label)
 
 
-def panel_position_error(ax, run, label=True):
+def panel_position_error(ax: Axes, run: metrics.RunData, label: bool = True) -> None:
+    """(a) The norm of the position error |e_p|, m."""
     _series(ax, run, 'position_error_norm', '(a) position error norm', '|e_p| [m]',
             label=label)
 
 
-def panel_angle_error(ax, run, label=True):
+def panel_angle_error(ax: Axes, run: metrics.RunData, label: bool = True) -> None:
+    """(b) The error of the controlled angle (pitch or roll), deg."""
     axis = 'pitch'
     if run.has('controller') and len(run.controller['controlled_axis']):
         axes = run.controller['controlled_axis']
@@ -87,11 +93,13 @@ def panel_angle_error(ax, run, label=True):
             scale=180.0 / math.pi, label=label)
 
 
-def panel_yaw_rate(ax, run, label=True):
+def panel_yaw_rate(ax: Axes, run: metrics.RunData, label: bool = True) -> None:
+    """(c) The yaw rate (uncontrolled), rad/s."""
     _series(ax, run, 'yaw_rate', '(c) yaw rate (uncontrolled)', 'psi_dot [rad/s]', label=label)
 
 
-def panel_roll(ax, run, label=True):
+def panel_roll(ax: Axes, run: metrics.RunData, label: bool = True) -> None:
+    """(d) The roll, deg."""
     _series(ax, run, 'roll', '(d) roll', 'phi [deg]', scale=180.0 / math.pi, label=label)
 
 
@@ -113,7 +121,8 @@ def _per_motor(ax, run, source: str, topic: str, key: str, title: str, ylabel: s
     return True
 
 
-def panel_rotor_speeds(ax, run, label=True):
+def panel_rotor_speeds(ax: Axes, run: metrics.RunData, label: bool = True) -> None:
+    """(e) The commanded rotor speeds per motor, rad/s."""
     if not _per_motor(ax, run, 'controller', 'controller/state', 'rotor_speed_command',
                       '(e) commanded rotor speeds', 'w [rad/s]'):
         return
@@ -125,7 +134,7 @@ def panel_rotor_speeds(ax, run, label=True):
 LAW_BIROTOR_LQR = 3
 
 
-def panel_failure_detector(ax, run, label=True):
+def panel_failure_detector(ax: Axes, run: metrics.RunData, label: bool = True) -> None:
     """Each motor's detector score ((loss - band) / sigma) and the detector's decision."""
     if not _per_motor(ax, run, 'detector', 'failure_detector/state', 'score',
                       '(i) failure detector: score per motor', 'score [sigma]',
@@ -144,12 +153,13 @@ def panel_failure_detector(ax, run, label=True):
     _events(ax, run, label)
 
 
-def flies_momentum_law(run) -> bool:
+def flies_momentum_law(run: metrics.RunData) -> bool:
     """True if the momentum-aware LQR law flew part of the run (panels (g), (h) differ)."""
     return run.has('controller') and bool(np.any(run.controller['law'] == LAW_BIROTOR_LQR))
 
 
-def panel_alpha(ax, run, label=True):
+def panel_alpha(ax: Axes, run: metrics.RunData, label: bool = True) -> None:
+    """(g) The planar virtual input alpha (the thrust when the momentum law flies)."""
     if flies_momentum_law(run):
         # The LQR law has no planar virtual input: the thrust it commands takes the panel.
         _series(ax, run, 'thrust', '(g) total thrust u (the momentum law has no alpha)',
@@ -158,7 +168,8 @@ def panel_alpha(ax, run, label=True):
     _series(ax, run, 'alpha', '(g) planar virtual input alpha', 'alpha [m/s^2]', label=label)
 
 
-def panel_lyapunov(ax, run, label=True):
+def panel_lyapunov(ax: Axes, run: metrics.RunData, label: bool = True) -> None:
+    """(h) The Lyapunov derivative (the LQR cost decrease when the momentum law flies)."""
     if flies_momentum_law(run):
         _series(ax, run, 'lyapunov_derivative',
                 '(h) LQR cost decrease -x^T (Q + K^T R K) x / T', 'dV/dt [1/s, cost units]',
@@ -168,7 +179,8 @@ def panel_lyapunov(ax, run, label=True):
             label=label)
 
 
-def panel_path(ax, run, label=True):
+def panel_path(ax: Axes, run: metrics.RunData, label: bool = True) -> None:
+    """(f) The planned and the flown path."""
     ax.set_title('(f) planned vs flown path', fontsize=10)
     planned = run.path if run.path.size else (run.setpoint['position']
                                               if run.has('setpoint') else np.zeros((0, 3)))
@@ -259,6 +271,7 @@ def _fmt(value) -> str:
 
 
 def summary_markdown(summary: dict, title: str) -> str:
+    """The summary as a Markdown table."""
     lines = [f'# {title}', '', '| metric | value | unit |', '| --- | ---: | --- |']
     for key, label, unit in _ROWS:
         lines.append(f'| {label} | {_fmt(summary.get(key))} | {unit or ""} |')
@@ -327,7 +340,8 @@ def _json_default(value):
     raise TypeError(f'not JSON serializable: {type(value).__name__}')
 
 
-def main(args=None) -> int:
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run birotor_tools report BAG``: write the figures and summary; the exit code."""
     argv = sys.argv[1:] if args is None else list(args)
     try:  # tolerate ROS arguments from `ros2 run ... --ros-args ...`
         argv = argv[:argv.index('--ros-args')]

@@ -97,6 +97,7 @@ def _wait_for_graph(node, seconds: float = 1.5) -> list[tuple[str, list[str]]]:
 
 
 def cmd_topic_list(show_types: bool) -> int:
+    """``ros2 topic list [-t]``."""
     def work(node) -> int:
         for name, types in sorted(_wait_for_graph(node)):
             print(f"{name} [{', '.join(types)}]" if show_types else name)
@@ -192,6 +193,7 @@ def _yaml_string(text: str) -> str:
 
 
 def cmd_topic_echo(topic: str, once: bool, no_arrays: bool) -> int:
+    """``ros2 topic echo TOPIC [--once] [--no-arr]``."""
     import rclpy
 
     def work(node) -> int:
@@ -432,6 +434,7 @@ def cmd_service_call(service: str, type_name: str, values: str, rate_hz: float |
 
 
 def cmd_topic_hz(topic: str, window: int) -> int:
+    """``ros2 topic hz TOPIC [--window N]``."""
     import rclpy
 
     def work(node) -> int:
@@ -535,6 +538,7 @@ def cmd_param_set(node_name: str, name: str, value_text: str) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The command line of the minimal ros2."""
     parser = argparse.ArgumentParser(
         prog='ros2',
         description=f'Minimal ros2 (birotor, no ros2cli here). Supports: {SUPPORTED}.')
@@ -591,6 +595,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The minimal ``ros2`` command; the exit code."""
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] in NOT_AVAILABLE:
         return _fail(f"'ros2 {argv[0]}' is not available in this environment: ros2cli is not on "

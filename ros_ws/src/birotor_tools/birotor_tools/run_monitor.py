@@ -91,9 +91,11 @@ class Monitor:
         return None
 
     def spin(self, seconds: float) -> None:
+        """Run the ready callbacks, waiting up to seconds for one."""
         self.executor.spin_once(timeout_sec=seconds)
 
     def close(self) -> None:
+        """Destroy the node and shut its context down."""
         self.executor.shutdown()
         self.node.destroy_node()
         self._rclpy.try_shutdown(context=self.context)

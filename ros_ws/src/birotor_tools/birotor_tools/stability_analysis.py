@@ -48,6 +48,7 @@ from birotor_control.birotor_law import (
 )
 from birotor_control.frames import (
     RX_PI,
+    PaperState,
     euler_rate_matrix_inverse,
     hold_reference_paper,
     paper_state_from_rep103,
@@ -110,7 +111,7 @@ def sim_state(p_paper, v_paper, eta, omega_frd, speeds) -> np.ndarray:
     return x
 
 
-def paper_state(x: np.ndarray):
+def paper_state(x: np.ndarray) -> PaperState:
     """The PaperState of a simulator state."""
     return paper_state_from_rep103(x[0:3], x[3:6], x[6:10], x[10:13])
 

@@ -23,6 +23,8 @@ from birotor_node_kit.processes import ChildProcess
 from birotor_tools.supervision import STOP_REQUESTED, LaunchError, check_alive, wait_for
 
 if TYPE_CHECKING:  # run_monitor's loop uses check_no_foreign_publishers
+    from rclpy.node import Node
+
     from birotor_tools.run_monitor import Monitor
 
 # Topics of the graph (publisher count, subscribers expected besides the recorder and this
@@ -58,7 +60,7 @@ RUN_NODES = ('scenario_launcher', 'simulator', 'controller', 'mode_manager', 'pl
 #: announcement at once); a domain still seen empty after this is taken as free.
 DOMAIN_SETTLE_S = 0.5
 
-def domain_occupants(node) -> list[str]:
+def domain_occupants(node: Node) -> list[str]:
     """What of another run (or a player, or nodes started by hand) ``node`` sees on its
     domain: nodes named as a run's, and publishers on the graph's topics. Subscribers alone
     (an echo, Foxglove) are harmless and not listed."""
@@ -98,7 +100,7 @@ def check_domain_free(monitor: Monitor, settle_s: float = DOMAIN_SETTLE_S) -> No
         monitor.spin(0.05)
 
 
-def check_no_foreign_publishers(node) -> None:
+def check_no_foreign_publishers(node: Node) -> None:
     """LaunchError if a graph topic has more publishers than this run's own.
 
     Nodes of another run (or a player) on the same ROS_DOMAIN_ID would mix their odometry and

@@ -20,6 +20,7 @@ once.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from pathlib import Path
 import signal
 import subprocess
 import sys
@@ -54,7 +55,7 @@ STOP_REQUESTED = threading.Event()
 INTERRUPTIBLE = threading.Event()
 
 
-def on_stop_signal(_signal_number, _frame) -> None:
+def on_stop_signal(_signal_number: int, _frame: object) -> None:
     """The SIGINT / SIGTERM handler of a run (see the module's docstring)."""
     STOP_REQUESTED.set()
     if INTERRUPTIBLE.is_set():
@@ -80,8 +81,8 @@ class NodeExitedError(LaunchError):
         self.name = name
 
 
-def start_node(name: str, arguments: Sequence[str], log_path, cpus: frozenset[int] | None
-               = None) -> ChildProcess:
+def start_node(name: str, arguments: Sequence[str], log_path: Path,
+               cpus: frozenset[int] | None = None) -> ChildProcess:
     """Start one of :data:`EXECUTABLES`, its output in log_path, pinned to ``cpus`` (None: the
     launcher's CPUs), ending with the launcher."""
     package, exe = EXECUTABLES[name]
