@@ -18,10 +18,11 @@ import argparse
 import math
 import sys
 
+from birotor_node_kit.shared_parameters import GyroscopicModel
 from birotor_tools.paper_cases import fly, paper_case
 
 CASES = ('A', 'B', 'C')
-SETTINGS = ('paper', 'consistent')
+SETTINGS = tuple(model.value for model in GyroscopicModel)  # paper, consistent
 
 
 def _cm(x: float) -> str:

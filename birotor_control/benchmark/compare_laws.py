@@ -32,10 +32,11 @@ import sys
 import numpy as np
 
 from birotor_control.params import EmergencyLaw
+from birotor_node_kit.shared_parameters import GyroscopicModel
 from birotor_tools.paper_cases import fly, hover_failure, paper_case
 
 CASES = ('A', 'B', 'C')
-SETTINGS = ('paper', 'consistent')
+SETTINGS = tuple(model.value for model in GyroscopicModel)  # paper, consistent
 SWEEP_RATES_RAD_S = (0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0)
 SWEEP_TILTS_DEG = (0.0, 10.0, 20.0, 30.0, 40.0, 50.0)
 RATE_DIRECTIONS = ((1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0))

@@ -24,6 +24,7 @@ from birotor_control.frames import (
     yaw_paper_from_odom,
 )
 from birotor_control.mode_manager import FlightModeId
+from birotor_control.odometry_check import odometry_jump
 from birotor_control.supervisor import (
     FlightControlSupervisor,
     InputStatus,
@@ -63,10 +64,11 @@ class ControllerCore:
         """None and the sample kept as the last valid one, or why it is refused: a position
         jump from the last valid sample above max_position_jump_m per elapsed period."""
         if self._last_valid is not None:
-            periods = max(1, (sample.stamp_ns - self._last_valid.stamp_ns) // self._period_ns)
-            jump = math.dist(sample.position_m, self._last_valid.position_m)
-            if jump > self._max_jump_m * periods:
-                return f'position jumped {jump:.3f} m in {periods} period(s)'
+            periods = (sample.stamp_ns - self._last_valid.stamp_ns) // self._period_ns
+            why = odometry_jump(periods, sample.position_m, self._last_valid.position_m,
+                                self._max_jump_m)
+            if why is not None:
+                return why
         self._last_valid = sample
         return None
 

@@ -65,10 +65,14 @@ import math
 import numpy as np
 
 from birotor_control.params import ModelParams
+from birotor_node_kit.shared_parameters import GyroscopicModel
 
 N_MOTORS = 4
 MOTOR_NONE = 0
-_GYROSCOPIC_MODELS = ('consistent', 'paper', 'none')
+#: The detector's rotor-momentum models: the shared GyroscopicModel, or none (no h_r term).
+GYROSCOPE_NONE = 'none'
+GYROSCOPIC_MODELS = (GyroscopicModel.CONSISTENT.value, GyroscopicModel.PAPER.value,
+                     GYROSCOPE_NONE)
 
 
 class Decision(enum.IntEnum):
@@ -170,8 +174,8 @@ class FailureDetectorConfig:
         if 0.0 < self.slow_window_s < 2.0 * self.control_period_s - 1e-12:
             raise ValueError('slow_window_s must be <= 0 (off) or >= two control periods, '
                              f'got {self.slow_window_s}')
-        if self.gyroscopic_model not in _GYROSCOPIC_MODELS:
-            raise ValueError(f'gyroscopic_model must be one of {_GYROSCOPIC_MODELS}, got '
+        if self.gyroscopic_model not in GYROSCOPIC_MODELS:
+            raise ValueError(f'gyroscopic_model must be one of {GYROSCOPIC_MODELS}, got '
                              f'{self.gyroscopic_model!r}')
         try:
             friction = tuple(float(v) for v in self.friction_n_m_s)
@@ -302,9 +306,9 @@ class FailureDetector:
         self._inertia = np.array(m.inertia_kg_m2)
         self._friction = np.array(cfg.friction_n_m_s)
         ip = m.rotor_inertia_kg_m2
-        self._h_coef = {'consistent': ip * np.array([1.0, -1.0, 1.0, -1.0]),
-                        'paper': -ip * np.ones(N_MOTORS),
-                        'none': np.zeros(N_MOTORS)}[cfg.gyroscopic_model]
+        self._h_coef = (np.zeros(N_MOTORS) if cfg.gyroscopic_model == GYROSCOPE_NONE else
+                        ip * np.array(GyroscopicModel(cfg.gyroscopic_model)
+                                      .rotor_momentum_signs_flu()))
         self._kappa = np.array([max(cfg.inertia_uncertainty, 0.0)] * 3
                                + [max(cfg.thrust_uncertainty, 0.0)])
         self._windows = [_Window(1, max(cfg.dwell_s, 0.0), Cause.FAST_RESIDUAL)]

@@ -96,7 +96,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 import enum
 import math
-from numbers import Integral, Real
 from typing import Any
 
 from birotor_control.failure_detector import (
@@ -105,6 +104,8 @@ from birotor_control.failure_detector import (
     FailureDetector,
     FailureDetectorConfig,
 )
+from birotor_control.odometry_check import odometry_jump
+from birotor_node_kit.validation import check_real, is_integer, is_real
 
 N_MOTORS = 4
 MOTOR_NONE = 0  # FlightMode.msg MOTOR_NONE
@@ -160,31 +161,15 @@ def transition_reason_to_string(reason: int) -> str:
 
 def opposite_motor(motor: int) -> int:
     """Motor on the same axis as motor (1..4): pairs 1-3 and 2-4 (docs/conventions.md)."""
-    if not _is_int(motor) or not 1 <= motor <= N_MOTORS:
+    if not is_integer(motor) or not 1 <= motor <= N_MOTORS:
         raise ValueError(f'motor must be an integer in [1, {N_MOTORS}], got {motor!r}')
     return (int(motor) + 1) % N_MOTORS + 1
 
 
 # --- validation helpers: a bad value is refused with the field name and the valid range -------
 
-def _is_real(value: Any) -> bool:
-    # float first: the check runs every step, and an ABC isinstance costs microseconds
-    return type(value) is float or (isinstance(value, Real) and not isinstance(value, bool))
-
-
-def _is_int(value: Any) -> bool:
-    return isinstance(value, Integral) and not isinstance(value, bool)
-
-
-def _check_real(name: str, value: Any, valid: str, ok, allow_inf: bool = False) -> float:
-    if (not _is_real(value) or math.isnan(value)
-            or (math.isinf(value) and not allow_inf) or not ok(float(value))):
-        raise ValueError(f'{name} must be {valid}, got {value!r}')
-    return float(value)
-
-
 def _check_motor(name: str, value: Any) -> int:
-    if not _is_int(value) or not 1 <= value <= N_MOTORS:
+    if not is_integer(value) or not 1 <= value <= N_MOTORS:
         raise ValueError(f'{name} must be an integer in [1, {N_MOTORS}], got {value!r}')
     return int(value)
 
@@ -214,9 +199,9 @@ class ScheduledFault:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, 'motor', _check_motor('motor', self.motor))
-        object.__setattr__(self, 'effectiveness', _check_real(
+        object.__setattr__(self, 'effectiveness', check_real(
             'effectiveness', self.effectiveness, 'a number in [0, 1]', lambda x: 0.0 <= x <= 1.0))
-        object.__setattr__(self, 'onset_time_s', _check_real(
+        object.__setattr__(self, 'onset_time_s', check_real(
             'onset_time_s', self.onset_time_s, 'a finite number >= 0 s', lambda x: x >= 0.0))
 
 
@@ -296,12 +281,12 @@ class ModeManagerConfig:
             ('recovery_timeout_s', pos + ' s', lambda x: x > 0.0),
         )
         for name, valid, ok in checks:
-            object.__setattr__(self, name, _check_real(name, getattr(self, name), valid, ok))
-        object.__setattr__(self, 'failsafe_disarm_s', _check_real(
+            object.__setattr__(self, name, check_real(name, getattr(self, name), valid, ok))
+        object.__setattr__(self, 'failsafe_disarm_s', check_real(
             'failsafe_disarm_s', self.failsafe_disarm_s, 'a number > 0 s (inf: never)',
             lambda x: x > 0.0, allow_inf=True))
         periods = self.odometry_timeout_periods
-        if not _is_int(periods) or periods < 1:
+        if not is_integer(periods) or periods < 1:
             raise ValueError(f'odometry_timeout_periods must be an integer >= 1, got {periods!r}')
         object.__setattr__(self, 'odometry_timeout_periods', int(periods))
         if not isinstance(self.recovery_enabled, bool):
@@ -320,7 +305,7 @@ class ModeManagerConfig:
         if isinstance(self.start_mode, str) and self.start_mode in ('NOMINAL',
                                                                     'EMERGENCY_LANDING'):
             object.__setattr__(self, 'start_mode', FlightModeId[self.start_mode])
-        if not _is_int(self.start_mode) or self.start_mode not in [int(m) for m in allowed]:
+        if not is_integer(self.start_mode) or self.start_mode not in [int(m) for m in allowed]:
             raise ValueError('start_mode must be NOMINAL (0) or EMERGENCY_LANDING (2), by number '
                              'or name, '
                              f'got {self.start_mode!r}')
@@ -329,7 +314,7 @@ class ModeManagerConfig:
         if self.start_mode == FlightModeId.EMERGENCY_LANDING:
             object.__setattr__(self, 'initial_failed_motor', _check_motor(
                 'initial_failed_motor (required with start_mode EMERGENCY_LANDING)', motor))
-        elif not _is_int(motor) or motor != MOTOR_NONE:
+        elif not is_integer(motor) or motor != MOTOR_NONE:
             raise ValueError('initial_failed_motor must be 0 (none) with start_mode NOMINAL, '
                              f'got {motor!r}')
 
@@ -343,7 +328,7 @@ class ModeManagerConfig:
         if not self.faults_annunciated and self.detector is None:
             raise ValueError('faults_annunciated False needs a detector: nobody would find the '
                              'fault')
-        object.__setattr__(self, 'detector_min_height_m', _check_real(
+        object.__setattr__(self, 'detector_min_height_m', check_real(
             'detector_min_height_m', self.detector_min_height_m, 'a finite number >= 0 m',
             lambda x: x >= 0.0))
 
@@ -380,7 +365,7 @@ class OdometrySample:
     angular_velocity_rad_s: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
-        if not _is_real(self.time_s):
+        if not is_real(self.time_s):
             raise ValueError(f'time_s must be a number, got {self.time_s!r}')
         object.__setattr__(self, 'time_s', float(self.time_s))
         object.__setattr__(self, 'position_m', _check_vector3('position_m', self.position_m))
@@ -562,15 +547,15 @@ class ModeManager:
         accepted fault follows the path of a scheduled one (release one period ahead of the
         onset, detection after the latency).
         """
-        if not _is_int(motor) or not 1 <= motor <= N_MOTORS:
+        if not is_integer(motor) or not 1 <= motor <= N_MOTORS:
             return False, f'refused: motor must be an integer in [1, {N_MOTORS}], got {motor!r}'
-        if not _is_real(effectiveness) or not math.isfinite(effectiveness) or not (
+        if not is_real(effectiveness) or not math.isfinite(effectiveness) or not (
                 0.0 <= effectiveness <= 1.0):
             return False, ('refused: effectiveness must be a finite number in [0, 1], '
                            f'got {effectiveness!r}')
-        if not _is_real(t_s) or not math.isfinite(t_s):
+        if not is_real(t_s) or not math.isfinite(t_s):
             return False, f'refused: t_s must be a finite time in s, got {t_s!r}'
-        if not _is_real(delay_s) or not math.isfinite(delay_s) or delay_s < 0.0:
+        if not is_real(delay_s) or not math.isfinite(delay_s) or delay_s < 0.0:
             return False, f'refused: delay_s must be a finite number >= 0 s, got {delay_s!r}'
         if self._mode == FlightModeId.DISARMED:
             return False, 'refused: vehicle is DISARMED, all motors are already off'
@@ -596,7 +581,7 @@ class ModeManager:
 
         Only a repeated request (already DISARMED) or a non-finite time is refused.
         """
-        if not _is_real(t_s) or not math.isfinite(t_s):
+        if not is_real(t_s) or not math.isfinite(t_s):
             return False, f'refused: t_s must be a finite time in s, got {t_s!r}'
         if self._mode == FlightModeId.DISARMED:
             return False, 'refused: already DISARMED'
@@ -622,7 +607,7 @@ class ModeManager:
         it to this sample), for the failure detector; None: unknown.
         Return the status valid from t_s for the next control period.
         """
-        if not _is_real(t_s) or not math.isfinite(t_s):
+        if not is_real(t_s) or not math.isfinite(t_s):
             raise ValueError(f't_s must be a finite time in s, got {t_s!r}')
         t = float(t_s)
         if self._last_step_s is not None and t <= self._last_step_s:
@@ -906,16 +891,9 @@ class ModeManager:
         if last is None:
             return None
         cfg = self._config
-        periods = max(1.0, (sample.time_s - last.time_s) / cfg.control_period_s)
-        dp = math.dist(sample.position_m, last.position_m)
-        if dp > cfg.max_position_jump_m * periods:
-            return (f'position jumped {dp:.3f} m in {periods:.1f} period(s) '
-                    f'(limit {cfg.max_position_jump_m:.3f} m per period)')
-        dv = math.dist(sample.velocity_mps, last.velocity_mps)
-        if dv > cfg.max_velocity_jump_mps * periods:
-            return (f'velocity jumped {dv:.3f} m/s in {periods:.1f} period(s) '
-                    f'(limit {cfg.max_velocity_jump_mps:.3f} m/s per period)')
-        return None
+        return odometry_jump((sample.time_s - last.time_s) / cfg.control_period_s,
+                             sample.position_m, last.position_m, cfg.max_position_jump_m,
+                             sample.velocity_mps, last.velocity_mps, cfg.max_velocity_jump_mps)
 
     def _latch_touchdown(self, detail: str) -> None:
         if self._touchdown_pending is not None:

@@ -10,7 +10,11 @@ from __future__ import annotations
 from dataclasses import asdict
 import math
 
-from birotor_control.failure_detector import FailureDetectorConfig, config_from_mapping
+from birotor_control.failure_detector import (
+    GYROSCOPIC_MODELS,
+    FailureDetectorConfig,
+    config_from_mapping,
+)
 from birotor_control.mode_manager import (
     FlightModeId,
     ModeManagerConfig,
@@ -80,7 +84,7 @@ DETECTOR_PARAMETERS = (
                   'first-order rotor lag of the model (0: none)', 's', 0.0, 1.0),
     ParameterSpec('detector.gyroscopic_model', _DETECTOR.gyroscopic_model,
                   'rotor momentum of the model (docs/conventions.md)',
-                  choices=('consistent', 'paper', 'none')),
+                  choices=GYROSCOPIC_MODELS),
 ) + vehicle_parameter_table({**asdict(ModelParams()), 'friction_coefficients': [0.0] * 3})
 
 PARAMETERS = (

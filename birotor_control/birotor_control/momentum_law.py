@@ -75,7 +75,6 @@ the only state is the applied-torque estimate of a lag-aware design (reset() zer
 
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
-import enum
 import math
 from typing import Any
 
@@ -90,32 +89,13 @@ from birotor_control.birotor_law import (
 )
 from birotor_control.frames import PaperReference, PaperState
 from birotor_control.params import BirotorGains, ModelParams
+from birotor_node_kit.shared_parameters import GyroscopicModel
+from birotor_node_kit.validation import check_non_negative, check_positive
 
 
-class GyroscopicSetting(str, enum.Enum):
-    """
-    Sign of the rotor momentum in the design model (same strings as the simulator's setting).
-
-    CONSISTENT: from the spin directions that give (3d) (rotors 1, 3 about -z_FRD, 2, 4 about
-    +z_FRD). PAPER: (1b) as printed (every rotor about +z_FRD).
-    """
-
-    CONSISTENT = 'consistent'
-    PAPER = 'paper'
-
-
-# s_i of h = I_p sum_i s_i w_i (body FRD z component), motors 1..4.
-ROTOR_MOMENTUM_SIGNS_FRD = {
-    GyroscopicSetting.CONSISTENT: (-1.0, 1.0, -1.0, 1.0),
-    GyroscopicSetting.PAPER: (1.0, 1.0, 1.0, 1.0),
-}
-
-
-def _check(name: str, value: float, positive: bool = True) -> None:
-    ok = math.isfinite(value) and (value > 0.0 if positive else value >= 0.0)
-    if not ok:
-        bound = '> 0' if positive else '>= 0'
-        raise ValueError(f'{name} must be finite and {bound}, got {value!r}')
+def rotor_momentum_signs_frd(model: GyroscopicModel) -> tuple[float, ...]:
+    """s_i of h = I_p sum_i s_i w_i (body FRD z component), motors 1..4."""
+    return tuple(-s for s in GyroscopicModel(model).rotor_momentum_signs_flu())
 
 
 @dataclass(frozen=True)
@@ -138,7 +118,7 @@ class LqrWeights:
     Design model:
     yaw_friction_n_m_s: F_o,z of (1b) [N m s] (paper IV-A: 0.07); sets r_bar.
     tilt_friction_n_m_s: (F_o,x, F_o,y) [N m s] (paper: 0).
-    gyroscopic_setting: sign of the rotor momentum (GyroscopicSetting; default consistent).
+    gyroscopic_setting: sign of the rotor momentum (GyroscopicModel; default consistent).
     motor_time_constant_s: first-order lag T of the rotor speeds [s] (0: none, the paper).
       With T > 0 the design state gains the applied torque tau_a, tau_a_dot = (tau - tau_a)/T
       (w^2 lags as w does to first order: d(w^2) = 2 w dw), and the law runs that model on
@@ -152,25 +132,25 @@ class LqrWeights:
     k_d_xy: float = 2.4
     yaw_friction_n_m_s: float = 7e-2
     tilt_friction_n_m_s: tuple[float, float] = (0.0, 0.0)
-    gyroscopic_setting: GyroscopicSetting = GyroscopicSetting.CONSISTENT
+    gyroscopic_setting: GyroscopicModel = GyroscopicModel.CONSISTENT
     motor_time_constant_s: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ('rate_max_rad_s', 'direction_max', 'torque_max_n_m', 'k_p_xy', 'k_d_xy',
                      'yaw_friction_n_m_s'):
-            _check(name, float(getattr(self, name)))
-        _check('motor_time_constant_s', float(self.motor_time_constant_s), positive=False)
+            check_positive(name, getattr(self, name))
+        check_non_negative('motor_time_constant_s', self.motor_time_constant_s)
         tilt = tuple(float(v) for v in self.tilt_friction_n_m_s)
         if len(tilt) != 2:
             raise ValueError(f'tilt_friction_n_m_s must have 2 entries, got {tilt}')
         for axis, value in zip('xy', tilt, strict=True):
-            _check(f'tilt_friction_n_m_s[{axis}]', value, positive=False)
+            check_non_negative(f'tilt_friction_n_m_s[{axis}]', value)
         object.__setattr__(self, 'tilt_friction_n_m_s', tilt)
         try:
-            setting = GyroscopicSetting(self.gyroscopic_setting)
+            setting = GyroscopicModel(self.gyroscopic_setting)
         except ValueError:
             raise ValueError('gyroscopic_setting must be one of '
-                             f'{[s.value for s in GyroscopicSetting]}, '
+                             f'{[s.value for s in GyroscopicModel]}, '
                              f'got {self.gyroscopic_setting!r}') from None
         object.__setattr__(self, 'gyroscopic_setting', setting)
 
@@ -218,7 +198,7 @@ def spin_equilibrium(model: ModelParams, weights: LqrWeights, axis: ControlledAx
         model.thrust_coefficient * weights.yaw_friction_n_m_s)
     if spin_rate_rad_s is not None:
         r_bar = float(spin_rate_rad_s)
-    signs = ROTOR_MOMENTUM_SIGNS_FRD[weights.gyroscopic_setting]
+    signs = rotor_momentum_signs_frd(weights.gyroscopic_setting)
     pair = PITCH_PAIR if axis is ControlledAxis.PITCH else ROLL_PAIR
     h_bar = model.rotor_inertia_kg_m2 * w_bar * sum(signs[i - 1] for i in pair)
     ix, iy, iz = model.inertia_kg_m2

@@ -10,10 +10,17 @@ gains of the four-rotor geometric controller (Lee, Leok, McClamroch 2010).
 """
 
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 import enum
 import math
 from typing import Any
+
+from birotor_node_kit.validation import (
+    check_non_negative,
+    check_positive,
+    check_range,
+    from_mapping,
+)
 
 
 class EmergencyLaw(str, enum.Enum):
@@ -33,36 +40,6 @@ SIM_ONLY_KEYS = frozenset({'friction_coefficients'})
 # Roll/pitch natural frequency of the nominal law at most this over the motor time constant
 # (NominalGains.motor_time_constant_s): measured stable with 30 ms (27 rad/s), not 40 rad/s.
 LAG_BANDWIDTH_FACTOR = 0.9
-
-
-def _check_positive(name: str, value: float) -> None:
-    if not (math.isfinite(value) and value > 0.0):
-        raise ValueError(f'{name} must be finite and > 0 (range (0, inf)), got {value!r}')
-
-
-def _check_non_negative(name: str, value: float) -> None:
-    if not (math.isfinite(value) and value >= 0.0):
-        raise ValueError(f'{name} must be finite and >= 0 (range [0, inf)), got {value!r}')
-
-
-def _check_range(name: str, value: float, low: float, high: float) -> None:
-    """Closed range [low, high]."""
-    if not (math.isfinite(value) and low <= value <= high):
-        raise ValueError(f'{name} must be in [{low}, {high}], got {value!r}')
-
-
-def _from_mapping(cls: type, mapping: Mapping[str, Any], ignored: frozenset = frozenset()):
-    names = {f.name for f in fields(cls)}
-    unknown = set(mapping) - names - ignored
-    if unknown:
-        raise ValueError(f'{cls.__name__}: unknown keys {sorted(unknown)} '
-                         f'(known: {sorted(names)})')
-    kwargs = {}
-    for key, value in mapping.items():
-        if key not in names:
-            continue
-        kwargs[key] = tuple(float(v) for v in value) if isinstance(value, list | tuple) else value
-    return cls(**kwargs)
 
 
 @dataclass(frozen=True)
@@ -87,24 +64,24 @@ class ModelParams:
     gravity_mps2: float = 9.81
 
     def __post_init__(self) -> None:
-        _check_positive('mass_kg', self.mass_kg)
+        check_positive('mass_kg', self.mass_kg)
         inertia = tuple(float(v) for v in self.inertia_kg_m2)
         if len(inertia) != 3:
             raise ValueError(f'inertia_kg_m2 must have 3 entries (I_x, I_y, I_z), got {inertia}')
         for axis, value in zip('xyz', inertia, strict=True):
-            _check_positive(f'inertia_kg_m2[{axis}]', value)
+            check_positive(f'inertia_kg_m2[{axis}]', value)
         object.__setattr__(self, 'inertia_kg_m2', inertia)
-        _check_positive('arm_length_m', self.arm_length_m)
-        _check_positive('thrust_coefficient', self.thrust_coefficient)
-        _check_positive('drag_torque_coefficient', self.drag_torque_coefficient)
-        _check_non_negative('rotor_inertia_kg_m2', self.rotor_inertia_kg_m2)
-        _check_positive('max_rotor_speed_rad_s', self.max_rotor_speed_rad_s)
-        _check_positive('gravity_mps2', self.gravity_mps2)
+        check_positive('arm_length_m', self.arm_length_m)
+        check_positive('thrust_coefficient', self.thrust_coefficient)
+        check_positive('drag_torque_coefficient', self.drag_torque_coefficient)
+        check_non_negative('rotor_inertia_kg_m2', self.rotor_inertia_kg_m2)
+        check_positive('max_rotor_speed_rad_s', self.max_rotor_speed_rad_s)
+        check_positive('gravity_mps2', self.gravity_mps2)
 
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any]) -> 'ModelParams':
         """Build from a vehicle YAML mapping; simulator-only keys are ignored."""
-        return _from_mapping(cls, mapping, SIM_ONLY_KEYS)
+        return from_mapping(cls, mapping, cls.__name__, SIM_ONLY_KEYS)
 
     @property
     def max_rotor_speed_sq(self) -> float:
@@ -170,12 +147,12 @@ class BirotorGains:
         for name in ('k_pz', 'k_dz', 'k_b', 'k_v', 'k_ptheta', 'k_dtheta',
                      'control_period_s', 'filter_cutoff_rad_s', 'filter_damping',
                      'min_vertical_accel_mps2', 'integral_limit'):
-            _check_positive(name, getattr(self, name))
-        _check_non_negative('k_iz', self.k_iz)
-        _check_non_negative('k_itheta', self.k_itheta)
-        _check_range('max_tilt_rad', self.max_tilt_rad, 1e-3, 1.4)
+            check_positive(name, getattr(self, name))
+        check_non_negative('k_iz', self.k_iz)
+        check_non_negative('k_itheta', self.k_itheta)
+        check_range('max_tilt_rad', self.max_tilt_rad, 1e-3, 1.4)
         nyquist = math.pi / self.control_period_s
-        _check_range('filter_cutoff_rad_s', self.filter_cutoff_rad_s, 1e-3, nyquist)
+        check_range('filter_cutoff_rad_s', self.filter_cutoff_rad_s, 1e-3, nyquist)
         if self.min_vertical_accel_mps2 >= 1e3:
             raise ValueError('min_vertical_accel_mps2 must be in (0, 1000)')
         # Routh-Hurwitz of s^3 + k_d s^2 + k_p s + k_i for both integrating loops.
@@ -187,7 +164,7 @@ class BirotorGains:
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any]) -> 'BirotorGains':
         """Build from a gains YAML mapping (unknown keys are refused)."""
-        return _from_mapping(cls, mapping)
+        return from_mapping(cls, mapping, cls.__name__)
 
 
 @dataclass(frozen=True)
@@ -226,20 +203,20 @@ class NominalGains:
     motor_time_constant_s: float = 0.0
 
     def __post_init__(self) -> None:
-        _check_positive('position_gain', self.position_gain)
-        _check_positive('velocity_gain', self.velocity_gain)
-        _check_non_negative('position_integral_gain', self.position_integral_gain)
-        _check_positive('integral_limit_m_s', self.integral_limit_m_s)
+        check_positive('position_gain', self.position_gain)
+        check_positive('velocity_gain', self.velocity_gain)
+        check_non_negative('position_integral_gain', self.position_integral_gain)
+        check_positive('integral_limit_m_s', self.integral_limit_m_s)
         for name in ('attitude_gain', 'angular_rate_gain'):
             values = tuple(float(v) for v in getattr(self, name))
             if len(values) != 3:
                 raise ValueError(f'{name} must have 3 entries (roll, pitch, yaw), got {values}')
             for axis, value in zip('xyz', values, strict=True):
-                _check_positive(f'{name}[{axis}]', value)
+                check_positive(f'{name}[{axis}]', value)
             object.__setattr__(self, name, values)
-        _check_range('max_tilt_rad', self.max_tilt_rad, 1e-3, 1.4)
-        _check_positive('control_period_s', self.control_period_s)
-        _check_non_negative('motor_time_constant_s', self.motor_time_constant_s)
+        check_range('max_tilt_rad', self.max_tilt_rad, 1e-3, 1.4)
+        check_positive('control_period_s', self.control_period_s)
+        check_non_negative('motor_time_constant_s', self.motor_time_constant_s)
 
     def lag_limited_gains(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """(attitude_gain, angular_rate_gain) with roll/pitch capped for the motor lag: the
@@ -257,4 +234,4 @@ class NominalGains:
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any]) -> 'NominalGains':
         """Build from a gains YAML mapping (unknown keys are refused)."""
-        return _from_mapping(cls, mapping)
+        return from_mapping(cls, mapping, cls.__name__)

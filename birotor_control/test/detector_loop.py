@@ -34,10 +34,10 @@ from birotor_control.frames import (
 )
 from birotor_control.nominal_law import NominalController
 from birotor_control.params import ModelParams, NominalGains
+from birotor_node_kit.shared_parameters import GyroscopicModel
 from birotor_planner.landing import LandingLimits
 from birotor_planner.mission import nominal_mission
 from birotor_sim.simulator import (
-    GyroscopicModel,
     InitialState,
     MotorFault,
     NoiseConfig,

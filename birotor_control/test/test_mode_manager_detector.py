@@ -28,8 +28,8 @@ from birotor_control.mode_manager import (
 )
 from birotor_control.nominal_law import NominalController
 from birotor_control.params import ModelParams, NominalGains
+from birotor_node_kit.shared_parameters import GyroscopicModel
 from birotor_sim.simulator import (
-    GyroscopicModel,
     InitialState,
     MotorFault,
     NoiseConfig,

@@ -16,7 +16,6 @@ from birotor_control.birotor_law import BirotorController, ControlledAxis
 from birotor_control.controller_parameters import make_emergency_controller
 from birotor_control.frames import hold_reference_paper, paper_state_from_euler
 from birotor_control.momentum_law import (
-    GyroscopicSetting,
     LqrWeights,
     MomentumAwareController,
     design_attitude_lqr,
@@ -24,6 +23,7 @@ from birotor_control.momentum_law import (
     tilt_error,
 )
 from birotor_control.params import BirotorGains, EmergencyLaw, ModelParams
+from birotor_node_kit.shared_parameters import GyroscopicModel
 
 
 # ----------------------------------------------------------------------------- the design
@@ -39,7 +39,7 @@ def test_steady_spin_momenta_consistent_pitch():
 
 
 def test_roll_pair_spins_the_other_way_with_the_same_cancellation():
-    for setting in GyroscopicSetting:
+    for setting in GyroscopicModel:
         eq = spin_equilibrium(ModelParams(), LqrWeights(gyroscopic_setting=setting),
                               ControlledAxis.ROLL)
         assert eq.spin_rate_rad_s == pytest.approx(-7.474, abs=1e-3)

@@ -23,8 +23,9 @@ from birotor_control.frames import paper_reference_from_rep103, paper_state_from
 from birotor_control.mode_manager import ModeManagerConfig, OdometrySample, is_recovered
 from birotor_control.momentum_law import LqrWeights
 from birotor_control.params import BirotorGains, ModelParams
+from birotor_node_kit.shared_parameters import GyroscopicModel
 from birotor_sim.rotations import quat_from_rotation_vector, quat_to_rotation_matrix
-from birotor_sim.simulator import GyroscopicModel, InitialState, MotorFault, SimConfig, Simulator
+from birotor_sim.simulator import InitialState, MotorFault, SimConfig, Simulator
 from birotor_sim.vehicle import VehicleParams
 
 

@@ -1,6 +1,7 @@
 """What the birotor nodes are built with, apart from their messages.
 
 * ``parameters``: the parameter tables (ROS-free): one row per parameter, validated once;
+* ``validation``: the checks the cores' configuration dataclasses share (ROS-free);
 * ``shared_parameters``: the rows several nodes must agree on (``vehicle.*``,
   ``lookahead_periods``);
 * ``node_support``: declaring a table on a node, the Jazzy ``main()`` (``spin_node``,

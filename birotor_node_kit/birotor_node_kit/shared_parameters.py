@@ -4,15 +4,38 @@
   (the truth) and the controller (its design model), so both nodes declare the same names,
   descriptions and ranges from this one table. The defaults come from the calling core's
   dataclass, so no number is written twice here.
+* the gyroscopic model: the simulator's truth (``gyroscopic_model``), the momentum law's
+  design model (``momentum.gyroscopic_setting``) and the failure detector's model
+  (``detector.gyroscopic_model``) name the same choice with :class:`GyroscopicModel`;
 * ``lookahead_periods``: the mode manager decides the mode of step k + n on the odometry of
   step k, and the planner plans from the odometry stamped n periods before the heartbeat; the
   controller accepts inputs stamped up to :data:`MAX_LOOKAHEAD_PERIODS` periods ahead.
 """
 
 from collections.abc import Mapping
+import enum
 from typing import Any
 
 from birotor_node_kit.parameters import ParameterSpec
+
+
+class GyroscopicModel(str, enum.Enum):
+    """Rotor angular momentum h_r in (1b) (docs/conventions.md, 'Gyroscopic term').
+
+    PAPER: (1b) as printed, g_a = I_p S(w) e3_FRD (w1 + w2 + w3 + w4), i.e.
+    h_r = -I_p (w1 + w2 + w3 + w4) e3_FLU. CONSISTENT: from the spin directions that give (3d)
+    (rotors 1, 3 about +z_FLU, 2, 4 about -z_FLU), h_r = I_p (w1 - w2 + w3 - w4) e3_FLU.
+    """
+
+    PAPER = 'paper'
+    CONSISTENT = 'consistent'
+
+    def rotor_momentum_signs_flu(self) -> tuple[float, float, float, float]:
+        """s_i of h_r = I_p sum_i s_i w_i e3_FLU, motors 1..4."""
+        if self is GyroscopicModel.CONSISTENT:
+            return (1.0, -1.0, 1.0, -1.0)
+        return (-1.0, -1.0, -1.0, -1.0)
+
 
 #: The default lookahead n, in control periods, of the mode manager and the planner.
 LOOKAHEAD_PERIODS = 2

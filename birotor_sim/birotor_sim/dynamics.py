@@ -28,11 +28,11 @@ physics step and held over it (see birotor_sim.wind for how the table is drawn).
 """
 
 from collections.abc import Sequence
-from enum import Enum
 import math
 
 import numpy as np
 
+from birotor_node_kit.shared_parameters import GyroscopicModel
 from birotor_sim.vehicle import MOTOR_SPIN_DIRECTIONS, N_ROTORS, VehicleParams
 
 try:  # numba is optional: the same code runs as plain Python without it
@@ -49,19 +49,6 @@ def _jit(func):
     if _numba is None:  # pragma: no cover
         return func
     return _numba.njit(cache=True, nogil=True)(func)
-
-
-class GyroscopicModel(str, Enum):
-    """
-    Rotor angular momentum h_r in (1b) (docs/conventions.md, 'Gyroscopic term').
-
-    PAPER: (1b) as printed, g_a = I_p S(w) e3_FRD (w1 + w2 + w3 + w4), i.e.
-    h_r = -I_p (w1 + w2 + w3 + w4) e3_FLU. CONSISTENT: from the spin directions that give (3d),
-    h_r = I_p (w1 - w2 + w3 - w4) e3_FLU.
-    """
-
-    PAPER = 'paper'
-    CONSISTENT = 'consistent'
 
 
 # State vector layout (float64): odom position, odom velocity, quaternion (w, x, y, z) of
@@ -108,10 +95,7 @@ N_TOUCHDOWN = 9
 
 def gyroscopic_signs(model: GyroscopicModel | str) -> np.ndarray:
     """Signs s_i with h_r = I_p sum_i s_i e_i w_i e3_FLU for the chosen model, shape (4,)."""
-    model = GyroscopicModel(model)
-    if model is GyroscopicModel.CONSISTENT:
-        return np.array(MOTOR_SPIN_DIRECTIONS)
-    return -np.ones(N_ROTORS)
+    return np.array(GyroscopicModel(model).rotor_momentum_signs_flu())
 
 
 def rotor_wrench(speeds: Sequence[float], effectiveness: Sequence[float],

@@ -10,8 +10,8 @@ from dataclasses import asdict, dataclass
 import math
 
 from birotor_node_kit.parameters import ParameterError, ParameterSpec, section
-from birotor_node_kit.shared_parameters import vehicle_parameter_table
-from birotor_sim.simulator import GyroscopicModel, InitialState, NoiseConfig, SimConfig
+from birotor_node_kit.shared_parameters import GyroscopicModel, vehicle_parameter_table
+from birotor_sim.simulator import InitialState, NoiseConfig, SimConfig
 from birotor_sim.vehicle import VehicleParams
 
 VEHICLE_PARAMETERS = vehicle_parameter_table(asdict(VehicleParams()))

@@ -30,8 +30,15 @@ from typing import Any
 
 import numpy as np
 
+from birotor_node_kit.shared_parameters import GyroscopicModel
+from birotor_node_kit.validation import (
+    check_real,
+    check_real_tuple,
+    finite,
+    finite_non_negative,
+    from_mapping,
+)
 from birotor_sim import dynamics, wind
-from birotor_sim.dynamics import GyroscopicModel
 from birotor_sim.rotations import (
     euler_rpy_from_rotation_matrix,
     quat_from_euler_rpy,
@@ -39,28 +46,12 @@ from birotor_sim.rotations import (
     quat_multiply,
     quat_to_rotation_matrix,
 )
-from birotor_sim.vehicle import N_ROTORS, VehicleParams, check_real, check_real_tuple
+from birotor_sim.vehicle import N_ROTORS, VehicleParams
 
-__all__ = ['GyroscopicModel', 'InitialState', 'MotorFault', 'NoiseConfig', 'SimConfig',
+__all__ = ['InitialState', 'MotorFault', 'NoiseConfig', 'SimConfig',
            'Simulator', 'State', 'Touchdown']
 
 _NON_NEG = 'a finite number >= 0'
-
-
-def _finite(x: float) -> bool:
-    return math.isfinite(x)
-
-
-def _finite_non_negative(x: float) -> bool:
-    return math.isfinite(x) and x >= 0.0
-
-
-def _from_mapping(cls, data: Mapping[str, Any], what: str):
-    known = {f.name for f in fields(cls)}
-    for key in data:
-        if key not in known:
-            raise ValueError(f'unknown {what} parameter {key!r} (known: {sorted(known)})')
-    return cls(**dict(data))
 
 
 @dataclass(frozen=True)
@@ -80,7 +71,7 @@ class NoiseConfig:
     def __post_init__(self) -> None:
         for f in fields(self):
             object.__setattr__(self, f.name, check_real(f.name, getattr(self, f.name), _NON_NEG,
-                                                        _finite_non_negative))
+                                                        finite_non_negative))
 
     @classmethod
     def paper_case_b(cls) -> 'NoiseConfig':
@@ -91,7 +82,7 @@ class NoiseConfig:
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any]) -> 'NoiseConfig':
         """Build from a dict; unknown keys raise ValueError naming the key."""
-        return _from_mapping(cls, data, 'noise')
+        return from_mapping(cls, data, 'noise')
 
 
 MAX_PHYSICS_DT_S = 0.02
@@ -141,18 +132,18 @@ class SimConfig:
             lambda v: v == 0.0 or (math.isfinite(v) and v >= dt)))
         object.__setattr__(self, 'motor_rate_limit_rad_s2', check_real(
             'motor_rate_limit_rad_s2', self.motor_rate_limit_rad_s2, '> 0 (inf = off)',
-            lambda v: v > 0.0))
+            lambda v: v > 0.0, allow_inf=True))
         if not isinstance(self.ground_enabled, bool):
             raise ValueError(f'ground_enabled must be a bool, got {self.ground_enabled!r}')
         object.__setattr__(self, 'ground_height_m', check_real(
-            'ground_height_m', self.ground_height_m, 'a finite number', _finite))
+            'ground_height_m', self.ground_height_m, 'a finite number', finite))
         if not isinstance(self.noise, NoiseConfig):
             raise ValueError(f'noise must be a NoiseConfig, got {self.noise!r}')
         if not isinstance(self.seed, Integral) or isinstance(self.seed, bool) or self.seed < 0:
             raise ValueError(f'seed must be an integer >= 0, got {self.seed!r}')
-        for name, valid, ok in (('air_drag_coefficients_n_s_m', _NON_NEG, _finite_non_negative),
-                                ('wind_velocity_mps', 'each finite', _finite),
-                                ('wind_gust_std_mps', _NON_NEG, _finite_non_negative)):
+        for name, valid, ok in (('air_drag_coefficients_n_s_m', _NON_NEG, finite_non_negative),
+                                ('wind_velocity_mps', 'each finite', finite),
+                                ('wind_gust_std_mps', _NON_NEG, finite_non_negative)):
             object.__setattr__(self, name, check_real_tuple(name, getattr(self, name), 3,
                                                             valid, ok))
         object.__setattr__(self, 'wind_gust_time_constant_s', check_real(
@@ -165,7 +156,7 @@ class SimConfig:
         data = dict(data)
         if isinstance(data.get('noise'), Mapping):
             data['noise'] = NoiseConfig.from_mapping(data['noise'])
-        return _from_mapping(cls, data, 'simulator')
+        return from_mapping(cls, data, 'simulator')
 
 
 @dataclass(frozen=True)
@@ -189,13 +180,13 @@ class InitialState:
     def __post_init__(self) -> None:
         for name, n in (('position_m', 3), ('velocity_mps', 3), ('angular_velocity_rad_s', 3)):
             object.__setattr__(self, name, check_real_tuple(name, getattr(self, name), n,
-                                                            'each finite', _finite))
+                                                            'each finite', finite))
         for name in ('roll_rad', 'pitch_rad', 'yaw_rad'):
             object.__setattr__(self, name, check_real(name, getattr(self, name), 'finite',
-                                                      _finite))
+                                                      finite))
         object.__setattr__(self, 'rotor_speeds_rad_s', check_real_tuple(
             'rotor_speeds_rad_s', self.rotor_speeds_rad_s, N_ROTORS, _NON_NEG,
-            _finite_non_negative))
+            finite_non_negative))
 
 
 @dataclass(frozen=True)
@@ -219,7 +210,7 @@ class MotorFault:
         object.__setattr__(self, 'effectiveness', check_real(
             'effectiveness', self.effectiveness, 'in [0, 1]', lambda v: 0.0 <= v <= 1.0))
         object.__setattr__(self, 'onset_time_s', check_real(
-            'onset_time_s', self.onset_time_s, _NON_NEG, _finite_non_negative))
+            'onset_time_s', self.onset_time_s, _NON_NEG, finite_non_negative))
 
 
 @dataclass(frozen=True)

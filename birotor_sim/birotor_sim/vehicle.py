@@ -9,11 +9,18 @@ mixer of (3) is computed from it in :mod:`birotor_sim.dynamics`, never typed in.
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 import math
-from numbers import Integral, Real
+from numbers import Integral
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from birotor_node_kit.validation import (
+    check_real,
+    check_real_tuple,
+    finite_non_negative,
+    finite_positive,
+)
 
 N_ROTORS = 4
 
@@ -24,37 +31,6 @@ MOTOR_DIRECTIONS_FLU = ((-1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (1.0, 0.0, 0.0), (0.0
 # Spin of motor i + 1 seen from above: +1 counter-clockwise (about +z_FLU), -1 clockwise.
 # The reaction torque on the body is opposite to the spin: -spin * c * w^2 about z_FLU.
 MOTOR_SPIN_DIRECTIONS = (1.0, -1.0, 1.0, -1.0)
-
-
-def _is_real(value: Any) -> bool:
-    return isinstance(value, Real) and not isinstance(value, bool)
-
-
-def check_real(name: str, value: Any, valid: str, ok) -> float:
-    """
-    Return value as a float if it is a real number (not NaN) for which ok(value) holds.
-
-    Raise ValueError naming the field and its valid range otherwise (shared by the config
-    dataclasses of this package).
-    """
-    if not _is_real(value) or math.isnan(value) or not ok(float(value)):
-        raise ValueError(f'{name} must be {valid}, got {value!r}')
-    return float(value)
-
-
-def check_real_tuple(name: str, value: Any, n: int, valid: str, ok) -> tuple[float, ...]:
-    """Return value as a tuple of n floats each satisfying ok, else ValueError naming the field."""
-    if isinstance(value, (str, bytes)) or not hasattr(value, '__len__') or len(value) != n:
-        raise ValueError(f'{name} must be a sequence of {n} numbers, {valid}, got {value!r}')
-    return tuple(check_real(f'{name}[{i}]', v, valid, ok) for i, v in enumerate(value))
-
-
-def _finite_positive(x: float) -> bool:
-    return math.isfinite(x) and x > 0.0
-
-
-def _finite_non_negative(x: float) -> bool:
-    return math.isfinite(x) and x >= 0.0
 
 
 @dataclass(frozen=True)
@@ -80,11 +56,11 @@ class VehicleParams:
         pos, nonneg = 'a finite number > 0', 'a finite number >= 0'
         for name in ('mass_kg', 'arm_length_m', 'thrust_coefficient', 'max_rotor_speed_rad_s'):
             object.__setattr__(self, name,
-                               check_real(name, getattr(self, name), pos, _finite_positive))
+                               check_real(name, getattr(self, name), pos, finite_positive))
         for name in ('drag_torque_coefficient', 'rotor_inertia_kg_m2', 'gravity_mps2'):
             object.__setattr__(self, name,
-                               check_real(name, getattr(self, name), nonneg, _finite_non_negative))
-        inertia = check_real_tuple('inertia_kg_m2', self.inertia_kg_m2, 3, pos, _finite_positive)
+                               check_real(name, getattr(self, name), nonneg, finite_non_negative))
+        inertia = check_real_tuple('inertia_kg_m2', self.inertia_kg_m2, 3, pos, finite_positive)
         ix, iy, iz = inertia
         if ix + iy < iz or iy + iz < ix or iz + ix < iy:
             raise ValueError('inertia_kg_m2 must satisfy the triangle inequality of a rigid body '
@@ -92,7 +68,7 @@ class VehicleParams:
         object.__setattr__(self, 'inertia_kg_m2', inertia)
         object.__setattr__(self, 'friction_coefficients',
                            check_real_tuple('friction_coefficients', self.friction_coefficients,
-                                            3, nonneg, _finite_non_negative))
+                                            3, nonneg, finite_non_negative))
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any]) -> 'VehicleParams':

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from birotor_node_kit.shared_parameters import GyroscopicModel
 from birotor_sim import dynamics
 from birotor_sim.dynamics import (
-    GyroscopicModel,
     mixer_matrix,
     rotor_momentum_flu,
     rotor_wrench,

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from birotor_node_kit.shared_parameters import GyroscopicModel
 from birotor_sim.rotations import quat_to_rotation_matrix
 from birotor_sim.simulator import (
-    GyroscopicModel,
     InitialState,
     MotorFault,
     NoiseConfig,

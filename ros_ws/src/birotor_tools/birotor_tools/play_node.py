@@ -31,7 +31,6 @@ from birotor_tools.record_node import import_message_class, init_with_stop_signa
 NODE_NAME = 'player'
 CLOCK_TOPIC = '/clock'
 
-_HISTORY = {'keep_last': 1, 'keep_all': 2}
 _RELIABILITY = {'reliable': 1, 'best_effort': 2, 'best_available': 4}
 _DURABILITY = {'transient_local': 1, 'volatile': 2, 'best_available': 4}
 _LIVELINESS = {'automatic': 1, 'manual_by_topic': 3, 'best_available': 5}

@@ -56,19 +56,19 @@ from birotor_control.frames import (
     rotation_zyx,
 )
 from birotor_control.momentum_law import (
-    GyroscopicSetting,
     LqrWeights,
     MomentumAwareController,
     design_attitude_lqr,
     spin_equilibrium,
 )
 from birotor_control.params import BirotorGains, ModelParams
+from birotor_node_kit.shared_parameters import GyroscopicModel
 from birotor_sim import dynamics
 from birotor_sim.vehicle import VehicleParams
 
 PERIOD_S = 0.01
 PHYSICS_DT_S = 0.001
-SETTINGS = ('paper', 'consistent')
+SETTINGS = tuple(model.value for model in GyroscopicModel)  # paper, consistent
 _FLIP = np.array([1.0, -1.0, -1.0])
 
 
@@ -80,7 +80,7 @@ def model_from_vehicle(vehicle: VehicleParams) -> ModelParams:
 
 def lqr_weights_for(setting: str, vehicle: VehicleParams) -> LqrWeights:
     """LqrWeights designed for a simulator setting (the vehicle's yaw friction F_o,z)."""
-    return LqrWeights(gyroscopic_setting=GyroscopicSetting(setting),
+    return LqrWeights(gyroscopic_setting=GyroscopicModel(setting),
                       yaw_friction_n_m_s=vehicle.friction_coefficients[2],
                       tilt_friction_n_m_s=vehicle.friction_coefficients[:2])
 
