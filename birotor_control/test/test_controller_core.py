@@ -56,8 +56,8 @@ def test_without_a_mode_nothing_flies_and_without_a_setpoint_the_step_holds():
 def test_an_odometry_jump_is_refused_and_the_limit_grows_with_the_gap():
     core = _core()
     assert core.check_odometry(_odometry(0)) is None
-    assert 'position jumped 0.600 m in 1.0 period(s) (limit 0.500 m per period)' in core.check_odometry(
-        _odometry(PERIOD_NS, (0.6, 0.0, 1.0)))
+    assert core.check_odometry(_odometry(PERIOD_NS, (0.6, 0.0, 1.0))) == (
+        'position jumped 0.600 m in 1.0 period(s) (limit 0.500 m per period)')
     assert core.check_odometry(_odometry(2 * PERIOD_NS, (0.6, 0.0, 1.0))) is None
 
 
