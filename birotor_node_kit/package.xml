@@ -11,7 +11,10 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rosidl_parser</exec_depend>
+  <!-- processes.executable_path: the lookup of ros2 run -->
+  <exec_depend>ament_index_python</exec_depend>
   <test_depend>std_msgs</test_depend>
+  <test_depend>python3-numpy</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

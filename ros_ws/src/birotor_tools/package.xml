@@ -30,10 +30,11 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-distributed-pip</exec_depend>
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>
+  <!-- foxglove_client.py: a Foxglove WebSocket client for scripts and the bridge's tests -->
+  <exec_depend>python3-websockets</exec_depend>
   <test_depend>rosidl_parser</test_depend>
   <test_depend>python3-pandas</test_depend>
   <test_depend>python3-rosbags-pip</test_depend>
-  <test_depend>python3-websockets</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>
