@@ -33,14 +33,13 @@ from concurrent.futures import ProcessPoolExecutor
 import json
 import math
 from pathlib import Path
-import sys
 import time
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
-
-from detector_loop import (  # noqa: E402
+from birotor_control.failure_detector import Decision  # noqa: E402
+from birotor_sim.simulator import MotorFault, NoiseConfig  # noqa: E402
+from birotor_tools.detector_loop import (
     Disturbance,
     fastest_legs,
     fly,
@@ -48,9 +47,6 @@ from detector_loop import (  # noqa: E402
     hover,
     mismatched_vehicle,
 )
-
-from birotor_control.failure_detector import Decision  # noqa: E402
-from birotor_sim.simulator import MotorFault, NoiseConfig  # noqa: E402
 
 GUSTS = Disturbance(thrust_sigma=0.02, common_sigma=0.05, correlation_s=0.2)
 

@@ -1,21 +1,12 @@
 """Tests of the propeller-loss detector (failure_detector.py) in closed loop with the simulator.
 
-The nominal law flies the real Simulator (detector_loop.py); the detector sees only the
+The nominal law flies the real Simulator (birotor_tools.detector_loop); the detector sees only the
 measured odometry and the commanded speeds. Onsets are drawn inside a control period so the
 latency statistics cover every phase of the fault against the sampling.
 """
 
 import math
 
-from detector_loop import (
-    Disturbance,
-    detector_config,
-    fastest_legs,
-    fly,
-    forward_flight,
-    hover,
-    mismatched_vehicle,
-)
 import numpy as np
 import pytest
 
@@ -28,6 +19,15 @@ from birotor_control.failure_detector import (
     decision_to_string,
 )
 from birotor_sim.simulator import MotorFault, NoiseConfig
+from birotor_tools.detector_loop import (
+    Disturbance,
+    detector_config,
+    fastest_legs,
+    fly,
+    forward_flight,
+    hover,
+    mismatched_vehicle,
+)
 
 CASE_B = NoiseConfig.paper_case_b()
 HOVER_ONSET_S = 1.0

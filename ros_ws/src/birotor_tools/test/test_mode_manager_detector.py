@@ -7,7 +7,6 @@ measured attitude and rates and the previous step's command, never the fault.
 
 import math
 
-from detector_loop import detector_config
 import numpy as np
 import pytest
 
@@ -28,17 +27,15 @@ from birotor_control.mode_manager import (
 )
 from birotor_control.nominal_law import NominalController
 from birotor_control.params import ModelParams, NominalGains
-from birotor_node_kit.shared_parameters import GyroscopicModel
+from birotor_node_kit.shared_parameters import LOOKAHEAD_PERIODS
 from birotor_sim.simulator import (
-    InitialState,
     MotorFault,
     NoiseConfig,
-    SimConfig,
-    Simulator,
 )
+from birotor_sim.vehicle import VehicleParams
+from birotor_tools.detector_loop import detector_config, hovering_simulator
 
 T = 0.01
-LOOKAHEAD = 2
 NO_NOISE = NoiseConfig()
 
 
@@ -48,11 +45,7 @@ def _fly(config: ModeManagerConfig, fault: ScheduledFault | None, duration_s: fl
     """Hover with the nominal law; return the statuses by step time (t_k + lookahead T)."""
     model = ModelParams()
     law = NominalController(model, NominalGains())
-    hover = math.sqrt(model.mass_kg * model.gravity_mps2 / (4 * model.thrust_coefficient))
-    sim = Simulator(config=SimConfig(noise=noise, seed=seed, ground_enabled=False,
-                                     gyroscopic_model=GyroscopicModel.CONSISTENT),
-                    initial=InitialState(position_m=(0.0, 0.0, start_z),
-                                         rotor_speeds_rad_s=(hover,) * 4))
+    sim = hovering_simulator(VehicleParams(), (0.0, 0.0, start_z), noise, seed)
     if fault is not None:
         sim.add_fault(MotorFault(fault.motor, fault.effectiveness, fault.onset_time_s))
     manager = ModeManager(config)
@@ -67,7 +60,7 @@ def _fly(config: ModeManagerConfig, fault: ScheduledFault | None, duration_s: fl
         previous = k - command_lag
         command = (RotorCommandSample(previous * T, tuple(commands[previous]))
                    if previous in commands else None)
-        statuses.append(manager.step(t + LOOKAHEAD * T, odometry, rotor_command=command))
+        statuses.append(manager.step(t + LOOKAHEAD_PERIODS * T, odometry, rotor_command=command))
         state = paper_state_from_rep103(meas.position_m, meas.velocity_mps,
                                         meas.orientation_wxyz, meas.angular_velocity_rad_s)
         reference = paper_reference_from_rep103(np.array([0.0, 0.0, start_z]), np.zeros(3),
@@ -105,7 +98,7 @@ def test_unannounced_failure_is_switched_by_the_detector(motor):
     decided = detector.decision_time_s
     assert 0.0 < decided - fault.onset_time_s <= 0.03
     # the mode decided on odometry t_k applies from t_k + lookahead T
-    assert switch.time_s == pytest.approx(decided + LOOKAHEAD * T)
+    assert switch.time_s == pytest.approx(decided + LOOKAHEAD_PERIODS * T)
     after = [s for s in statuses if s.time_s > switch.time_s][0]
     assert after.mode == FlightModeId.EMERGENCY_LANDING and after.plan_request
     assert after.motors_off[motor - 1]

@@ -1,9 +1,10 @@
 """
 Closed loop of the nominal four-rotor law with the simulator and the failure detector (no ROS).
 
-One loop for the detector's tests and its false-alarm benchmark. Every control period (10 ms):
-the simulator's measurement is given to the detector with the command of the period that
-just ended, the nominal law (Lee et al.) computes the next command, a disturbance may scale
+One loop for the detector's closed-loop tests (ros_ws/src/birotor_tools/test) and its
+false-alarm benchmark (birotor_control/benchmark/detector_campaign.py). Every control period
+(10 ms): the simulator's measurement is given to the detector with the command of the period
+that just ended, the nominal law (Lee et al.) computes the next command, a disturbance may scale
 each rotor's thrust (the flight software does not know it), and the simulator advances one
 period. Nothing of the detector's decision feeds back: the nominal law flies on, so the
 detector's decision and latency can be read for any fault without the mode switch.
@@ -50,6 +51,18 @@ CONTROL_PERIOD_S = 0.01
 NO_NOISE = NoiseConfig()
 
 
+def hovering_simulator(vehicle: VehicleParams, position_m, noise: NoiseConfig = NO_NOISE,
+                       seed: int = 0,
+                       gyroscopic_model: GyroscopicModel | str = GyroscopicModel.CONSISTENT
+                       ) -> Simulator:
+    """The simulator of ``vehicle`` in the air (no ground) at position_m (m, odom), its four
+    rotors at the hover speed: the start of every closed loop here."""
+    hover = vehicle.hover_rotor_speed_rad_s(4)
+    return Simulator(vehicle, SimConfig(noise=noise, seed=seed, ground_enabled=False,
+                                        gyroscopic_model=GyroscopicModel(gyroscopic_model)),
+                     InitialState(position_m=tuple(position_m), rotor_speeds_rad_s=(hover,) * 4))
+
+
 @dataclass(frozen=True)
 class Disturbance:
     """Rotor-thrust disturbances unknown to the flight software (see the module docstring)."""
@@ -89,6 +102,7 @@ class LoopResult:
 
     @property
     def decision_time_s(self) -> float:
+        """Sim time of the detector's decision, s (NaN without one)."""
         return self.decision.time_s if self.decision is not None else math.nan
 
 
@@ -145,12 +159,8 @@ def fly(trajectory, duration_s: float, *, noise: NoiseConfig = NO_NOISE, seed: i
     model = ModelParams(mass_kg=design.mass_kg, inertia_kg_m2=design.inertia_kg_m2)
     law = NominalController(model, NominalGains())
     start = trajectory.sample(0.0).position
-    hover = math.sqrt(truth_vehicle.mass_kg * truth_vehicle.gravity_mps2
-                      / (4 * truth_vehicle.thrust_coefficient))
-    sim = Simulator(truth_vehicle, SimConfig(noise=noise, seed=seed, ground_enabled=False,
-                                             gyroscopic_model=GyroscopicModel(
-                                                 gyroscopic_model)),
-                    InitialState(position_m=tuple(start), rotor_speeds_rad_s=(hover,) * 4))
+    sim = hovering_simulator(truth_vehicle, start, noise, seed, gyroscopic_model)
+    hover = truth_vehicle.hover_rotor_speed_rad_s(4)
     if fault is not None:
         sim.add_fault(fault)
     det = FailureDetector(detector if detector is not None else detector_config(noise))
