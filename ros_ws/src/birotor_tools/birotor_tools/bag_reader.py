@@ -252,22 +252,12 @@ class BagReader:
     # ------------------------------------------------------------------- message iteration
     def iter_raw(self, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
         """The stored messages in log-time order, of ``topics`` only when given."""
-        from mcap.records import Message
-
-        wanted = None if topics is None else {_abs(t) for t in topics}
         n = 0
-        for mf in self._mcaps:
-            for record in mf.records():
-                if not isinstance(record, Message):
-                    continue
-                ch = mf.channels.get(record.channel_id)
-                if ch is None or (wanted is not None and ch.topic not in wanted):
-                    continue
-                schema = mf.schemas.get(ch.schema_id)
-                n += 1
-                yield RawMessage(ch.topic, schema.name if schema else '', record.log_time,
-                                 record.publish_time, record.sequence, bytes(record.data))
-            self._note_truncation(mf)
+        for _index, mf, ch, record in self._records(topics):
+            schema = mf.schemas.get(ch.schema_id)
+            n += 1
+            yield RawMessage(ch.topic, schema.name if schema else '', record.log_time,
+                             record.publish_time, record.sequence, bytes(record.data))
         if n == 0 and self.truncated and self._topics is None:
             raise BagError(self.files[0] if len(self.files) == 1 else self.path,
                            'truncated before the first complete chunk: no message is readable')
@@ -275,11 +265,37 @@ class BagReader:
     def iter_messages(self, topics: Iterable[str] | None = None
                       ) -> Iterator[tuple[str, str, int, object]]:
         """(topic, type, log_time_ns, decoded message) with mcap_ros2's CDR decoder."""
-        from mcap.records import Message
         from mcap_ros2.decoder import DecoderFactory
 
         factory = DecoderFactory()
         decoders: dict[tuple[int, int], object] = {}
+        for index, mf, ch, record in self._records(topics):
+            key = (index, ch.id)
+            decoder = decoders.get(key)
+            schema = mf.schemas.get(ch.schema_id)
+            if decoder is None:
+                try:
+                    decoder = factory.decoder_for(ch.message_encoding, schema)
+                except Exception as exc:
+                    raise BagError(mf.path, f'cannot parse the schema of {ch.topic} '
+                                            f'({schema.name if schema else "?"}): {exc}'
+                                   ) from None
+                if decoder is None:
+                    raise BagError(mf.path, f'no decoder for {ch.topic} '
+                                            f'(encoding {ch.message_encoding!r})')
+                decoders[key] = decoder
+            try:
+                decoded = decoder(record.data)
+            except Exception as exc:
+                raise BagError(mf.path, f'cannot decode a message on {ch.topic} at '
+                                        f'log time {record.log_time}: {exc}') from None
+            yield ch.topic, schema.name, record.log_time, decoded
+
+    def _records(self, topics: Iterable[str] | None) -> Iterator[tuple]:
+        """(file index, file, channel, Message record) of every message on ``topics`` (all
+        when None), file by file in log-time order; a file's truncation is noted after it."""
+        from mcap.records import Message
+
         wanted = None if topics is None else {_abs(t) for t in topics}
         for index, mf in enumerate(self._mcaps):
             for record in mf.records():
@@ -288,26 +304,7 @@ class BagReader:
                 ch = mf.channels.get(record.channel_id)
                 if ch is None or (wanted is not None and ch.topic not in wanted):
                     continue
-                key = (index, ch.id)
-                decoder = decoders.get(key)
-                schema = mf.schemas.get(ch.schema_id)
-                if decoder is None:
-                    try:
-                        decoder = factory.decoder_for(ch.message_encoding, schema)
-                    except Exception as exc:
-                        raise BagError(mf.path, f'cannot parse the schema of {ch.topic} '
-                                                f'({schema.name if schema else "?"}): {exc}'
-                                       ) from None
-                    if decoder is None:
-                        raise BagError(mf.path, f'no decoder for {ch.topic} '
-                                                f'(encoding {ch.message_encoding!r})')
-                    decoders[key] = decoder
-                try:
-                    decoded = decoder(record.data)
-                except Exception as exc:
-                    raise BagError(mf.path, f'cannot decode a message on {ch.topic} at '
-                                            f'log time {record.log_time}: {exc}') from None
-                yield ch.topic, schema.name, record.log_time, decoded
+                yield index, mf, ch, record
             self._note_truncation(mf)
 
 
