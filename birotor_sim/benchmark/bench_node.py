@@ -11,10 +11,11 @@ environment. Prints numbers, asserts nothing.
 from __future__ import annotations
 
 import argparse
-import math
 import os
-import subprocess
+from pathlib import Path
+import signal
 import sys
+import tempfile
 import time
 
 from nav_msgs.msg import Odometry
@@ -23,6 +24,7 @@ from std_msgs.msg import Float64MultiArray
 
 from birotor_msgs_py import topics
 from birotor_msgs_py.conversions import rotor_speed_message
+from birotor_node_kit.processes import ChildProcess, executable_path, ros_arguments
 from birotor_sim.vehicle import VehicleParams
 
 
@@ -33,13 +35,13 @@ def main() -> int:
     args = parser.parse_args()
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     vehicle = VehicleParams()
-    hover = math.sqrt(vehicle.mass_kg * vehicle.gravity_mps2 / (4 * vehicle.thrust_coefficient))
-    sim = subprocess.Popen(
-        ['ros2', 'run', 'birotor_sim', 'simulator', '--ros-args', '-p', 'lockstep:=true',
-         '-p', 'wait_for_subscribers:=1', '-p', f'end_time_s:={args.sim_time_s}',
-         '-p', 'initial.position_m:=[0.0, 0.0, 1.0]',
-         '-p', f'initial.rotor_speeds_rad_s:=[{hover}, {hover}, {hover}, {hover}]'],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    hover = vehicle.hover_rotor_speed_rad_s(4)
+    log = tempfile.NamedTemporaryFile(prefix='bench_node_simulator_', suffix='.log', delete=False)
+    sim = ChildProcess('simulator', [
+        executable_path('birotor_sim', 'simulator'), *ros_arguments({
+            'lockstep': True, 'wait_for_subscribers': 1, 'end_time_s': args.sim_time_s,
+            'initial.position_m': [0.0, 0.0, 1.0],
+            'initial.rotor_speeds_rad_s': [hover] * 4})], Path(log.name)).start()
     rclpy.init()
     node = rclpy.create_node('bench_hover_controller')
     command = rotor_speed_message([hover] * 4)
@@ -62,8 +64,8 @@ def main() -> int:
             rclpy.spin_once(node, timeout_sec=0.1)
         wall = time.perf_counter() - (state['first'] or time.perf_counter())
     finally:
-        sim.send_signal(2)
-        sim.wait(timeout=20)
+        sim.stop(signal.SIGINT, 20.0)
+        os.unlink(log.name)
         node.destroy_node()
         rclpy.try_shutdown()
     steps = state['steps']
