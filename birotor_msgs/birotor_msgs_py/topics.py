@@ -35,6 +35,9 @@ DISARM_SERVICE = 'disarm'
 PLAN_LANDING_SERVICE = 'plan_landing'
 # PX4-Gazebo-style propeller-failure trigger (std_msgs/Int32: motor 1..4, 0 restores).
 MOTOR_FAILURE = 'motor_failure/motor_number'
+# What the simulator applied for that trigger (birotor_msgs/MotorFault, the onset it took
+# effect at): the ground truth a recorded run is scored against; no flight software reads it.
+FAULT_TRIGGERED = 'fault/triggered'
 
 
 QOS_STREAM = QoSProfile(

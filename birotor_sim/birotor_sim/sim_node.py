@@ -20,7 +20,9 @@ motor faults. Two time modes:
 Besides the mode manager's announced faults (``fault/injected``), the simulator takes the
 PX4-Gazebo-style trigger ``motor_failure/motor_number`` (std_msgs/Int32): motor 1..4 loses its
 propeller at once (effectiveness 0 from the current step), 0 restores the motor it failed.
-The flight software is not told: only a detector can notice.
+The flight software is not told: only a detector can notice. What the trigger applied is
+published on ``fault/triggered`` (MotorFault: the motor, effectiveness 0 lost or 1 restored,
+the sim time it applies from), the ground truth the recorded run is scored against.
 
 Both modes wait, before the first step, until ``wait_for_subscribers`` subscriptions are
 matched on ``odometry`` (the launcher sets it to the number of nodes that listen), so that no
@@ -136,6 +138,8 @@ class SimulatorNode(Node):
         self._markers_pub = self.create_publisher(
             MarkerArray, topics.VEHICLE_MARKERS, topics.QOS_STREAM)
         self._trail_pub = self.create_publisher(Path, topics.VEHICLE_TRAIL, topics.QOS_LATCHED)
+        self._triggered_pub = self.create_publisher(
+            MotorFaultMessage, topics.FAULT_TRIGGERED, topics.QOS_LATCHED_LIST)
         self._trail = Path()
         self._trail.header.frame_id = topics.WORLD_FRAME
         self._markers: MarkerArray | None = None  # built at the first publication
@@ -295,14 +299,23 @@ class SimulatorNode(Node):
         if previous and previous != number:
             self._stepper.add_fault(previous, 1.0, now_s)
             self._faulted_motors.discard(previous)
+            self._publish_triggered(previous, 1.0, now_s)
             self.get_logger().info(f'motor {previous} restored at t = {now_s:.3f} s '
                                    '(motor_failure/motor_number)')
         self._triggered_motor = number
         if number and number != previous:
             self._stepper.add_fault(number, 0.0, now_s)
             self._faulted_motors.add(number)
+            self._publish_triggered(number, 0.0, now_s)
             self.get_logger().warning(f'motor {number} propeller lost at t = {now_s:.3f} s '
                                       '(motor_failure/motor_number, unannounced)')
+
+    def _publish_triggered(self, motor: int, effectiveness: float, onset_s: float) -> None:
+        """fault/triggered: what a trigger applied, from sim time ``onset_s`` [s]."""
+        message = MotorFaultMessage(motor=motor, effectiveness=effectiveness,
+                                    onset=from_nanoseconds(round(onset_s * 1e9)))
+        message.header.stamp = message.onset
+        self._triggered_pub.publish(message)
 
     # ---- outputs --------------------------------------------------------------------------
     def _publish_state(self, output: StepOutput) -> None:

@@ -106,6 +106,7 @@ GRAPH_TOPICS = (
     '/rotor_speeds/applied', '/fault/injected', '/flight_mode', '/trajectory/setpoint',
     '/trajectory/path', '/controller/state', '/touchdown', '/vehicle/transform',
     '/vehicle/markers', '/vehicle/trail', '/rosout', '/failure_detector/state',
+    '/fault/triggered',
 )
 
 
@@ -510,6 +511,7 @@ _GRAPH_TOPICS = {
     '/controller/state': (1, 1),       # mode manager (the failure detector)
     '/failure_detector/state': (1, 0),
     '/fault/injected': (1, 1),         # simulator
+    '/fault/triggered': (1, 0),
     '/touchdown': (1, 1),              # mode manager
     '/vehicle/transform': (1, 0),
     '/vehicle/markers': (1, 0),

@@ -26,6 +26,9 @@ max_hold_error_m            PHASE_HOLD and a law is active (None if there is no 
 saturation_fraction         fraction of controller/state samples with any_saturated (window)
 sim_time_s                  span of the recorded (sim) time
 fault_time_s, detection_time_s, landing_time_s  (relative to the start; None if unknown)
+                            the fault is the earliest of the first announced one
+                            (fault/injected) and the first propeller a motor_failure trigger
+                            broke (fault/triggered)
 final_mode                  name of the last flight mode
 detection_latency_s         the failure detector's first decision (the odometry time it
                             decided on) minus the fault's onset (None: no decision or fault)
@@ -62,6 +65,7 @@ TOPIC_PATH = '/trajectory/path'
 TOPIC_MODE = '/flight_mode'
 TOPIC_TOUCHDOWN = '/touchdown'
 TOPIC_FAULT = '/fault/injected'
+TOPIC_FAULT_TRIGGERED = '/fault/triggered'
 TOPIC_ROTOR_APPLIED = '/rotor_speeds/applied'
 TOPIC_DETECTOR = '/failure_detector/state'
 DECISION_SUSPECT = 3
@@ -132,13 +136,14 @@ def load_run(bag_dir: str) -> RunData:
     topics = reader.topics()
     odom_topic = TOPIC_ODOM_TRUTH if TOPIC_ODOM_TRUTH in topics else TOPIC_ODOM
     wanted = [TOPIC_CONTROLLER, odom_topic, TOPIC_SETPOINT, TOPIC_PATH, TOPIC_MODE,
-              TOPIC_TOUCHDOWN, TOPIC_FAULT, TOPIC_DETECTOR]
+              TOPIC_TOUCHDOWN, TOPIC_FAULT, TOPIC_FAULT_TRIGGERED, TOPIC_DETECTOR]
     ctrl, odom, setp = empty_records()
     det = empty_detector_records()
     path = None
     modes_raw: list[tuple[int, int, int, str]] = []
     touchdown = None
-    fault = None
+    # the first announced fault, the first propeller a trigger broke: the earlier is the fault
+    faults: dict[str, dict | None] = {TOPIC_FAULT: None, TOPIC_FAULT_TRIGGERED: None}
     for topic, _type, log_time, msg in reader.iter_messages(
             [t for t in wanted if t in topics]):
         t = _stamp_ns(msg, log_time)
@@ -184,10 +189,13 @@ def load_run(bag_dir: str) -> RunData:
             det['decision_t'].append(_time_ns(msg.decision_stamp))
             for k in ('residual', 'loss_estimate', 'score'):
                 det[k].append([float(v) for v in getattr(msg, k)])
-        elif topic == TOPIC_FAULT and fault is None:
+        elif topic in faults and faults[topic] is None and (
+                topic == TOPIC_FAULT or float(msg.effectiveness) < 1.0):
             onset = _time_ns(msg.onset)
-            fault = {'t_ns': onset if onset > 0 else t, 'motor': int(msg.motor),
-                     'effectiveness': float(msg.effectiveness)}
+            faults[topic] = {'t_ns': onset if onset > 0 else t, 'motor': int(msg.motor),
+                             'effectiveness': float(msg.effectiveness)}
+    known = [f for f in faults.values() if f is not None]
+    fault = min(known, key=lambda f: f['t_ns']) if known else None
 
     return run_data_from_records(
         str(bag_dir), ctrl, odom, odom_topic, setp, path, modes_raw, touchdown, fault,
