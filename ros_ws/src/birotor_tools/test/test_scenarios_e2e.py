@@ -117,9 +117,17 @@ def test_shipped_scenario_lands(scenario, tmp_path):
     summary = _summary(tmp_path)
     assert summary['landed'] is True
     assert summary['landed_within_tolerance'] is True
-    assert summary['landing_error_m'] <= load_scenario(scenario, ROOT).landing_tolerance_m
+    loaded = load_scenario(scenario, ROOT)
+    assert summary['landing_error_m'] <= loaded.landing_tolerance_m
     assert summary['messages_dropped'] == 0
     assert summary['messages_recorded'] > 1000
+    fault = loaded.data.get('fault')
+    if fault is not None and fault.get('annunciated') is False:
+        # nobody told the flight software: its detector found the loss, in time, named right
+        assert summary['detector_acting'] is True
+        assert summary['detected_motor'] == fault['motor'], summary['detected_motor']
+        assert summary['false_alarms'] == 0
+        assert 0.0 < summary['detection_latency_s'] <= 0.030, summary['detection_latency_s']
 
 
 def test_late_detection_recovers_before_the_landing(tmp_path):
