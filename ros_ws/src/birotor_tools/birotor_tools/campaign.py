@@ -647,6 +647,26 @@ def recovered(row: Mapping[str, Any]) -> bool:
     return row.get('error') is None and bool(row.get('landed_within_tolerance'))
 
 
+def failed(campaign: Campaign, row: Mapping[str, Any]) -> bool:
+    """A sample to write to failing/: one with a fault that did not recover; one without a
+    fault (a false-alarm campaign, nothing to recover from) that raised or alarmed."""
+    if campaign.sample(int(row['sample_id'][1:])).data.get('fault') is not None:
+        return not recovered(row)
+    return row.get('error') is not None or bool(row.get('false_alarms'))
+
+
+def false_alarm_stats(rows: list[dict]) -> dict[str, Any]:
+    """The failure detector's false alarms over the rows, the flight hours they cover and the
+    largest score the detector reached before any fault (its margin to the threshold)."""
+    counted = [r for r in rows if r.get('false_alarms') is not None]
+    scores = [r['detector_max_score'] for r in rows if r.get('detector_max_score') is not None]
+    return {'false_alarms': int(sum(r['false_alarms'] for r in counted)),
+            'runs_with_false_alarms': sum(bool(r['false_alarms']) for r in counted),
+            'false_alarm_runs': len(counted),
+            'flight_hours': float(sum(r.get('sim_time_s') or 0.0 for r in rows)) / 3600.0,
+            'detector_max_score': max(scores) if scores else None}
+
+
 def package_versions() -> dict[str, str]:
     """Versions of Python and of the packages a campaign's numbers depend on."""
     versions = {'python': platform.python_version()}
@@ -672,7 +692,7 @@ def summarize(campaign: Campaign, rows: list[dict], wall_time_s: float,
         'runs': runs, 'recovered': ok, 'errors': sum(r.get('error') is not None for r in rows),
         'recovery_rate': ok / runs if runs else None,
         'recovery_rate_ci95': wilson_interval(ok, runs),
-        **landing_error_stats(rows),
+        **landing_error_stats(rows), **false_alarm_stats(rows),
         'sim_time_s': sim, 'wall_time_s': wall_time_s,
         'runs_per_s': runs / wall_time_s if wall_time_s > 0 else None,
         'sample_wall_time_s': float(sum(r.get('wall_time_s') or 0.0 for r in rows)),
@@ -759,6 +779,13 @@ def format_tables(summary: dict) -> str:
                          + (f'  {100 * r:5.1f} %  [{100 * a:5.1f}, {100 * b:5.1f}]'
                             if r is not None else '')
                          + (f'  {median:.4f} / {p95:.4f}' if median is not None else ''))
+    if summary.get('false_alarm_runs'):
+        score = summary.get('detector_max_score')
+        lines.append(f"  false alarms: {summary['false_alarms']} (in "
+                     f"{summary['runs_with_false_alarms']} of {summary['false_alarm_runs']} "
+                     f"runs), {summary['flight_hours']:.2f} h of flight"
+                     + (f'; largest detector score {score:.2f} (threshold 5)'
+                        if score is not None else ''))
     lines.append(f"  {summary['runs']} runs in {summary['wall_time_s']:.1f} s "
                  f"({summary['runs_per_s'] or 0:.2f} runs/s, {summary['executor']}), "
                  f"{summary['sim_time_s']:.0f} s of flight")
@@ -772,8 +799,10 @@ def write_failing(out_dir: Path, campaign: Campaign, row: Mapping[str, Any]) -> 
     folder.mkdir(exist_ok=True)
     path = folder / f"{row['sample_id']}.yaml"
     numbers = {k: row.get(k) for k in METRICS if row.get(k) is not None}
+    what = 'not recovered' if sample.data.get('fault') is not None else (
+        f"{row.get('false_alarms') or 0} false alarm(s)")
     header = [f"# Campaign {campaign.name}, sample {row['sample_id']} (run {row['run_id']}): "
-              'not recovered.',
+              f'{what}.',
               f'# Campaign file {campaign.path}, seed {campaign.seed}.',
               f'# Varied values: {json.dumps(sample.values, default=str)}',
               f'# The campaign measured: {json.dumps(numbers, default=str)}']
@@ -940,7 +969,7 @@ def finish(campaign: Campaign, out_dir: Path, rows: list[dict], wall: float,
     summary = summarize(campaign, rows, wall, executor)
     (out_dir / 'summary.json').write_text(json.dumps(summary, indent=2, default=str))
     for row in rows:
-        if not recovered(row):
+        if failed(campaign, row):
             write_failing(out_dir, campaign, row)
     if not report:
         return summary

@@ -8,6 +8,13 @@ into report/:
 * ``heatmap_<key1>__<key2>.png``: the recovery rate over each pair of keys;
 * ``landing_error.png``: the distribution of the landing error of the samples that landed;
 * ``worst_samples.md``: the samples that did not recover and the largest landing errors.
+
+A campaign without a fault (a false-alarm campaign: fault-free flight, nothing to recover
+from) gets, instead of the recovery figures:
+
+* ``detector_max_score.png``: the distribution of the largest score the failure detector
+  reached per run, against its flag threshold, with the false alarms and the hours flown;
+* ``false_alarms.md``: the same numbers and the runs that alarmed, if any.
 """
 
 from __future__ import annotations
@@ -21,8 +28,10 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from birotor_control.failure_detector import FailureDetectorConfig  # noqa: E402
 from birotor_tools.campaign import (  # noqa: E402
     Campaign,
+    false_alarm_stats,
     groups,
     rate_table,
     recovered,
@@ -136,9 +145,52 @@ def _worst(path: Path, campaign: Campaign, rows: list[dict]) -> None:
     path.write_text('\n'.join(lines) + '\n')
 
 
+def _false_alarm_report(folder: Path, campaign: Campaign, rows: list[dict]) -> list[Path]:
+    """detector_max_score.png and false_alarms.md of a campaign without a fault."""
+    stats = false_alarm_stats(rows)
+    threshold = FailureDetectorConfig().threshold_sigma
+    scores = np.array([r['detector_max_score'] for r in rows
+                       if r.get('detector_max_score') is not None])
+    heading = (f"{stats['false_alarms']} false alarms in {len(rows)} runs, "
+               f"{stats['flight_hours']:.2f} h of fault-free flight")
+    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    if scores.size:
+        ax.hist(scores, bins=min(50, max(5, scores.size // 5)), color='tab:blue', alpha=0.8)
+    ax.axvline(threshold, color='tab:red', linestyle='--', label=f'flag threshold {threshold:g}')
+    ax.legend(fontsize=8)
+    ax.set_xlabel('largest detector score of the run ((loss - band) / sigma)')
+    ax.set_ylabel('runs')
+    ax.set_title(heading, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(folder / 'detector_max_score.png', dpi=110)
+    plt.close(fig)
+    alarmed = [r for r in rows if r.get('false_alarms') or r.get('error')]
+    lines = [f'# {campaign.name}: false alarms', '', heading + '.', '',
+             f"Runs with a false alarm: {stats['runs_with_false_alarms']}; runs that raised: "
+             f"{sum(bool(r.get('error')) for r in rows)}; largest detector score: "
+             + (f'{scores.max():.2f}' if scores.size else '-')
+             + f' (flag threshold {threshold:g}; a flag also needs the loss estimate >= the '
+             'floor, the signature to explain the residual, and the dwell).', '']
+    if alarmed:
+        lines += ['| sample_id | false_alarms | detected_motor | detector_decision | error |',
+                  '| --- | --- | --- | --- | --- |']
+        for row in alarmed:
+            error = (row.get('error') or '').strip().splitlines()
+            lines.append(f"| {row['sample_id']} | {row.get('false_alarms')} | "
+                         f"{row.get('detected_motor')} | {row.get('detector_decision')} | "
+                         f"{error[-1][:80] if error else ''} |")
+        lines.append('')
+        lines.append('Fly one through the graph with '
+                     '`ros2 run birotor_tools scenario failing/<sample_id>.yaml`.')
+    (folder / 'false_alarms.md').write_text('\n'.join(lines) + '\n')
+    return [folder / 'detector_max_score.png', folder / 'false_alarms.md']
+
+
 def write_report(folder: Path, campaign: Campaign, rows: list[dict]) -> list[Path]:
     """Write the figures and the worst-samples table; returns the files written."""
     folder.mkdir(parents=True, exist_ok=True)
+    if campaign.sample(0).data.get('fault') is None:
+        return _false_alarm_report(folder, campaign, rows)
     written = []
     keys = campaign.keys
     for key in keys:

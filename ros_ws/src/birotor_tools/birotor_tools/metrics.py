@@ -40,6 +40,10 @@ switch_latency_s            the first mode change away from NOMINAL minus the on
                             decision plus the mode manager's lookahead
 false_alarms                detector decisions with no fault before them or naming another
                             motor than the fault's (None without the detector's topic)
+detector_max_score          the largest per-motor score of the detector while it ran
+                            (HEALTHY or SUSPECT) before the fault's onset, the whole run
+                            without a fault: its margin to the flag threshold (5) in
+                            fault-free flight (None: never ran)
 mode_transitions            [{t, mode, reason, detail}]
 =========================== ===============================================================
 
@@ -68,6 +72,7 @@ TOPIC_FAULT = '/fault/injected'
 TOPIC_FAULT_TRIGGERED = '/fault/triggered'
 TOPIC_ROTOR_APPLIED = '/rotor_speeds/applied'
 TOPIC_DETECTOR = '/failure_detector/state'
+DECISION_HEALTHY = 2
 DECISION_SUSPECT = 3
 DECISION_PARTIAL_LOSS = 4
 DECISION_FAILURE = 5
@@ -467,7 +472,7 @@ def detector_summary(run: RunData) -> dict:
     """The failure detector's keys of the summary (see the module docstring)."""
     out: dict = {'detection_latency_s': None, 'detected_motor': None,
                  'detector_decision': None, 'detector_acting': None, 'switch_latency_s': None,
-                 'false_alarms': None}
+                 'false_alarms': None, 'detector_max_score': None}
     fault = run.fault
     switched = [t for t, m, _r, _d in run.modes if m != 0]
     if fault is not None and switched and switched[0] >= fault['t'] - 1e-9:
@@ -488,6 +493,13 @@ def detector_summary(run: RunData) -> dict:
         if before_fault or motor != fault['motor']:
             false_alarms += 1
     out['false_alarms'] = false_alarms
+    running = np.isin(d['decision'], (DECISION_HEALTHY, DECISION_SUSPECT))
+    if fault is not None:
+        running &= d['t'] < fault['t'] - 1e-9
+    scores = np.asarray(d['score'], dtype=float)[running]
+    scores = scores[np.isfinite(scores)]
+    if scores.size:
+        out['detector_max_score'] = float(np.max(scores))
     if decisions:
         when, motor, decision = decisions[0]
         out['detected_motor'] = motor

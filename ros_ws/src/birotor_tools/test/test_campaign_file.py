@@ -16,12 +16,14 @@ from birotor_tools.campaign import (
     TIMING_COLUMNS,
     CampaignError,
     ensure_executor,
+    format_tables,
     load_campaign,
     read_table,
     run_campaign,
     run_sample,
     wilson_interval,
 )
+from birotor_tools.scenario import build_scenario
 
 ROOT = Path(__file__).resolve().parents[4]
 
@@ -202,3 +204,65 @@ def test_fewer_samples_per_cell_are_the_same_draws(tmp_path):
             assert small.sample(cell * 2 + k).data == {
                 **whole.sample(cell * 6 + k).data,
                 'name': f't-s{cell * 2 + k:06d}'}
+
+
+FAULT_FREE = """\
+name: ff
+base: ros_ws/campaigns/bases/fault_free_flight.yaml
+seed: 2
+samples: 8
+vary:
+  mismatch.mass_factor: {uniform: [0.9, 1.1]}
+  seed: {integers: [0, 1000]}
+"""
+
+
+def _fault_free_runner(scenario):
+    """No fault to recover from: never lands; seeds below 300 alarm once, one run raises."""
+    seed = scenario.data['seed']
+    if seed % 7 == 0:
+        raise FloatingPointError('overflow in the detector')
+    return SimpleNamespace(summary={'landed': False, 'landed_within_tolerance': False,
+                                    'false_alarms': int(seed < 300),
+                                    'detector_max_score': seed / 100.0},
+                           sim_time_s=90.0, wall_time_s=0.0)
+
+
+def test_a_fault_free_campaign_counts_false_alarms_not_recoveries(tmp_path):
+    """Summary: false alarms, runs with one, hours flown, the largest score; failing/ holds
+    the alarmed and the raising runs only (a fault-free run that did not land is fine); the
+    report draws the score distribution, not recovery rates."""
+    campaign = load_campaign(_file(tmp_path, FAULT_FREE), ROOT)
+    out = tmp_path / 'out'
+    with ThreadPoolExecutor(2) as pool:
+        summary = run_campaign(
+            campaign, out, pool, progress=False,
+            worker=lambda task: run_sample(task, runner=_fault_free_runner))
+    table = read_table(out).to_pandas()
+    ran = table[table['error'].isna()]
+    assert summary['false_alarms'] == int(ran['false_alarms'].sum()) == \
+        int((ran['seed'] < 300).sum())
+    assert summary['runs_with_false_alarms'] == summary['false_alarms']
+    assert summary['false_alarm_runs'] == len(ran)
+    assert summary['flight_hours'] == pytest.approx(90.0 * len(ran) / 3600.0)
+    assert summary['detector_max_score'] == pytest.approx(ran['seed'].max() / 100.0)
+    expected = set(table.loc[table['error'].notna() | (table['false_alarms'] > 0),
+                             'sample_id'])
+    assert expected and len(expected) < len(table)  # the draws hold both kinds
+    assert {p.stem for p in (out / 'failing').glob('*.yaml')} == expected
+    report = {p.name for p in (out / 'report').iterdir()}
+    assert report == {'detector_max_score.png', 'false_alarms.md'}
+    text = (out / 'report' / 'false_alarms.md').read_text()
+    assert f"{summary['false_alarms']} false alarms in 8 runs" in text
+    assert 'false alarms:' in format_tables(summary)
+
+
+@pytest.mark.parametrize('path', sorted((ROOT / 'ros_ws' / 'campaigns').glob('*.yaml')),
+                         ids=lambda p: p.stem)
+def test_every_shipped_campaign_loads_and_its_first_and_last_samples_build(path):
+    """What a campaign would fly is a valid scenario (no engine run)."""
+    campaign = load_campaign(path, ROOT)
+    for index in (0, campaign.size - 1):
+        sample = campaign.sample(index)
+        scenario = build_scenario(sample.data, campaign.base_path, ROOT)
+        assert scenario.name == f'{campaign.name}-{sample.sample_id}'

@@ -48,9 +48,23 @@ def test_false_alarms_wrong_motor_and_no_fault():
     assert s['detection_latency_s'] is None and s['detected_motor'] == 1
 
 
+def test_max_score_is_taken_while_running_and_before_the_fault():
+    """The margin in fault-free flight: HEALTHY/SUSPECT samples before the onset only (not
+    WAITING, not a latch, not after the propeller is gone)."""
+    nan = float('nan')
+    run = _run([1, 2, 3, 2, 5], [0, 0, 0, 0, 2], [nan, nan, nan, nan, 0.04],
+               fault={'t': 0.025, 'motor': 2, 'effectiveness': 0.0})
+    run.detector['score'] = np.array([[9.0, 0, 0, 0], [1.5, 0, 0, 0], [0, 4.2, nan, 0],
+                                      [0, 20.0, 0, 0], [50.0, 0, 0, 0]])
+    assert metrics.detector_summary(run)['detector_max_score'] == pytest.approx(4.2)
+    run.fault = None  # fault-free: the whole run (the latch excluded)
+    assert metrics.detector_summary(run)['detector_max_score'] == pytest.approx(20.0)
+
+
 def test_without_the_detector_topic_the_keys_are_none():
     s = metrics.detector_summary(metrics.RunData())
     assert s['false_alarms'] is None and s['detected_motor'] is None
+    assert s['detector_max_score'] is None
 
 
 def _scenario(**fault):
