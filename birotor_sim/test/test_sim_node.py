@@ -287,7 +287,8 @@ def test_sim_motor_fault_message_is_applied_from_its_onset():
 
 def test_sim_motor_failure_trigger_fails_the_motor_at_once_and_0_restores_it():
     """motor_failure/motor_number (PX4-Gazebo style): 2 -> motor 2 lost from the current step,
-    unannounced; 0 restores it; out-of-range numbers are refused with a clear line."""
+    unannounced; 0 restores it; out-of-range numbers are refused with a clear line. What it
+    applied is published on fault/triggered (the ground truth a recorded run is scored on)."""
     trigger_step, steps = 5, 15
     runs = {}
     faulty = simulator(LOCKSTEP, ['-r', '__ns:=/faulty'])
@@ -295,7 +296,10 @@ def test_sim_motor_failure_trigger_fails_the_motor_at_once_and_0_restores_it():
     with faulty, control, ros_after(faulty, control) as ros:
         trigger = ros.node.create_publisher(Int32, f'/faulty/{topics.MOTOR_FAILURE}',
                                             topics.QOS_COMMAND)
+        applied = ros.collect(MotorFault, f'/faulty/{topics.FAULT_TRIGGERED}',
+                              topics.QOS_LATCHED_LIST)
         ros.wait_for_subscribers(trigger, processes=[faulty])
+        ros.wait_for_publishers(applied.subscription, processes=[faulty])
         runs.update(faulty_and_control(ros, faulty, control))
         trigger.publish(Int32(data=7))
         ros.wait_for(lambda: 'motor_failure/motor_number 7 ignored' in faulty.stderr(), 10.0,
@@ -310,6 +314,9 @@ def test_sim_motor_failure_trigger_fails_the_motor_at_once_and_0_restores_it():
         trigger.publish(Int32(data=0))
         ros.wait_for(lambda: 'motor 2 restored at t = 0.150 s' in faulty.stderr(), 10.0,
                      'the restore in the log', [faulty])
+        ros.wait_for(lambda: len(applied) == 2, 10.0, 'fault/triggered twice', [faulty])
+        assert [(m.motor, m.effectiveness, to_nanoseconds(m.onset)) for m in applied] == [
+            (2, 0.0, 40_000_000), (2, 1.0, 150_000_000)]
         for sim, _, _ in runs.values():
             sim.assert_exit(0, sim.stop())
     got, ref = runs['faulty'][1], runs['control'][1]
