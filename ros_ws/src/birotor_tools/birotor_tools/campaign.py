@@ -573,8 +573,8 @@ def read_table(out_dir: Path):
 def _column_type(values: list[Any]):
     import pyarrow as pa
     seen = {type(v) for v in values if v is not None}
-    if not seen:
-        return pa.float64()
+    if not seen:  # no value in this batch: another batch's file gives the type
+        return pa.null()
     if seen == {bool}:
         return pa.bool_()
     if seen <= {int}:

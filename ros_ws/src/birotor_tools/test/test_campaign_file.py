@@ -21,6 +21,7 @@ from birotor_tools.campaign import (
     run_campaign,
     run_sample,
     wilson_interval,
+    write_batch,
 )
 
 ROOT = Path(__file__).resolve().parents[4]
@@ -138,6 +139,19 @@ def test_rows_parquet_and_summary_agree_and_failures_are_data(tmp_path):
     assert failing == sorted(table.loc[~table['landed_within_tolerance'], 'sample_id'])
     assert (out / 'report' / 'landing_error.png').is_file()
     assert (out / 'report' / 'heatmap_controller_emergency_law__fault_motor.png').is_file()
+
+
+def test_a_column_empty_in_one_batch_takes_its_type_from_another(tmp_path):
+    """A summary key that is None in every row of one batch (no detector decision in those
+    samples) and a string in another still reads back as one table."""
+    write_batch(tmp_path, [{'sample_id': 'a', 'detector_decision': None, 'motor': None}],
+                [], 0)
+    write_batch(tmp_path, [{'sample_id': 'b', 'detector_decision': 'FAILURE', 'motor': 2}],
+                [], 1)
+    table = read_table(tmp_path).to_pandas().sort_values('sample_id')
+    assert pd.isna(table['detector_decision'].iloc[0])
+    assert table['detector_decision'].iloc[1] == 'FAILURE'
+    assert table['motor'].iloc[1] == 2 and pd.isna(table['motor'].iloc[0])
 
 
 def test_resume_is_a_set_difference(tmp_path):
