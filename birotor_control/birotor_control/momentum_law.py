@@ -368,6 +368,11 @@ class MomentumAwareController(BirotorPair):
         Q, R = lqr_cost(self._weights)
         self._Q, self._R = Q, R
         self._K = self._design.K[0]
+        # the gain and the LQR decrease's matrix Q + K^T R K as floats, for the per-period
+        # arithmetic in update()
+        self._K_floats = tuple(self._K.tolist())
+        self._decrease_matrix = tuple(
+            tuple(row) for row in (Q + np.outer(self._K, self._K) * R[0, 0]).tolist())
         lag = self._weights.motor_time_constant_s
         # tau_a of the lag model, advanced over each period by the torque applied in it
         self._lag_decay = math.exp(-period / lag) if lag > 0.0 else 0.0
@@ -383,25 +388,32 @@ class MomentumAwareController(BirotorPair):
         self._tau_applied = 0.0
 
     def desired_acceleration(self, state: PaperState, reference: PaperReference
-                             ) -> tuple[np.ndarray, np.ndarray]:
-        """Outer loop: (a (3,), e = p_d - p (3,)) in the paper world."""
+                             ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """Outer loop: (a, e = p_d - p) in the paper world, as floats (this runs every
+        period, where float arithmetic is several times cheaper than numpy's on 3-vectors)."""
         g, w = self._gains, self._weights
-        e = reference.p_d - state.p
-        e_dot = reference.v_d - state.p_dot
-        kp = np.array([w.k_p_xy, w.k_p_xy, g.k_pz])
-        kd = np.array([w.k_d_xy, w.k_d_xy, g.k_dz])
-        return reference.a_d + kd * e_dot + kp * e, e
+        px, py, pz = state.p.tolist()
+        vx, vy, vz = state.p_dot.tolist()
+        pdx, pdy, pdz = reference.p_d.tolist()
+        vdx, vdy, vdz = reference.v_d.tolist()
+        adx, ady, adz = reference.a_d.tolist()
+        e = (pdx - px, pdy - py, pdz - pz)
+        a = (adx + w.k_d_xy * (vdx - vx) + w.k_p_xy * e[0],
+             ady + w.k_d_xy * (vdy - vy) + w.k_p_xy * e[1],
+             adz + g.k_dz * (vdz - vz) + g.k_pz * e[2])
+        return a, e
 
-    def thrust_direction(self, a: np.ndarray) -> tuple[np.ndarray, float]:
+    def thrust_direction(self, a: tuple[float, float, float]
+                         ) -> tuple[tuple[float, float, float], float]:
         """(z_d, |m (g e3 - a)| / m) with the vertical floor and the tilt clamp of the gains."""
-        f = np.array([-a[0], -a[1], self._model.gravity_mps2 - a[2]])
-        f[2] = max(f[2], self._gains.min_vertical_accel_mps2)
-        horizontal = math.hypot(f[0], f[1])
-        limit = f[2] * math.tan(self._gains.max_tilt_rad)
+        fx, fy = -a[0], -a[1]
+        fz = max(self._model.gravity_mps2 - a[2], self._gains.min_vertical_accel_mps2)
+        horizontal = math.hypot(fx, fy)
+        limit = fz * math.tan(self._gains.max_tilt_rad)
         if horizontal > limit:
-            f[:2] *= limit / horizontal
-        norm = float(np.linalg.norm(f))
-        return f / norm, norm
+            fx, fy = fx * (limit / horizontal), fy * (limit / horizontal)
+        norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+        return (fx / norm, fy / norm, fz / norm), norm
 
     def update(self, state: PaperState, reference: PaperReference) -> BirotorOutput:
         """One control step; ValueError on a non-finite state/reference or one outside Q."""
@@ -413,31 +425,34 @@ class MomentumAwareController(BirotorPair):
         m = self._model.mass_kg
         a, e = self.desired_acceleration(state, reference)
         z_d, f_norm = self.thrust_direction(a)
-        R = state.R
-        n = R.T @ z_d
+        # n = R^T z_d: the desired thrust direction in the body
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = state.R.tolist()
+        zx, zy, zz = z_d
+        n = (r00 * zx + r10 * zy + r20 * zz, r01 * zx + r11 * zy + r21 * zz,
+             r02 * zx + r12 * zy + r22 * zz)
         # thrust: the projection of the desired thrust vector on the actual thrust axis
-        u = max(m * f_norm * float(n[2]), m * self._gains.min_vertical_accel_mps2)
-        p, q, r = (float(v) for v in state.omega_body)
+        u = max(m * f_norm * n[2], m * self._gains.min_vertical_accel_mps2)
+        p, q, r = state.omega_body.tolist()
         ex, ey = tilt_error(n)
-        x = np.array([p, q, ex, ey, self._tau_applied][:self._K.size])
-        K = self._K
-        tau = -float(K @ x)
+        x = (p, q, ex, ey, self._tau_applied)[:len(self._K_floats)]
+        tau = -sum(k * xi for k, xi in zip(self._K_floats, x, strict=True))
         speeds, saturated, tau_applied = self._allocate(u, tau)
         decay = self._lag_decay
         self._tau_applied = decay * self._tau_applied + (1.0 - decay) * tau_applied
         # the desired angle about the controlled axis, as the paper's (7b) / Remark 1 define it
         c_psi, s_psi = math.cos(psi), math.sin(psi)
-        zh = np.array([c_psi * z_d[0] + s_psi * z_d[1], -s_psi * z_d[0] + c_psi * z_d[1],
-                       z_d[2]])
+        zh = (c_psi * zx + s_psi * zy, -s_psi * zx + c_psi * zy, zz)
         if self._axis is ControlledAxis.PITCH:
             angle_d = math.atan2(zh[0], zh[2])
-            angle_err = math.asin(max(-1.0, min(1.0, float(n[0]))))
+            angle_err = math.asin(max(-1.0, min(1.0, n[0])))
             rate_err = -q
         else:
             angle_d = math.atan2(-zh[1], zh[2])
-            angle_err = -math.asin(max(-1.0, min(1.0, float(n[1]))))
+            angle_err = -math.asin(max(-1.0, min(1.0, n[1])))
             rate_err = -p
-        decrease = float(x @ (self._Q + np.outer(K, K) * self._R[0, 0]) @ x)
+        # x^T (Q + K^T R K) x
+        decrease = sum(xi * sum(c * xj for c, xj in zip(row, x, strict=True))
+                       for xi, row in zip(x, self._decrease_matrix, strict=True))
         error = np.array(e)
         error.flags.writeable = False
         speeds.flags.writeable = False
@@ -461,13 +476,13 @@ class MomentumAwareController(BirotorPair):
         model = self._model
         rho, arm = model.thrust_coefficient, model.arm_length_m
         w2_max = model.max_rotor_speed_sq
-        raw = birotor_squared_speeds(model, self._pair, u, tau)
-        saturated = tuple(bool((i + 1) not in self._motors_off
-                               and (raw[i] < 0.0 or raw[i] > w2_max)) for i in range(4))
+        raw = birotor_squared_speeds(model, self._pair, u, tau).tolist()
+        saturated = tuple((i + 1) not in self._motors_off and (raw[i] < 0.0 or raw[i] > w2_max)
+                          for i in range(4))
         diff = min(max(tau / (arm * rho), -w2_max), w2_max)
         total = min(max(u / rho, abs(diff)), 2.0 * w2_max - abs(diff))
         squared = birotor_squared_speeds(model, self._pair, total * rho, diff * arm * rho)
-        speeds = np.sqrt(np.clip(squared, 0.0, w2_max))
+        speeds = np.array([math.sqrt(min(max(w2, 0.0), w2_max)) for w2 in squared.tolist()])
         return speeds, saturated, diff * arm * rho
 
 

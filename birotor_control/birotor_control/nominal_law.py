@@ -28,7 +28,7 @@ from birotor_control.allocation import (
     desaturated_quadrotor_squared_speeds,
     quadrotor_squared_speeds,
 )
-from birotor_control.frames import PaperReference, PaperState, cross3
+from birotor_control.frames import PaperReference, PaperState
 from birotor_control.params import ModelParams, NominalGains
 
 
@@ -47,10 +47,6 @@ class NominalOutput:
     saturated: tuple[bool, bool, bool, bool]
 
 
-def _vee(S: np.ndarray) -> np.ndarray:
-    return np.array([S[2, 1], S[0, 2], S[1, 0]])
-
-
 class NominalController:
     """Lee et al. (2010) geometric controller with a clamped position integrator."""
 
@@ -66,46 +62,61 @@ class NominalController:
         attitude_gain, angular_rate_gain = gains.lag_limited_gains()
         self._K_R = J * np.asarray(attitude_gain)
         self._K_W = J * np.asarray(angular_rate_gain)
-        self._int_ex = np.zeros(3)
+        self._J_floats = tuple(J.tolist())
+        self._K_R_floats = tuple(self._K_R.tolist())
+        self._K_W_floats = tuple(self._K_W.tolist())
+        self._int_ex = [0.0, 0.0, 0.0]
 
     def reset(self) -> None:
         """Zero the position integrator."""
-        self._int_ex = np.zeros(3)
+        self._int_ex = [0.0, 0.0, 0.0]
 
     def update(self, state: PaperState, reference: PaperReference,
                yaw_ref_paper_rad: float) -> NominalOutput:
-        """One step; ValueError on non-finite input."""
+        """One step; ValueError on non-finite input. In float arithmetic (it runs every
+        period, where floats are several times cheaper than numpy on 3-vectors)."""
         if not state.is_finite() or not reference.is_finite() or not math.isfinite(
                 yaw_ref_paper_rad):
             raise ValueError('nominal law: non-finite state, reference or yaw reference')
         m, g = self._model.mass_kg, self._model.gravity_mps2
         gains = self._gains
-        e3 = np.array([0.0, 0.0, 1.0])
-        e_x = state.p - reference.p_d
-        e_v = state.p_dot - reference.v_d
-        lim = gains.integral_limit_m_s
-        self._int_ex = np.clip(self._int_ex + e_x * gains.control_period_s, -lim, lim)
-        F = (-self._k_x * e_x - self._k_v * e_v - self._k_i * self._int_ex - m * g * e3
-             + m * reference.a_d)
-        norm_F = float(np.linalg.norm(F))
-        b3_d = -F / norm_F if norm_F > 1e-9 else e3.copy()
+        p, p_d = state.p.tolist(), reference.p_d.tolist()
+        v, v_d = state.p_dot.tolist(), reference.v_d.tolist()
+        e_x = [p[i] - p_d[i] for i in range(3)]
+        e_v = [v[i] - v_d[i] for i in range(3)]
+        lim, period = gains.integral_limit_m_s, gains.control_period_s
+        integral = self._int_ex
+        self._int_ex = [min(max(integral[i] + e_x[i] * period, -lim), lim) for i in range(3)]
+        a_d = reference.a_d.tolist()
+        F = [-self._k_x * e_x[i] - self._k_v * e_v[i] - self._k_i * self._int_ex[i]
+             - (m * g if i == 2 else 0.0) + m * a_d[i] for i in range(3)]  # e3 = (0, 0, 1)
+        norm_F = math.sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2])
+        b3 = (-F[0] / norm_F, -F[1] / norm_F, -F[2] / norm_F) if norm_F > 1e-9 else (
+            0.0, 0.0, 1.0)
         # Clamp the tilt of b3_d from the downward vertical e3.
         cos_max = math.cos(gains.max_tilt_rad)
-        if b3_d[2] < cos_max:
-            horizontal = np.array([b3_d[0], b3_d[1], 0.0])
-            h = float(np.linalg.norm(horizontal))
-            horizontal = horizontal / h if h > 1e-12 else np.array([1.0, 0.0, 0.0])
-            b3_d = cos_max * e3 + math.sin(gains.max_tilt_rad) * horizontal
-        R = state.R
-        f = max(0.0, float(-F @ R[:, 2]))
-        b1_c = np.array([math.cos(yaw_ref_paper_rad), math.sin(yaw_ref_paper_rad), 0.0])
-        b2_d = cross3(b3_d, b1_c)
-        b2_d /= np.linalg.norm(b2_d)
-        b1_d = cross3(b2_d, b3_d)
-        R_d = np.column_stack([b1_d, b2_d, b3_d])
-        e_R = 0.5 * _vee(R_d.T @ R - R.T @ R_d)
-        W = state.omega_body
-        M = -self._K_R * e_R - self._K_W * W + cross3(W, self._J * W)
+        if b3[2] < cos_max:
+            h = math.hypot(b3[0], b3[1])
+            hx, hy = (b3[0] / h, b3[1] / h) if h > 1e-12 else (1.0, 0.0)
+            sin_max = math.sin(gains.max_tilt_rad)
+            b3 = (sin_max * hx, sin_max * hy, cos_max)
+        R = state.R.tolist()
+        f = max(0.0, -(F[0] * R[0][2] + F[1] * R[1][2] + F[2] * R[2][2]))
+        b1_c = (math.cos(yaw_ref_paper_rad), math.sin(yaw_ref_paper_rad), 0.0)
+        b2 = _cross(b3, b1_c)
+        n2 = math.sqrt(b2[0] * b2[0] + b2[1] * b2[1] + b2[2] * b2[2])
+        b2 = (b2[0] / n2, b2[1] / n2, b2[2] / n2)
+        b1 = _cross(b2, b3)
+        # e_R = vee(R_d^T R - R^T R_d) / 2, R_d = [b1 b2 b3]: with A = R_d^T R,
+        # A_ij = b_i . R e_j, and vee(A - A^T) = (A21 - A12, A02 - A20, A10 - A01)
+        e_R = (0.5 * (_dot_column(b3, R, 1) - _dot_column(b2, R, 2)),
+               0.5 * (_dot_column(b1, R, 2) - _dot_column(b3, R, 0)),
+               0.5 * (_dot_column(b2, R, 0) - _dot_column(b1, R, 1)))
+        W = state.omega_body.tolist()
+        J = self._J_floats
+        gyro = _cross(W, (J[0] * W[0], J[1] * W[1], J[2] * W[2]))
+        K_R, K_W = self._K_R_floats, self._K_W_floats
+        M = np.array([-K_R[i] * e_R[i] - K_W[i] * W[i] + gyro[i] for i in range(3)])
         # saturated: the rotors whose unprioritised command left the range
         _, saturated = clamp_squared_speeds(self._model,
                                             quadrotor_squared_speeds(self._model, f, M))
@@ -115,3 +126,13 @@ class NominalController:
         M.flags.writeable = False
         return NominalOutput(rotor_speeds_rad_s=speeds, thrust_n=f, torque_n_m=M,
                              saturated=saturated)
+
+
+def _cross(a, b) -> tuple[float, float, float]:
+    """a x b of two float 3-vectors."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _dot_column(b, R: list[list[float]], j: int) -> float:
+    """b . R e_j (column j of R, as nested lists)."""
+    return b[0] * R[0][j] + b[1] * R[1][j] + b[2] * R[2][j]
