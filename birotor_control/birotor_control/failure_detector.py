@@ -64,6 +64,7 @@ import math
 
 import numpy as np
 
+from birotor_control.jit import jit
 from birotor_control.params import ModelParams
 
 N_MOTORS = 4
@@ -385,19 +386,9 @@ class FailureDetector:
             end = w + (start - w) * decay
             self._rotor_model = end
             w = 0.5 * (start + end)
-        w2 = w * w
-        rates = self._samples[-1][1]
-        torques = self._g_matrix * w2  # (3, 4): each motor's torque
-        tau = torques.sum(axis=1)
-        inertia = self._inertia
-        h_r = np.array([0.0, 0.0, float(self._h_coef @ w)])
-        alpha = (tau - _cross(rates, inertia * rates + h_r) - self._friction * rates) / inertia
-        r33 = _r33(self._last_orientation)
-        thrust_acc = r33 * m.thrust_coefficient * w2 / m.mass_kg  # (4,) per motor
-        predicted = np.append(alpha, thrust_acc.sum() - m.gravity_mps2)
-        control = np.append(np.abs(tau / inertia), thrust_acc.sum())
-        signature = -np.vstack((torques / inertia[:, None], thrust_acc))
-        return predicted, control, signature
+        return _predict_kernel(w, self._samples[-1][1], self._g_matrix, self._inertia,
+                               self._h_coef, self._friction, _r33(self._last_orientation),
+                               m.thrust_coefficient, m.mass_kg, m.gravity_mps2)
 
     def _decide(self, t: float) -> DetectorStatus:
         if self._latch is not None and self._latch[0] == Decision.FAILURE:
@@ -450,36 +441,12 @@ class FailureDetector:
         t_start, rates_start, vz_start = self._samples[-1 - n]
         span = t_end - t_start
         ring = self._intervals
-        if n == 1:
-            i = ring.last(1)[0]
-            predicted, control, signature = ring.predicted[i], ring.control[i], ring.signature[i]
-        else:
-            idx = ring.last(n)
-            weights = ring.dt[idx] / span
-            predicted = weights @ ring.predicted[idx]
-            control = weights @ ring.control[idx]
-            signature = np.tensordot(weights, ring.signature[idx], axes=1)
-        measured = np.append((rates_end - rates_start) / span, (vz_end - vz_start) / span)
-        residual = measured - predicted
-        noise = 2.0 / (span * span)
-        variance = np.array(
-            [noise * max(cfg.rate_noise_sigma_rad_s, 0.0) ** 2
-             + max(cfg.disturbance_rad_s2, 0.0) ** 2] * 3
-            + [noise * max(cfg.velocity_noise_sigma_mps, 0.0) ** 2
-               + max(cfg.disturbance_vertical_mps2, 0.0) ** 2])
-        variance = np.maximum(variance, 1e-12)
-        w = 1.0 / variance
-        sw = signature * w[:, None]  # (4, 4)
-        information = np.einsum('cj,cj->j', sw, signature)
-        information = np.maximum(information, 1e-300)
-        projection = sw.T @ residual
-        delta = projection / information
-        sigma = 1.0 / np.sqrt(information)
-        bias = (np.abs(sw).T @ (self._kappa * control)) / information
-        score = (delta - bias) / sigma
-        energy = float(residual @ (w * residual))
-        share = projection * projection / information / max(energy, 1e-300)
-        return residual, delta, sigma, score, share
+        return _window_kernel(
+            ring.dt, ring.predicted, ring.control, ring.signature, ring.head, ring.depth, n,
+            span, rates_end, rates_start, vz_end - vz_start,
+            max(cfg.rate_noise_sigma_rad_s, 0.0) ** 2, max(cfg.disturbance_rad_s2, 0.0) ** 2,
+            max(cfg.velocity_noise_sigma_mps, 0.0) ** 2,
+            max(cfg.disturbance_vertical_mps2, 0.0) ** 2, self._kappa)
 
     def _flagged(self, result) -> int:
         """The motor flagged by one window's result, or 0 (module docstring)."""
@@ -521,10 +488,102 @@ def _diagnostics(result, residual) -> dict:
     return out
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b of two 3-vectors (np.cross costs ~10x more on this size)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
+@jit
+def _predict_kernel(w: np.ndarray, rates: np.ndarray, g_matrix: np.ndarray,
+                    inertia: np.ndarray, h_coef: np.ndarray, friction: np.ndarray, r33: float,
+                    thrust_coefficient: float, mass_kg: float, gravity_mps2: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """
+    (a_hat, az_hat) (4,), the control accelerations (|I^-1 tau|, thrust acceleration) (4,)
+    and the signatures (4, 4) (column j = s_j) for rotor speeds w (4,) held over a period,
+    at body rates (3,) and R_33 (module docstring; scalar loops, compiled when numba is).
+    """
+    torques = np.empty((3, 4))  # each motor's torque, G w^2
+    tau = np.zeros(3)
+    thrust_acc = np.empty(4)  # per motor, along odom z
+    h_z = 0.0
+    for j in range(4):
+        w2 = w[j] * w[j]
+        for c in range(3):
+            torques[c, j] = g_matrix[c, j] * w2
+            tau[c] += torques[c, j]
+        thrust_acc[j] = r33 * thrust_coefficient * w2 / mass_kg
+        h_z += h_coef[j] * w[j]
+    # I w_b + h_r, h_r = (0, 0, h_z), and a_hat = I^-1 (tau - w_b x (I w_b + h_r) - F_o w_b)
+    m0, m1, m2 = inertia[0] * rates[0], inertia[1] * rates[1], inertia[2] * rates[2] + h_z
+    gyro = (rates[1] * m2 - rates[2] * m1, rates[2] * m0 - rates[0] * m2,
+            rates[0] * m1 - rates[1] * m0)
+    predicted = np.empty(4)
+    control = np.empty(4)
+    signature = np.empty((4, 4))
+    for c in range(3):
+        predicted[c] = (tau[c] - gyro[c] - friction[c] * rates[c]) / inertia[c]
+        control[c] = abs(tau[c] / inertia[c])
+        for j in range(4):
+            signature[c, j] = -(torques[c, j] / inertia[c])
+    total = thrust_acc.sum()
+    predicted[3] = total - gravity_mps2
+    control[3] = total
+    for j in range(4):
+        signature[3, j] = -thrust_acc[j]
+    return predicted, control, signature
+
+
+@jit
+def _window_kernel(dt: np.ndarray, predicted_ring: np.ndarray, control_ring: np.ndarray,
+                   signature_ring: np.ndarray, head: int, depth: int, n: int, span: float,
+                   rates_end: np.ndarray, rates_start: np.ndarray, dvz: float,
+                   rate_noise2: float, rate_floor2: float, velocity_noise2: float,
+                   velocity_floor2: float, kappa: np.ndarray):
+    """
+    (residual, delta, sigma, score, share) (4,) each of the window of the newest n periods
+    of the ring (module docstring): the dt-weighted mean prediction against the measured
+    mean acceleration over span [s], whitened by the channels' noise and floor variances.
+    Scalar loops, compiled when numba is.
+    """
+    predicted = np.zeros(4)
+    control = np.zeros(4)
+    signature = np.zeros((4, 4))
+    for k in range(n):
+        i = (head - 1 - k) % depth
+        weight = 1.0 if n == 1 else dt[i] / span
+        for c in range(4):
+            predicted[c] += weight * predicted_ring[i, c]
+            control[c] += weight * control_ring[i, c]
+            for j in range(4):
+                signature[c, j] += weight * signature_ring[i, c, j]
+    residual = np.empty(4)
+    for c in range(3):
+        residual[c] = (rates_end[c] - rates_start[c]) / span - predicted[c]
+    residual[3] = dvz / span - predicted[3]
+    noise = 2.0 / (span * span)
+    w = np.empty(4)
+    for c in range(4):
+        variance = noise * rate_noise2 + rate_floor2 if c < 3 else \
+            noise * velocity_noise2 + velocity_floor2
+        w[c] = 1.0 / max(variance, 1e-12)
+    energy = 0.0
+    for c in range(4):
+        energy += residual[c] * (w[c] * residual[c])
+    delta = np.empty(4)
+    sigma = np.empty(4)
+    score = np.empty(4)
+    share = np.empty(4)
+    for j in range(4):
+        information = 0.0
+        projection = 0.0
+        bias = 0.0
+        for c in range(4):
+            sw = signature[c, j] * w[c]
+            information += sw * signature[c, j]
+            projection += sw * residual[c]
+            bias += abs(sw) * (kappa[c] * control[c])
+        information = max(information, 1e-300)
+        delta[j] = projection / information
+        sigma[j] = 1.0 / math.sqrt(information)
+        score[j] = (delta[j] - bias / information) / sigma[j]
+        share[j] = projection * projection / information / max(energy, 1e-300)
+    return residual, delta, sigma, score, share
 
 
 def _r33(q: np.ndarray) -> float:
