@@ -64,8 +64,8 @@ import math
 
 import numpy as np
 
-from birotor_control.jit import jit
 from birotor_control.params import ModelParams
+from birotor_msgs_py.jit import jit
 
 N_MOTORS = 4
 MOTOR_NONE = 0

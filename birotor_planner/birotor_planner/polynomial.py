@@ -16,6 +16,7 @@ T in 0.5..100 s (and well beyond).
 import numpy as np
 from numpy.typing import ArrayLike
 
+from birotor_msgs_py.jit import jit
 from birotor_planner.trajectory import (
     N_ORDERS,
     FixedEndsTrajectory,
@@ -111,10 +112,6 @@ class Polynomial7:
         for order, table in enumerate(derivative_coeffs):
             self._table[order, :table.shape[0]] = table
         self._time_scale = np.array([self._duration_s**order for order in range(N_ORDERS)])
-        # The table as floats, per order and dimension with the highest power first.
-        self._rows = [[self._table[order, ::-1, d].tolist() for d in range(coeffs.shape[1])]
-                      for order in range(N_ORDERS)]
-        self._scales = self._time_scale.tolist()
 
     @property
     def duration_s(self) -> float:
@@ -134,28 +131,28 @@ class Polynomial7:
     def evaluate(self, times_s: ArrayLike) -> np.ndarray:
         """Derivatives 0..4 with respect to t at ``times_s`` (flattened to (N,)): (5, N, d)."""
         times = np.array(times_s, dtype=float).reshape(-1)
-        if times.shape[0] == 1:
-            # One time (the planner's setpoint, every control period): the same Horner pass,
-            # in float arithmetic (the same operations, so the same values), without numpy's
-            # cost per call on these (5, 8, d) numbers.
-            tau = float(times[0]) / self._duration_s
-            rows = []
-            for order, scale in zip(self._rows, self._scales, strict=True):
-                row = []
-                for coefficients in order:  # one dimension, c_7 first
-                    value = coefficients[0]
-                    for c in coefficients[1:]:
-                        value = value * tau + c
-                    row.append(value / scale)
-                rows.append([row])
-            return np.array(rows)
-        tau = (times / self._duration_s)[None, :, None]
-        table = self._table[:, :, None, :]  # (order, power, 1, d)
-        value = np.broadcast_to(table[:, 7], (N_ORDERS, tau.shape[1], self.dimension)).copy()
-        for power in range(6, -1, -1):
-            value *= tau
-            value += table[:, power]
-        return value / self._time_scale[:, None, None]
+        return _horner(self._table, self._time_scale, times / self._duration_s)
+
+
+@jit
+def _horner(table: np.ndarray, time_scale: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """
+    Every order of the table (order, power, d) at the normalised times tau (N,), one Horner
+    pass each (highest power first), divided by T^order: (order, N, d). Scalar loops,
+    compiled when numba is (the planner's setpoint every period, the landing planner's
+    checks over hundreds of samples).
+    """
+    n_orders, n_powers, dimension = table.shape
+    out = np.empty((n_orders, tau.shape[0], dimension))
+    for order in range(n_orders):
+        for k in range(tau.shape[0]):
+            t = tau[k]
+            for d in range(dimension):
+                value = table[order, n_powers - 1, d]
+                for power in range(n_powers - 2, -1, -1):
+                    value = value * t + table[order, power, d]
+                out[order, k, d] = value / time_scale[order]
+    return out
 
 
 class PolynomialSegment(FixedEndsTrajectory):

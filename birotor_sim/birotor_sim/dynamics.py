@@ -33,22 +33,9 @@ import math
 
 import numpy as np
 
+from birotor_msgs_py.jit import JIT_ENABLED  # noqa: F401 (JIT_ENABLED re-exported)
+from birotor_msgs_py.jit import jit as _jit
 from birotor_sim.vehicle import MOTOR_SPIN_DIRECTIONS, N_ROTORS, VehicleParams
-
-try:  # numba is optional: the same code runs as plain Python without it
-    import numba as _numba
-except ImportError:  # pragma: no cover - exercised only where numba is missing
-    _numba = None
-
-#: True when `integrate` runs compiled (numba importable and NUMBA_DISABLE_JIT not set).
-JIT_ENABLED = _numba is not None and not _numba.config.DISABLE_JIT
-
-
-def _jit(func):
-    """Compile func with numba.njit(cache=True) when numba is importable; else return func."""
-    if _numba is None:  # pragma: no cover
-        return func
-    return _numba.njit(cache=True, nogil=True)(func)
 
 
 class GyroscopicModel(str, Enum):
