@@ -130,9 +130,11 @@ class Trajectory(ABC):
         times = np.array(times_s, dtype=float).reshape(-1)
         if not np.all(np.isfinite(times)):
             raise ValueError('trajectory sample times must be finite')
-        out = np.zeros((N_ORDERS, times.shape[0], 3))
         duration = self.duration_s
         inside = (times >= 0.0) & (times <= duration)
+        if inside.all():  # (the landing planner's checks): no hold to fill in
+            return self._evaluate(times)
+        out = np.zeros((N_ORDERS, times.shape[0], 3))
         if np.any(inside):
             out[:, inside] = self._evaluate(times[inside])
         out[0, times < 0.0] = self.start_position
