@@ -534,13 +534,14 @@ class Simulator:
         """
         x = self._x
         n = self._rng.standard_normal(12) * self._sigma
-        q = quat_multiply(x[6:10], quat_from_rotation_vector(n[6:9]))
-        q /= np.linalg.norm(q)
         # one array holding every field (they are views of it): position, velocity,
         # orientation, angular velocity, rotor speeds, as in the state vector
         y = x[0:17].copy()
         y[0:6] += n[0:6]
-        y[6:10] = q
+        w, qx, qy, qz = quat_multiply(x[6:10].tolist(), quat_from_rotation_vector(
+            n[6:9].tolist()).tolist()).tolist()
+        norm = math.sqrt(w * w + qx * qx + qy * qy + qz * qz)
+        y[6:10] = (w / norm, qx / norm, qy / norm, qz / norm)
         y[10:13] += n[9:12]
         _read_only(y)
         return State(time_s=self.time_s, position_m=y[0:3], velocity_mps=y[3:6],
