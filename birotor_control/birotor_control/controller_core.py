@@ -130,15 +130,17 @@ class ControllerStateNumbers:
 
 def controller_state_numbers(result: StepResult) -> ControllerStateNumbers:
     """The ControllerState numbers of a step's result."""
+    error = np.asarray(result.position_error_m, dtype=float).tolist()
     return ControllerStateNumbers(
         law=int(result.law), controlled_axis=int(result.controlled_axis),
-        position_error=[float(v) for v in result.position_error_m],
-        position_error_norm=float(np.linalg.norm(result.position_error_m)),
+        position_error=error,
+        position_error_norm=math.sqrt(error[0] * error[0] + error[1] * error[1]
+                                      + error[2] * error[2]),
         desired_angle=float(result.desired_angle_rad), angle_error=float(result.angle_error_rad),
         roll=float(result.roll_rad), pitch=float(result.pitch_rad),
         yaw_rate=float(result.yaw_rate_rad_s), thrust=float(result.thrust_n),
         alpha=float(result.alpha_mps2), lyapunov_derivative=float(result.lyapunov_derivative),
-        rotor_speed_command=[float(v) for v in result.rotor_speeds_rad_s],
+        rotor_speed_command=np.asarray(result.rotor_speeds_rad_s, dtype=float).tolist(),
         saturated=[bool(v) for v in result.saturated], input_status=int(result.input_status))
 
 

@@ -31,6 +31,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import datetime as dt
 import json
+import math
 from pathlib import Path
 import time
 from typing import Any
@@ -278,7 +279,7 @@ class _Run:
             if step.refusal is not None:
                 trace['law_refusals'].append((stamp_ns * 1e-9, step.refusal))
         self.last_command = RotorCommandSample(
-            stamp_ns * 1e-9, tuple(float(v) for v in step.result.rotor_speeds_rad_s))
+            stamp_ns * 1e-9, tuple(step.result.rotor_speeds_rad_s.tolist()))
         try:
             self.stepper.set_command(step.result.rotor_speeds_rad_s)
         except ValueError as error:
@@ -304,14 +305,17 @@ class _Run:
         """failure_detector/state as the recorder keeps it (metrics' detector records)."""
         det = self.record.detector
         det['t'].append(stamp_ns)
-        for key in ('decision', 'cause', 'motor', 'candidate_motor'):
-            det[key].append(int(getattr(status, key)))
+        det['decision'].append(int(status.decision))
+        det['cause'].append(int(status.cause))
+        det['motor'].append(int(status.motor))
+        det['candidate_motor'].append(int(status.candidate_motor))
         det['acting'].append(not self.annunciated)
         det['effectiveness'].append(float(status.effectiveness))
         when = status.decision_time_s
-        det['decision_t'].append(round(when * 1e9) if np.isfinite(when) else 0)
-        for key in ('residual', 'loss_estimate', 'score'):
-            det[key].append([float(v) for v in getattr(status, key)])
+        det['decision_t'].append(round(when * 1e9) if math.isfinite(when) else 0)
+        det['residual'].append(list(status.residual))  # tuples of floats
+        det['loss_estimate'].append(list(status.loss_estimate))
+        det['score'].append(list(status.score))
 
     def _record_touchdown(self, touchdown) -> None:
         if self.record.touchdown is None:
