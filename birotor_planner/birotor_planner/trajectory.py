@@ -279,6 +279,16 @@ class PiecewiseTrajectory(Trajectory):
         out = np.empty((N_ORDERS, times_s.shape[0], 3))
         index = np.searchsorted(self._starts, times_s, side='right') - 1
         index = np.clip(index, 0, len(self._pieces) - 1)
+        if times_s.shape[0] > 1 and np.all(index[1:] >= index[:-1]):
+            # increasing times (sample_uniform: the landing planner's checks, the path):
+            # each piece's times are one slice, no masks (the same values)
+            bounds = np.searchsorted(index, np.arange(len(self._pieces) + 1)).tolist()
+            for i in range(len(self._pieces)):
+                a, b = bounds[i], bounds[i + 1]
+                if b > a:
+                    local = np.clip(times_s[a:b] - self._starts[i], 0.0, self._durations[i])
+                    out[:, a:b] = self._pieces[i]._evaluate(local)
+            return out
         for i in np.unique(index):
             mask = index == i
             local = np.clip(times_s[mask] - self._starts[i], 0.0, self._durations[i])
