@@ -479,12 +479,12 @@ class FailureDetector:
 def _diagnostics(result, residual) -> dict:
     out = {}
     if residual is not None:
-        out['residual'] = tuple(float(v) for v in residual)
+        out['residual'] = tuple(residual.tolist())
     if result is not None:
         _r, delta, sigma, score, _share = result
-        out['loss_estimate'] = tuple(float(v) for v in delta)
-        out['loss_sigma'] = tuple(float(v) for v in sigma)
-        out['score'] = tuple(float(v) for v in score)
+        out['loss_estimate'] = tuple(delta.tolist())
+        out['loss_sigma'] = tuple(sigma.tolist())
+        out['score'] = tuple(score.tolist())
     return out
 
 
