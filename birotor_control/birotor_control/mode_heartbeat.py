@@ -106,11 +106,8 @@ def mode_manager_odometry(time_s: float, position_m, velocity_mps, orientation_w
     """The mode manager's odometry sample of a read odometry (odom, z up; the attitude of
     base_link in odom and its body rates, FLU, when given: the recovery and the failure
     detector judge them)."""
-    return OdometrySample(
-        time_s, tuple(position_m), tuple(velocity_mps),
-        None if orientation_wxyz is None else tuple(float(v) for v in orientation_wxyz),
-        None if angular_velocity_rad_s is None else tuple(
-            float(v) for v in angular_velocity_rad_s))
+    return OdometrySample(  # (its constructor checks and converts to float tuples)
+        time_s, position_m, velocity_mps, orientation_wxyz, angular_velocity_rad_s)
 
 
 def invalid_odometry(stamp_ns: int) -> OdometrySample:

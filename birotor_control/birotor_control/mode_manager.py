@@ -191,7 +191,7 @@ def _check_motor(name: str, value: Any) -> int:
 
 def _check_vector3(name: str, value: Any) -> tuple[float, float, float]:
     try:
-        values = tuple(float(v) for v in value)
+        values = tuple(map(float, value))
     except (TypeError, ValueError):
         raise ValueError(f'{name} must be a sequence of 3 numbers, got {value!r}') from None
     if len(values) != 3:
@@ -388,7 +388,7 @@ class OdometrySample:
                            _check_vector3('velocity_mps', self.velocity_mps))
         if self.orientation_wxyz is not None:
             try:
-                q = tuple(float(v) for v in self.orientation_wxyz)
+                q = tuple(map(float, self.orientation_wxyz))
             except (TypeError, ValueError):
                 raise ValueError('orientation_wxyz must be None or 4 numbers (w, x, y, z), '
                                  f'got {self.orientation_wxyz!r}') from None
@@ -402,8 +402,8 @@ class OdometrySample:
     def is_finite(self) -> bool:
         """True if time, position, velocity (and attitude, rates when given) are finite."""
         extra = (*(self.orientation_wxyz or ()), *(self.angular_velocity_rad_s or ()))
-        return all(math.isfinite(v) for v in (self.time_s, *self.position_m, *self.velocity_mps,
-                                               *extra))
+        return all(map(math.isfinite, (self.time_s, *self.position_m, *self.velocity_mps,
+                                       *extra)))
 
     def speed_mps(self) -> float:
         """Norm of the velocity, m/s."""
