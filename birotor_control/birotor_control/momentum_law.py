@@ -76,6 +76,7 @@ the only state is the applied-torque estimate of a lag-aware design (reset() zer
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 import enum
+import functools
 import math
 from typing import Any
 
@@ -326,6 +327,18 @@ def design_attitude_lqr(model: ModelParams, weights: LqrWeights, axis: Controlle
     return AttitudeDesign(eq, A, B, Ad, Bd, K, P)
 
 
+@functools.lru_cache(maxsize=32)
+def _shared_design(model: ModelParams, weights: LqrWeights, axis: ControlledAxis,
+                   period_s: float) -> AttitudeDesign:
+    """design_attitude_lqr, computed once per process for the same (frozen) arguments and
+    shared read-only: a campaign's flights switch to the same law over and over, and each
+    design solves a Riccati equation (about 20 ms)."""
+    design = design_attitude_lqr(model, weights, axis, period_s)
+    for array in (design.A, design.B, design.Ad, design.Bd, design.K, design.P):
+        array.flags.writeable = False
+    return design
+
+
 def tilt_error(n: np.ndarray) -> tuple[float, float]:
     """
     The reduced-attitude error (nx, ny) scaled to the tilt angle: (nx, ny) * a / sin(a), with
@@ -364,7 +377,7 @@ class MomentumAwareController(BirotorPair):
         super().__init__(failed_motor)
         self._pair = PITCH_PAIR if self._axis is ControlledAxis.PITCH else ROLL_PAIR
         period = gains.control_period_s
-        self._design = design_attitude_lqr(model, self._weights, self._axis, period)
+        self._design = _shared_design(model, self._weights, self._axis, period)
         Q, R = lqr_cost(self._weights)
         self._Q, self._R = Q, R
         self._K = self._design.K[0]
