@@ -132,7 +132,7 @@ class Trajectory(ABC):
             raise ValueError('trajectory sample times must be finite')
         duration = self.duration_s
         inside = (times >= 0.0) & (times <= duration)
-        if inside.all():  # (the landing planner's checks): no hold to fill in
+        if times.shape[0] and inside.all():  # (the landing planner's checks): no hold to fill in
             return self._evaluate(times)
         out = np.zeros((N_ORDERS, times.shape[0], 3))
         if np.any(inside):
