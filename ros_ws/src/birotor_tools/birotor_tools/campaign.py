@@ -451,10 +451,12 @@ def run_sample(task: tuple, runner: Callable | None = None) -> dict:
     task = (run_id, sample_id, scenario data, base path, repo root). Returns the row: the
     engine's scalar summary keys, sim_time_s, wall_time_s, cpu_time_s, and error (None, or
     the traceback when the run raised: a failure is data). Floating-point errors raise
-    (np.seterr) instead of producing NaNs that would pass for results.
+    (np.seterr) instead of producing NaNs that would pass for results; an underflow (a
+    result too small for a double, rounded to a subnormal or 0, never a NaN) does not, as in
+    the graph's nodes.
     """
     run_id, sample_id, data, base_path, repo_root = task
-    np.seterr(all='raise')
+    np.seterr(all='raise', under='ignore')
     start, cpu_start = time.perf_counter(), time.process_time()
     row: dict[str, Any] = {'run_id': run_id, 'sample_id': sample_id, 'error': None}
     try:

@@ -8,7 +8,9 @@ from concurrent.futures import ThreadPoolExecutor
 import json
 from pathlib import Path
 from types import SimpleNamespace
+from unittest.mock import patch
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -67,6 +69,27 @@ def _fake_runner(scenario):
 
 def fake_worker(task):
     return run_sample(task, runner=_fake_runner)
+
+
+def test_an_underflow_is_not_a_failed_sample():
+    """A product below the smallest double rounds to 0 (the graph's nodes fly on); an
+    overflow still fails the sample."""
+    def underflow(scenario):
+        tiny = np.float64(1e-200) * np.float64(1e-200)
+        return SimpleNamespace(summary={'landed': bool(tiny == 0.0)}, sim_time_s=1.0,
+                               wall_time_s=0.0)
+
+    def overflow(scenario):
+        return SimpleNamespace(summary={'landed': bool(np.float64(1e200) * np.float64(1e200))},
+                               sim_time_s=1.0, wall_time_s=0.0)
+
+    task = ('run', 's000000', {}, str(ROOT / 'ros_ws' / 'campaigns'), str(ROOT))
+    with patch('birotor_tools.campaign.build_scenario'), \
+            patch('birotor_tools.campaign.resolve_hover'):
+        row = run_sample(task, runner=underflow)
+        assert row['error'] is None and row['landed'] is True
+        row = run_sample(task, runner=overflow)
+        assert 'FloatingPointError' in row['error']
 
 
 @pytest.mark.parametrize('change, key', [
