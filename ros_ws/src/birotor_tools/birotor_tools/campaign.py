@@ -1073,7 +1073,7 @@ def main(argv: list[str] | None = None) -> int:
     print(format_tables(summary))
     print(f'results: {out / RESULTS_DIR}\nsummary: {out / "summary.json"}\n'
           f'report:  {out / "report"}/\nfailing: {out / "failing"}/ '
-          f'({summary["runs"] - summary["recovered"]} scenario files)')
+          f'({len(list((out / "failing").glob("*.yaml")))} scenario files)')
     return 0
 
 

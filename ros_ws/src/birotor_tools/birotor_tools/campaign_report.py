@@ -159,7 +159,7 @@ def _false_alarm_report(folder: Path, campaign: Campaign, rows: list[dict]) -> l
     ax.axvline(threshold, color='tab:red', linestyle='--', label=f'flag threshold {threshold:g}')
     ax.legend(fontsize=8)
     ax.set_xlabel('largest detector score of the run ((loss - band) / sigma)')
-    ax.set_ylabel('runs')
+    ax.set_ylabel(f'runs ({scores.size} with a score)')
     ax.set_title(heading, fontsize=9)
     fig.tight_layout()
     fig.savefig(folder / 'detector_max_score.png', dpi=110)
