@@ -15,6 +15,7 @@
   <exec_depend>birotor_node_kit</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <test_depend>birotor_sim</test_depend>
   <test_depend>birotor_planner</test_depend>
   <test_depend>rosgraph_msgs</test_depend>

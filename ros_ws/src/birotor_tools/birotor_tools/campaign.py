@@ -454,10 +454,12 @@ def run_sample(task: tuple, runner: Callable | None = None) -> dict:
     task = (run_id, sample_id, scenario data, base path, repo root). Returns the row: the
     engine's scalar summary keys, sim_time_s, wall_time_s, cpu_time_s, and error (None, or
     the traceback when the run raised: a failure is data). Floating-point errors raise
-    (np.seterr) instead of producing NaNs that would pass for results.
+    (np.seterr) instead of producing NaNs that would pass for results; an underflow (a
+    result too small for a double, rounded to a subnormal or 0, never a NaN) does not, as in
+    the graph's nodes.
     """
     run_id, sample_id, data, base_path, repo_root = task
-    np.seterr(all='raise')
+    np.seterr(all='raise', under='ignore')
     start, cpu_start = time.perf_counter(), time.process_time()
     row: dict[str, Any] = {'run_id': run_id, 'sample_id': sample_id, 'error': None}
     try:
@@ -576,8 +578,8 @@ def read_table(out_dir: Path) -> pa.Table:
 def _column_type(values: list[Any]):
     import pyarrow as pa
     seen = {type(v) for v in values if v is not None}
-    if not seen:
-        return pa.float64()
+    if not seen:  # no value in this batch: another batch's file gives the type
+        return pa.null()
     if seen == {bool}:
         return pa.bool_()
     if seen <= {int}:
@@ -650,6 +652,26 @@ def recovered(row: Mapping[str, Any]) -> bool:
     return row.get('error') is None and bool(row.get('landed_within_tolerance'))
 
 
+def failed(campaign: Campaign, row: Mapping[str, Any]) -> bool:
+    """A sample to write to failing/: one with a fault that did not recover; one without a
+    fault (a false-alarm campaign, nothing to recover from) that raised or alarmed."""
+    if campaign.sample(int(row['sample_id'][1:])).data.get('fault') is not None:
+        return not recovered(row)
+    return row.get('error') is not None or bool(row.get('false_alarms'))
+
+
+def false_alarm_stats(rows: list[dict]) -> dict[str, Any]:
+    """The failure detector's false alarms over the rows, the flight hours they cover and the
+    largest score the detector reached before any fault (its margin to the threshold)."""
+    counted = [r for r in rows if r.get('false_alarms') is not None]
+    scores = [r['detector_max_score'] for r in rows if r.get('detector_max_score') is not None]
+    return {'false_alarms': int(sum(r['false_alarms'] for r in counted)),
+            'runs_with_false_alarms': sum(bool(r['false_alarms']) for r in counted),
+            'false_alarm_runs': len(counted),
+            'flight_hours': float(sum(r.get('sim_time_s') or 0.0 for r in rows)) / 3600.0,
+            'detector_max_score': max(scores) if scores else None}
+
+
 def package_versions() -> dict[str, str]:
     """Versions of Python and of the packages a campaign's numbers depend on."""
     versions = {'python': platform.python_version()}
@@ -675,7 +697,7 @@ def summarize(campaign: Campaign, rows: list[dict], wall_time_s: float,
         'runs': runs, 'recovered': ok, 'errors': sum(r.get('error') is not None for r in rows),
         'recovery_rate': ok / runs if runs else None,
         'recovery_rate_ci95': wilson_interval(ok, runs),
-        **landing_error_stats(rows),
+        **landing_error_stats(rows), **false_alarm_stats(rows),
         'sim_time_s': sim, 'wall_time_s': wall_time_s,
         'runs_per_s': runs / wall_time_s if wall_time_s > 0 else None,
         'sample_wall_time_s': float(sum(r.get('wall_time_s') or 0.0 for r in rows)),
@@ -762,6 +784,13 @@ def format_tables(summary: dict) -> str:
                          + (f'  {100 * r:5.1f} %  [{100 * a:5.1f}, {100 * b:5.1f}]'
                             if r is not None else '')
                          + (f'  {median:.4f} / {p95:.4f}' if median is not None else ''))
+    if summary.get('false_alarm_runs'):
+        score = summary.get('detector_max_score')
+        lines.append(f"  false alarms: {summary['false_alarms']} (in "
+                     f"{summary['runs_with_false_alarms']} of {summary['false_alarm_runs']} "
+                     f"runs), {summary['flight_hours']:.2f} h of flight"
+                     + (f'; largest detector score {score:.2f} (threshold 5)'
+                        if score is not None else ''))
     lines.append(f"  {summary['runs']} runs in {summary['wall_time_s']:.1f} s "
                  f"({summary['runs_per_s'] or 0:.2f} runs/s, {summary['executor']}), "
                  f"{summary['sim_time_s']:.0f} s of flight")
@@ -775,8 +804,10 @@ def write_failing(out_dir: Path, campaign: Campaign, row: Mapping[str, Any]) -> 
     folder.mkdir(exist_ok=True)
     path = folder / f"{row['sample_id']}.yaml"
     numbers = {k: row.get(k) for k in METRICS if row.get(k) is not None}
+    what = 'not recovered' if sample.data.get('fault') is not None else (
+        f"{row.get('false_alarms') or 0} false alarm(s)")
     header = [f"# Campaign {campaign.name}, sample {row['sample_id']} (run {row['run_id']}): "
-              'not recovered.',
+              f'{what}.',
               f'# Campaign file {campaign.path}, seed {campaign.seed}.',
               f'# Varied values: {json.dumps(sample.values, default=str)}',
               f'# The campaign measured: {json.dumps(numbers, default=str)}']
@@ -943,7 +974,7 @@ def finish(campaign: Campaign, out_dir: Path, rows: list[dict], wall: float,
     summary = summarize(campaign, rows, wall, executor)
     (out_dir / 'summary.json').write_text(json.dumps(summary, indent=2, default=str))
     for row in rows:
-        if not recovered(row):
+        if failed(campaign, row):
             write_failing(out_dir, campaign, row)
     if not report:
         return summary
@@ -1045,7 +1076,7 @@ def main(argv: list[str] | None = None) -> int:
     print(format_tables(summary))
     print(f'results: {out / RESULTS_DIR}\nsummary: {out / "summary.json"}\n'
           f'report:  {out / "report"}/\nfailing: {out / "failing"}/ '
-          f'({summary["runs"] - summary["recovered"]} scenario files)')
+          f'({len(list((out / "failing").glob("*.yaml")))} scenario files)')
     return 0
 
 

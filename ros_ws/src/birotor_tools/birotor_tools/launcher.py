@@ -104,6 +104,7 @@ GRAPH_TOPICS = (
     '/rotor_speeds/applied', '/fault/injected', '/flight_mode', '/trajectory/setpoint',
     '/trajectory/path', '/controller/state', '/touchdown', '/vehicle/transform',
     '/vehicle/markers', '/vehicle/trail', '/rosout', '/failure_detector/state',
+    '/fault/triggered',
 )
 
 

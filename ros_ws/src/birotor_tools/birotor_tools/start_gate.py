@@ -40,6 +40,7 @@ EXPECTED_ENDPOINTS = {
     '/controller/state': (1, 1),       # mode manager (the failure detector)
     '/failure_detector/state': (1, 0),
     '/fault/injected': (1, 1),         # simulator
+    '/fault/triggered': (1, 0),
     '/touchdown': (1, 1),              # mode manager
     '/vehicle/transform': (1, 0),
     '/vehicle/markers': (1, 0),

@@ -8,7 +8,9 @@ from concurrent.futures import ThreadPoolExecutor
 import json
 from pathlib import Path
 from types import SimpleNamespace
+from unittest.mock import patch
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -16,12 +18,15 @@ from birotor_tools.campaign import (
     TIMING_COLUMNS,
     CampaignError,
     ensure_executor,
+    format_tables,
     load_campaign,
     read_table,
     run_campaign,
     run_sample,
     wilson_interval,
+    write_batch,
 )
+from birotor_tools.scenario import build_scenario
 
 ROOT = Path(__file__).resolve().parents[4]
 
@@ -66,6 +71,27 @@ def _fake_runner(scenario):
 
 def fake_worker(task):
     return run_sample(task, runner=_fake_runner)
+
+
+def test_an_underflow_is_not_a_failed_sample():
+    """A product below the smallest double rounds to 0 (the graph's nodes fly on); an
+    overflow still fails the sample."""
+    def underflow(scenario):
+        tiny = np.float64(1e-200) * np.float64(1e-200)
+        return SimpleNamespace(summary={'landed': bool(tiny == 0.0)}, sim_time_s=1.0,
+                               wall_time_s=0.0)
+
+    def overflow(scenario):
+        return SimpleNamespace(summary={'landed': bool(np.float64(1e200) * np.float64(1e200))},
+                               sim_time_s=1.0, wall_time_s=0.0)
+
+    task = ('run', 's000000', {}, str(ROOT / 'ros_ws' / 'campaigns'), str(ROOT))
+    with patch('birotor_tools.campaign.build_scenario'), \
+            patch('birotor_tools.campaign.resolve_hover'):
+        row = run_sample(task, runner=underflow)
+        assert row['error'] is None and row['landed'] is True
+        row = run_sample(task, runner=overflow)
+        assert 'FloatingPointError' in row['error']
 
 
 @pytest.mark.parametrize('change, key', [
@@ -140,6 +166,19 @@ def test_rows_parquet_and_summary_agree_and_failures_are_data(tmp_path):
     assert (out / 'report' / 'heatmap_controller_emergency_law__fault_motor.png').is_file()
 
 
+def test_a_column_empty_in_one_batch_takes_its_type_from_another(tmp_path):
+    """A summary key that is None in every row of one batch (no detector decision in those
+    samples) and a string in another still reads back as one table."""
+    write_batch(tmp_path, [{'sample_id': 'a', 'detector_decision': None, 'motor': None}],
+                [], 0)
+    write_batch(tmp_path, [{'sample_id': 'b', 'detector_decision': 'FAILURE', 'motor': 2}],
+                [], 1)
+    table = read_table(tmp_path).to_pandas().sort_values('sample_id')
+    assert pd.isna(table['detector_decision'].iloc[0])
+    assert table['detector_decision'].iloc[1] == 'FAILURE'
+    assert table['motor'].iloc[1] == 2 and pd.isna(table['motor'].iloc[0])
+
+
 def test_resume_is_a_set_difference(tmp_path):
     campaign = _load(tmp_path)
     with ThreadPoolExecutor(2) as pool:
@@ -202,3 +241,65 @@ def test_fewer_samples_per_cell_are_the_same_draws(tmp_path):
             assert small.sample(cell * 2 + k).data == {
                 **whole.sample(cell * 6 + k).data,
                 'name': f't-s{cell * 2 + k:06d}'}
+
+
+FAULT_FREE = """\
+name: ff
+base: ros_ws/campaigns/bases/fault_free_flight.yaml
+seed: 2
+samples: 8
+vary:
+  mismatch.mass_factor: {uniform: [0.9, 1.1]}
+  seed: {integers: [0, 1000]}
+"""
+
+
+def _fault_free_runner(scenario):
+    """No fault to recover from: never lands; seeds below 300 alarm once, one run raises."""
+    seed = scenario.data['seed']
+    if seed % 7 == 0:
+        raise FloatingPointError('overflow in the detector')
+    return SimpleNamespace(summary={'landed': False, 'landed_within_tolerance': False,
+                                    'false_alarms': int(seed < 300),
+                                    'detector_max_score': seed / 100.0},
+                           sim_time_s=90.0, wall_time_s=0.0)
+
+
+def test_a_fault_free_campaign_counts_false_alarms_not_recoveries(tmp_path):
+    """Summary: false alarms, runs with one, hours flown, the largest score; failing/ holds
+    the alarmed and the raising runs only (a fault-free run that did not land is fine); the
+    report draws the score distribution, not recovery rates."""
+    campaign = load_campaign(_file(tmp_path, FAULT_FREE), ROOT)
+    out = tmp_path / 'out'
+    with ThreadPoolExecutor(2) as pool:
+        summary = run_campaign(
+            campaign, out, pool, progress=False,
+            worker=lambda task: run_sample(task, runner=_fault_free_runner))
+    table = read_table(out).to_pandas()
+    ran = table[table['error'].isna()]
+    assert summary['false_alarms'] == int(ran['false_alarms'].sum()) == \
+        int((ran['seed'] < 300).sum())
+    assert summary['runs_with_false_alarms'] == summary['false_alarms']
+    assert summary['false_alarm_runs'] == len(ran)
+    assert summary['flight_hours'] == pytest.approx(90.0 * len(ran) / 3600.0)
+    assert summary['detector_max_score'] == pytest.approx(ran['seed'].max() / 100.0)
+    expected = set(table.loc[table['error'].notna() | (table['false_alarms'] > 0),
+                             'sample_id'])
+    assert expected and len(expected) < len(table)  # the draws hold both kinds
+    assert {p.stem for p in (out / 'failing').glob('*.yaml')} == expected
+    report = {p.name for p in (out / 'report').iterdir()}
+    assert report == {'detector_max_score.png', 'false_alarms.md'}
+    text = (out / 'report' / 'false_alarms.md').read_text()
+    assert f"{summary['false_alarms']} false alarms in 8 runs" in text
+    assert 'false alarms:' in format_tables(summary)
+
+
+@pytest.mark.parametrize('path', sorted((ROOT / 'ros_ws' / 'campaigns').glob('*.yaml')),
+                         ids=lambda p: p.stem)
+def test_every_shipped_campaign_loads_and_its_first_and_last_samples_build(path):
+    """What a campaign would fly is a valid scenario (no engine run)."""
+    campaign = load_campaign(path, ROOT)
+    for index in (0, campaign.size - 1):
+        sample = campaign.sample(index)
+        scenario = build_scenario(sample.data, campaign.base_path, ROOT)
+        assert scenario.name == f'{campaign.name}-{sample.sample_id}'
