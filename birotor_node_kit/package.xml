@@ -13,6 +13,8 @@
   <exec_depend>rosidl_parser</exec_depend>
   <!-- processes.executable_path: the lookup of ros2 run -->
   <exec_depend>ament_index_python</exec_depend>
+  <!-- jit.py: the cores' numeric kernels compiled when numba is there -->
+  <exec_depend>python3-numba</exec_depend>
   <test_depend>std_msgs</test_depend>
   <test_depend>python3-numpy</test_depend>
   <test_depend>python3-pytest</test_depend>

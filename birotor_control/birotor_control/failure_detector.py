@@ -65,7 +65,7 @@ import math
 import numpy as np
 
 from birotor_control.params import ModelParams
-from birotor_msgs_py.jit import jit
+from birotor_node_kit.jit import jit
 from birotor_node_kit.shared_parameters import GyroscopicModel
 
 N_MOTORS = 4

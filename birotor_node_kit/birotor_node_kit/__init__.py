@@ -9,7 +9,8 @@
 * ``processes``: a node executable as a child process (the launcher and the tests);
 * ``executor``: a single-threaded executor that builds its wait list once;
 * ``wire``: a CDR codec for raw subscriptions and pre-serialized publishing;
-* ``stamps``: builtin_interfaces/Time arithmetic on the nanosecond grid.
+* ``stamps``: builtin_interfaces/Time arithmetic on the nanosecond grid;
+* ``jit``: numba compilation of the cores' per-period kernels, plain Python without it.
 
 The messages and what is about them (topic names, QoS, conversions) are in birotor_msgs and
 birotor_msgs_py; this package knows none of them.

@@ -16,7 +16,7 @@ T in 0.5..100 s (and well beyond).
 import numpy as np
 from numpy.typing import ArrayLike
 
-from birotor_msgs_py.jit import jit
+from birotor_node_kit.jit import jit
 from birotor_planner.trajectory import (
     N_ORDERS,
     FixedEndsTrajectory,
