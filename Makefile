@@ -51,9 +51,9 @@ campaign: setup
 bench: setup
 	@$(ENV) && cd $(ROOT) && python birotor_sim/benchmark/bench_core.py && \
 	  python birotor_sim/benchmark/bench_node.py && \
-	  python birotor_control/benchmark/cases_table.py && \
+	  python ros_ws/tools/cases_table.py && \
 	  python ros_ws/tools/bench_engine.py && \
-	  python birotor_control/benchmark/detector_campaign.py --hours 0.05 --faults 5 && \
+	  python ros_ws/tools/detector_campaign.py --hours 0.05 --faults 5 && \
 	  python ros_ws/tools/bench_graph.py && \
 	  python ros_ws/tools/bench_floor.py && \
 	  python ros_ws/tools/bench_campaign.py

@@ -3,7 +3,7 @@ The momentum-aware emergency law (momentum_law.py): its steady spin and its inte
 
 Its design checks on the simulator's linearisation and its closed-loop runs through the
 in-process engine are in ros_ws/src/birotor_tools/test/test_momentum_law_closed_loop.py
-(numbers: birotor_control/benchmark/stability_analysis.py, compare_laws.py,
+(numbers: ros_ws/tools/stability_analysis.py, compare_laws.py,
 docs/birotor_stability.md).
 """
 

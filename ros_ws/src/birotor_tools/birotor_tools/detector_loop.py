@@ -2,7 +2,7 @@
 Closed loop of the nominal four-rotor law with the simulator and the failure detector (no ROS).
 
 One loop for the detector's closed-loop tests (ros_ws/src/birotor_tools/test) and its
-false-alarm benchmark (birotor_control/benchmark/detector_campaign.py). Every control period
+false-alarm benchmark (ros_ws/tools/detector_campaign.py). Every control period
 (10 ms): the simulator's measurement is given to the detector with the command of the period
 that just ended, the nominal law (Lee et al.) computes the next command, a disturbance may scale
 each rotor's thrust (the flight software does not know it), and the simulator advances one

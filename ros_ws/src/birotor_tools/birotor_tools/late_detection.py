@@ -2,7 +2,7 @@
 
 Scenario mappings built in code from ros_ws/scenarios/demo_late_detection.yaml (consistent
 gyroscopic term, momentum-aware LQR, RECOVERY on, landing at the origin within 10 cm at
-<= 0.3 m/s) for the tests and the table (birotor_control/benchmark/late_detection_table.py):
+<= 0.3 m/s) for the tests and the table (ros_ws/tools/late_detection_table.py):
 
 * start 'hover': hovering at (0, 0, height_m); the fault at 3 s.
 * start 'forward': a rest-to-rest leg along +x at height_m, from (-2, 0, h) to (2, 0, h) in

@@ -1,7 +1,7 @@
 """Closed-loop cases flown by the in-process engine: the paper's case studies and friends.
 
 Scenario mappings built in code (birotor_tools.scenario.build_scenario) for the tests and the
-benchmarks (birotor_control/benchmark/cases_table.py, compare_laws.py), flown by
+benchmarks (ros_ws/tools/cases_table.py, compare_laws.py), flown by
 birotor_tools.engine.run_scenario with the flight software's own cores, and the error
 histories and metrics they look at:
 

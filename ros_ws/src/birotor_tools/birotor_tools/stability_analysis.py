@@ -2,7 +2,7 @@
 Linearisation of the birotor's roll/pitch/spin dynamics about the steady spin.
 
 Usage (from the repository root, after ``source ros_ws/env.sh``):
-  python birotor_control/benchmark/stability_analysis.py   (or python -m
+  python ros_ws/tools/stability_analysis.py   (or python -m
   birotor_tools.stability_analysis); the tests import its functions.
 
 Every number comes from code: the plant is the simulator's own vector field and RK4 kernel

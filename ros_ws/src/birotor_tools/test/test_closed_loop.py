@@ -2,7 +2,7 @@
 Closed loop through the in-process engine (the flight software's own cores, no ROS): the
 paper's cases, the roll variant, a failure from four-rotor hover, the nominal hover.
 
-Findings pinned here (see also birotor_control/benchmark/cases_table.py):
+Findings pinned here (see also ros_ws/tools/cases_table.py):
 * On the 'consistent' gyroscopic setting (rotor momentum opposite to the body's spin, as
   physics has it) the paper's law diverges: the uncontrolled roll grows monotonically
   (no oscillation) until the law leaves its configuration space, at ~1.4 s in case A.

@@ -2,7 +2,7 @@
 The momentum-aware emergency law (momentum_law.py) on the simulator: linearised and in closed
 loop through the in-process engine (the flight software's own cores).
 
-Pinned here (numbers: birotor_control/benchmark/stability_analysis.py, compare_laws.py,
+Pinned here (numbers: ros_ws/tools/stability_analysis.py, compare_laws.py,
 docs/birotor_stability.md):
 * on the 'consistent' setting the LQR lands cases A and C within 2 cm and case B (noise,
   4 deg initial roll and pitch) within 10 cm, for any failed motor;

@@ -11,7 +11,7 @@ lowest point before the recovery ends), max tilt, time to recover (detection -> 
 planned), what ended the recovery (RECOVERED, RECOVERY_TIMEOUT, or TOUCHDOWN: it hit the
 ground first). Prints a Markdown table.
 
-    python birotor_control/benchmark/late_detection_table.py [--motor 2] [--latency-ms 50 ...]
+    python ros_ws/tools/late_detection_table.py [--motor 2] [--latency-ms 50 ...]
 """
 
 import argparse

@@ -2,7 +2,7 @@
 Print the linearisation of the birotor about the steady spin (birotor_tools.stability_analysis).
 
 Usage (from the repository root, after ``source ros_ws/env.sh``):
-  python birotor_control/benchmark/stability_analysis.py
+  python ros_ws/tools/stability_analysis.py
 """
 
 import sys

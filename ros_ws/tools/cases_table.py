@@ -2,7 +2,7 @@
 Print the table of the paper's case studies A, B, C on both gyroscopic settings.
 
 Usage (from the repository root, after ``source ros_ws/env.sh``):
-  python birotor_control/benchmark/cases_table.py [--seed N] [--latency STEPS]
+  python ros_ws/tools/cases_table.py [--seed N] [--latency STEPS]
 
 Each case is flown by the in-process engine (birotor_tools.paper_cases: the flight
 software's own cores, no ROS).

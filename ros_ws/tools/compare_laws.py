@@ -2,7 +2,7 @@
 Compare the paper's law and the momentum-aware LQR on both gyroscopic settings.
 
 Usage (from the repository root, after ``source ros_ws/env.sh``):
-  python birotor_control/benchmark/compare_laws.py [--seed N] [--directions 1|2|4] [--no-sweep]
+  python ros_ws/tools/compare_laws.py [--seed N] [--directions 1|2|4] [--no-sweep]
 
 Table 1: laws x settings x the paper's cases A, B, C (paper_cases.paper_case: already in
 emergency mode, no ground, motor 2 failed). The LQR is designed for the setting it flies on;

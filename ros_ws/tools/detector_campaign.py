@@ -13,9 +13,9 @@ Fault part (``--faults N``): complete losses of each motor in hover and forward 
 seeded phase inside the control period, case-B noise; latency p50 / p95 / max and the motor
 named. Partial losses: the smallest loss detected within 1 s in hover, on a grid.
 
-    python birotor_control/benchmark/detector_campaign.py --hours 10 --jobs 1
-    python birotor_control/benchmark/detector_campaign.py --hours 0 --faults 50
-    python birotor_control/benchmark/detector_campaign.py --hours 0 --engine-runs 20
+    python ros_ws/tools/detector_campaign.py --hours 10 --jobs 1
+    python ros_ws/tools/detector_campaign.py --hours 0 --faults 50
+    python ros_ws/tools/detector_campaign.py --hours 0 --engine-runs 20
 
 ``--engine-runs N``: the main demo's scenario without its fault, with case-B noise, flown N
 times (seeds 0..N-1) by the in-process engine (birotor_tools.engine.run_scenario: every
