@@ -1069,7 +1069,10 @@ def main(argv: list[str] | None = None) -> int:
                                progress=not args.no_progress, report=not args.no_report,
                                executor_description=handle.description)
     except KeyboardInterrupt as stop:
-        print(f'\ncampaign: {stop}', file=sys.stderr)
+        # A Ctrl-C outside the sample loop (while the summary is written) has no message of
+        # run_campaign's; the rows on disk are kept either way.
+        message = str(stop) or f'stopped; the rows in {out} are kept, the same command resumes it'
+        print(f'\ncampaign: {message}', file=sys.stderr)
         return 130
     finally:
         handle.close()

@@ -303,3 +303,18 @@ def test_every_shipped_campaign_loads_and_its_first_and_last_samples_build(path)
         sample = campaign.sample(index)
         scenario = build_scenario(sample.data, campaign.base_path, ROOT)
         assert scenario.name == f'{campaign.name}-{sample.sample_id}'
+
+
+def test_a_ctrl_c_outside_the_sample_loop_still_says_how_to_resume(tmp_path, capsys):
+    """Ctrl-C can land after the loop (while the summary is written): exit 130 and the
+    resume hint, not an empty message."""
+    import birotor_tools.campaign as campaign_module
+
+    def interrupted(*_args, **_kwargs):
+        raise KeyboardInterrupt
+    out = tmp_path / 'out'
+    with patch.object(campaign_module, 'run_campaign', interrupted):
+        code = campaign_module.main([str(_file(tmp_path, GOOD)), '--out', str(out),
+                                     '--workers', '1', '--no-progress'])
+    assert code == 130
+    assert f'the rows in {out} are kept, the same command resumes it' in capsys.readouterr().err
