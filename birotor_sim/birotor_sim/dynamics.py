@@ -32,7 +32,6 @@ import math
 
 import numpy as np
 
-from birotor_node_kit.jit import JIT_ENABLED  # noqa: F401 (JIT_ENABLED re-exported)
 from birotor_node_kit.jit import jit as _jit
 from birotor_node_kit.shared_parameters import GyroscopicModel
 from birotor_sim.vehicle import MOTOR_SPIN_DIRECTIONS, N_ROTORS, VehicleParams

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from birotor_node_kit.jit import JIT_ENABLED
 from birotor_node_kit.shared_parameters import GyroscopicModel
 from birotor_sim import dynamics
 from birotor_sim.dynamics import (
@@ -190,7 +191,7 @@ def test_rk4_converges_at_order_4(model, tau):
     assert 14.5 < e_coarse / e_fine < 17.5
 
 
-@pytest.mark.skipif(not dynamics.JIT_ENABLED, reason='numba JIT disabled or not installed')
+@pytest.mark.skipif(not JIT_ENABLED, reason='numba JIT disabled or not installed')
 def test_compiled_and_plain_python_integrators_agree():
     """The numba-compiled `integrate` and its Python source give the same tumble and landing."""
     prm, mix, hcoef = dynamics.pack_parameters(V, 'paper', 0.02, 5000.0, True, 0.0)

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from birotor_node_kit.jit import JIT_ENABLED
 from birotor_sim import dynamics
 from birotor_sim.simulator import InitialState, SimConfig, Simulator
 from birotor_sim.vehicle import VehicleParams
@@ -95,7 +96,7 @@ def test_advance_granularity_does_not_change_gusty_flight():
     np.testing.assert_allclose(one.truth().position_m, many.truth().position_m, atol=1e-12)
 
 
-@pytest.mark.skipif(not dynamics.JIT_ENABLED, reason='numba JIT disabled or not installed')
+@pytest.mark.skipif(not JIT_ENABLED, reason='numba JIT disabled or not installed')
 def test_compiled_and_plain_python_agree_with_wind():
     prm, mix, hcoef = dynamics.pack_parameters(V, 'consistent', 0.02, 5000.0, True, 0.0,
                                                (0.3, 0.3, 0.1), (2.0, -1.0, 0.2))
