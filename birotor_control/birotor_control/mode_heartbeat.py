@@ -14,12 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
-from birotor_control.mode_manager import (
-    ModeManager,
-    ModeStatus,
-    OdometrySample,
-    RotorCommandSample,
-)
+from birotor_control.mode_manager import ModeManager, ModeStatus, RotorCommandSample
+from birotor_msgs_py.samples import OdometrySample
 from birotor_node_kit.stamps import NS_PER_S
 
 
@@ -102,17 +98,8 @@ class HeartbeatSchedule:
         return Heartbeat(stamp_ns, status, transition_ns)
 
 
-def mode_manager_odometry(time_s: float, position_m, velocity_mps, orientation_wxyz=None,
-                          angular_velocity_rad_s=None) -> OdometrySample:
-    """The mode manager's odometry sample of a read odometry (odom, z up; the attitude of
-    base_link in odom and its body rates, FLU, when given: the recovery and the failure
-    detector judge them)."""
-    return OdometrySample(  # (its constructor checks and converts to float tuples)
-        time_s, position_m, velocity_mps, orientation_wxyz, angular_velocity_rad_s)
-
-
 def invalid_odometry(stamp_ns: int) -> OdometrySample:
     """The sample of an odometry that was stamped but unreadable (non-finite values): the core
     sees it as invalid (FAILSAFE_INVALID_ODOMETRY) rather than missing."""
     nan = (math.nan,) * 3
-    return OdometrySample(stamp_ns * 1e-9, nan, nan)
+    return OdometrySample(stamp_ns, nan, nan, (math.nan,) * 4, nan)

@@ -105,6 +105,7 @@ from birotor_control.failure_detector import (
     FailureDetectorConfig,
 )
 from birotor_control.odometry_check import odometry_jump
+from birotor_msgs_py.samples import OdometrySample
 from birotor_node_kit.validation import check_real, is_integer, is_real
 
 N_MOTORS = 4
@@ -172,16 +173,6 @@ def _check_motor(name: str, value: Any) -> int:
     if not is_integer(value) or not 1 <= value <= N_MOTORS:
         raise ValueError(f'{name} must be an integer in [1, {N_MOTORS}], got {value!r}')
     return int(value)
-
-
-def _check_vector3(name: str, value: Any) -> tuple[float, float, float]:
-    try:
-        values = tuple(map(float, value))
-    except (TypeError, ValueError):
-        raise ValueError(f'{name} must be a sequence of 3 numbers, got {value!r}') from None
-    if len(values) != 3:
-        raise ValueError(f'{name} must be a sequence of 3 numbers, got {len(values)}')
-    return values
 
 
 @dataclass(frozen=True)
@@ -342,57 +333,6 @@ class RotorCommandSample:
 
     time_s: float
     rotor_speeds_rad_s: tuple[float, float, float, float]
-
-
-@dataclass(frozen=True)
-class OdometrySample:
-    """
-    One odometry sample as the mode manager needs it.
-
-    time_s: stamp, s; position_m: (3,) in odom (z up); velocity_mps: (3,) in odom. The node
-    rotates the base_link twist into odom: the speed is frame-independent, the jump check is
-    not (the birotor spins about z at tens of rad/s and a body-frame velocity turns with it).
-    orientation_wxyz: (4,) base_link in odom, angular_velocity_rad_s: (3,) in base_link
-    (FLU), both optional (None: not known; the recovery is then judged on the speed alone,
-    and the failure detector does not run). Non-finite values are allowed here and reported
-    by :meth:`is_finite`.
-    """
-
-    time_s: float
-    position_m: tuple[float, float, float]
-    velocity_mps: tuple[float, float, float]
-    orientation_wxyz: tuple[float, float, float, float] | None = None
-    angular_velocity_rad_s: tuple[float, float, float] | None = None
-
-    def __post_init__(self) -> None:
-        if not is_real(self.time_s):
-            raise ValueError(f'time_s must be a number, got {self.time_s!r}')
-        object.__setattr__(self, 'time_s', float(self.time_s))
-        object.__setattr__(self, 'position_m', _check_vector3('position_m', self.position_m))
-        object.__setattr__(self, 'velocity_mps',
-                           _check_vector3('velocity_mps', self.velocity_mps))
-        if self.orientation_wxyz is not None:
-            try:
-                q = tuple(map(float, self.orientation_wxyz))
-            except (TypeError, ValueError):
-                raise ValueError('orientation_wxyz must be None or 4 numbers (w, x, y, z), '
-                                 f'got {self.orientation_wxyz!r}') from None
-            if len(q) != 4:
-                raise ValueError(f'orientation_wxyz must have 4 numbers (w, x, y, z), got {q}')
-            object.__setattr__(self, 'orientation_wxyz', q)
-        if self.angular_velocity_rad_s is not None:
-            object.__setattr__(self, 'angular_velocity_rad_s', _check_vector3(
-                'angular_velocity_rad_s', self.angular_velocity_rad_s))
-
-    def is_finite(self) -> bool:
-        """True if time, position, velocity (and attitude, rates when given) are finite."""
-        extra = (*(self.orientation_wxyz or ()), *(self.angular_velocity_rad_s or ()))
-        return all(map(math.isfinite, (self.time_s, *self.position_m, *self.velocity_mps,
-                                       *extra)))
-
-    def speed_mps(self) -> float:
-        """Norm of the velocity, m/s."""
-        return math.sqrt(sum(v * v for v in self.velocity_mps))
 
 
 @dataclass(frozen=True)
@@ -838,8 +778,7 @@ class ModeManager:
         """Monitor the odometry; True when odometry is a new valid sample."""
         cfg = self._config
         is_new = odometry is not None and odometry is not self._last_seen and (
-            self._last_sample_time_s is None or not math.isfinite(odometry.time_s)
-            or odometry.time_s > self._last_sample_time_s)
+            self._last_sample_time_s is None or odometry.time_s > self._last_sample_time_s)
         if odometry is not None:
             self._last_seen = odometry
         monitor = self._mode != FlightModeId.DISARMED
@@ -854,8 +793,7 @@ class ModeManager:
                                      f'{self._missing_periods} periods ({since})')
             return False
         self._missing_periods = 0
-        if math.isfinite(odometry.time_s):
-            self._last_sample_time_s = odometry.time_s
+        self._last_sample_time_s = odometry.time_s
         problem = self._invalidity(odometry)
         if problem is not None:
             if monitor and self._failsafe != TransitionReason.FAILSAFE_INVALID_ODOMETRY:
@@ -939,8 +877,7 @@ class ModeManager:
         if self._detector is None:
             return
         cfg = self._config
-        active = (self._mode == FlightModeId.NOMINAL and sample.orientation_wxyz is not None
-                  and sample.angular_velocity_rad_s is not None
+        active = (self._mode == FlightModeId.NOMINAL
                   and sample.position_m[2] - cfg.ground_height_m >= cfg.detector_min_height_m)
         speeds = None
         previous = self._detector_sample_s
@@ -975,38 +912,30 @@ class ModeManager:
                          f'{status.decision.name.lower().replace("_", " ")} detected by the '
                          f'residual detector: {what}; recorded, no switch')
 
-def tilt_and_rates(sample: OdometrySample) -> tuple[float | None, float | None]:
-    """(tilt of the thrust axis from the vertical [rad], |(p, q)| [rad/s]); None if unknown.
+
+def tilt_and_rates(sample: OdometrySample) -> tuple[float, float]:
+    """(tilt of the thrust axis from the vertical [rad], |(p, q)| [rad/s]) of a valid sample.
 
     The tilt is acos(R33) of base_link in odom, R33 = 1 - 2 (x^2 + y^2) for a unit quaternion
     (the body z axis's vertical component); (p, q) are the tilting body rates (FLU), not the
     birotor's spin r.
     """
-    tilt = rates = None
-    if sample.orientation_wxyz is not None:
-        w, x, y, z = sample.orientation_wxyz
-        norm2 = w * w + x * x + y * y + z * z
-        if math.isfinite(norm2) and norm2 > 0.0:
-            r33 = 1.0 - 2.0 * (x * x + y * y) / norm2
-            tilt = math.acos(max(-1.0, min(1.0, r33)))
-    if sample.angular_velocity_rad_s is not None:
-        p, q, _ = sample.angular_velocity_rad_s
-        if math.isfinite(p) and math.isfinite(q):
-            rates = math.hypot(p, q)
-    return tilt, rates
+    w, x, y, z = sample.orientation_wxyz
+    r33 = 1.0 - 2.0 * (x * x + y * y) / (w * w + x * x + y * y + z * z)
+    p, q, _ = sample.angular_velocity_rad_s
+    return math.acos(max(-1.0, min(1.0, r33))), math.hypot(p, q)
 
 
 def is_recovered(sample: OdometrySample, config: ModeManagerConfig) -> bool:
     """True if the sample shows the vehicle recovered (tilt, tilt rate, speed all small)."""
     tilt, rates = tilt_and_rates(sample)
     return (sample.speed_mps() < config.recovery_max_speed_mps
-            and (tilt is None or tilt < config.recovery_max_tilt_rad)
-            and (rates is None or rates < config.recovery_max_tilt_rate_rad_s))
+            and tilt < config.recovery_max_tilt_rad
+            and rates < config.recovery_max_tilt_rate_rad_s)
 
 
 def recovery_summary(sample: OdometrySample) -> str:
-    """'tilt 3.1 deg, tilt rate 0.40 rad/s, speed 0.12 m/s' (unknown parts left out)."""
+    """'tilt 3.1 deg, tilt rate 0.40 rad/s, speed 0.12 m/s'."""
     tilt, rates = tilt_and_rates(sample)
-    parts = [] if tilt is None else [f'tilt {math.degrees(tilt):.1f} deg']
-    parts += [] if rates is None else [f'tilt rate {rates:.2f} rad/s']
-    return ', '.join(parts + [f'speed {sample.speed_mps():.2f} m/s'])
+    return (f'tilt {math.degrees(tilt):.1f} deg, tilt rate {rates:.2f} rad/s, speed '
+            f'{sample.speed_mps():.2f} m/s')

@@ -43,13 +43,8 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from birotor_control.mode_heartbeat import (
-    Heartbeat,
-    HeartbeatSchedule,
-    invalid_odometry,
-    mode_manager_odometry,
-)
-from birotor_control.mode_manager import ModeManager, OdometrySample, RotorCommandSample
+from birotor_control.mode_heartbeat import Heartbeat, HeartbeatSchedule, invalid_odometry
+from birotor_control.mode_manager import ModeManager, RotorCommandSample
 from birotor_control.mode_manager_parameters import PARAMETERS, config_from_parameters
 from birotor_msgs.msg import (
     ControllerState,
@@ -66,7 +61,7 @@ from birotor_msgs_py.conversions import (
     flight_mode_cdr,
     odometry_sample,
 )
-from birotor_msgs_py.samples import InvalidMessageError
+from birotor_msgs_py.samples import InvalidMessageError, OdometrySample
 from birotor_node_kit.executor import take_queued
 from birotor_node_kit.node_support import StampCheck, declare_parameters, spin_node, uses_sim_time
 from birotor_node_kit.stamps import NS_PER_S, from_nanoseconds, from_seconds, to_nanoseconds
@@ -215,11 +210,8 @@ class ModeManagerNode(_DetectorInputs, Node):
         # in-process engine reports it with the same odometry).
         take_queued(self._touchdown_sub)
         try:
-            sample = odometry_sample(message)
-            stamp_ns = sample.stamp_ns
-            odometry = mode_manager_odometry(sample.time_s, sample.position_m,
-                                             sample.velocity_mps, sample.orientation_wxyz,
-                                             sample.angular_velocity_rad_s)
+            odometry = odometry_sample(message)
+            stamp_ns = odometry.stamp_ns
         except InvalidMessageError as error:
             if error.stamp_ns is None:
                 # no stamp to step on: the stale-odometry failsafe covers a stream of these

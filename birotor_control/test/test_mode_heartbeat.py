@@ -2,11 +2,7 @@
 
 import math
 
-from birotor_control.mode_heartbeat import (
-    HeartbeatSchedule,
-    invalid_odometry,
-    mode_manager_odometry,
-)
+from birotor_control.mode_heartbeat import HeartbeatSchedule, invalid_odometry
 from birotor_control.mode_manager import (
     FlightModeId,
     ModeManager,
@@ -15,6 +11,7 @@ from birotor_control.mode_manager import (
     TransitionReason,
 )
 from birotor_control.mode_manager_parameters import PARAMETERS as MODE_MANAGER_PARAMETERS
+from birotor_msgs_py.samples import OdometrySample
 from birotor_node_kit.shared_parameters import LOOKAHEAD_PERIODS
 from birotor_planner.planner_parameters import PARAMETERS as PLANNER_PARAMETERS
 
@@ -25,8 +22,9 @@ def _schedule(**config) -> HeartbeatSchedule:
     return HeartbeatSchedule(ModeManager(ModeManagerConfig(**config)), 0.01, LOOKAHEAD_PERIODS)
 
 
-def _odometry(stamp_ns: int, z: float = 1.5):
-    return mode_manager_odometry(stamp_ns * 1e-9, (0.0, 0.0, z), (0.0, 0.0, 0.0))
+def _odometry(stamp_ns: int, z: float = 1.5) -> OdometrySample:
+    return OdometrySample(stamp_ns, (0.0, 0.0, z), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0),
+                          (0.0, 0.0, 0.0))
 
 
 def test_the_first_odometry_steps_every_stamp_up_to_the_lookahead():

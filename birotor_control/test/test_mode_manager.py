@@ -8,13 +8,13 @@ import math
 from pathlib import Path
 import re
 
+from odometry_samples import odometry_at
 import pytest
 
 from birotor_control.mode_manager import (
     FlightModeId,
     ModeManager,
     ModeManagerConfig,
-    OdometrySample,
     ScheduledFault,
     TransitionReason,
     flight_mode_to_string,
@@ -22,6 +22,7 @@ from birotor_control.mode_manager import (
     scheduled_faults_from_lists,
     transition_reason_to_string,
 )
+from birotor_msgs_py.samples import OdometrySample
 
 DT = 0.01
 MODE = FlightModeId
@@ -35,7 +36,7 @@ def t_of(k: int) -> float:
 
 
 def hover(k: int, z: float = 1.0) -> OdometrySample:
-    return OdometrySample(t_of(k), (0.0, 0.0, z), (0.0, 0.0, 0.0))
+    return odometry_at(t_of(k), (0.0, 0.0, z), (0.0, 0.0, 0.0))
 
 
 def make(**kwargs) -> ModeManager:
@@ -243,9 +244,9 @@ def _descent(k_ground: int, speed_mps: float = 0.5):
     """Descend at constant speed to reach the ground (z = 0) at step k_ground, then rest."""
     def odometry(k: int) -> OdometrySample:
         if k >= k_ground:
-            return OdometrySample(t_of(k), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+            return odometry_at(t_of(k), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
         z = speed_mps * (t_of(k_ground) - t_of(k))
-        return OdometrySample(t_of(k), (0.0, 0.0, z), (0.0, 0.0, -speed_mps))
+        return odometry_at(t_of(k), (0.0, 0.0, z), (0.0, 0.0, -speed_mps))
     return odometry
 
 
@@ -275,7 +276,7 @@ def test_touchdown_dwell_restarts_when_the_condition_breaks():
 
     def bounce(k: int) -> OdometrySample:
         if k == 15:  # a bounce: too fast for a touchdown
-            return OdometrySample(t_of(k), (0.0, 0.0, 0.0), (0.0, 0.0, 0.5))
+            return odometry_at(t_of(k), (0.0, 0.0, 0.0), (0.0, 0.0, 0.5))
         return ground(k)
     statuses = run(manager, 60, odometry=bounce)
     assert first_step(statuses, MODE.LANDED) == 26  # dwell from k = 16, not from k = 10
@@ -286,7 +287,7 @@ def test_touchdown_from_state_uses_the_velocity_norm():
                    touchdown_dwell_s=0.0, touchdown_speed_mps=0.1)
 
     def sliding(k: int) -> OdometrySample:
-        return OdometrySample(t_of(k), (0.0, 0.0, 0.01), (0.08, 0.08, 0.0))  # |v| = 0.113
+        return odometry_at(t_of(k), (0.0, 0.0, 0.01), (0.08, 0.08, 0.0))  # |v| = 0.113
     statuses = run(manager, 30, odometry=sliding)
     assert all(s.mode == MODE.EMERGENCY_LANDING for s in statuses.values())
 
@@ -372,11 +373,10 @@ def test_none_odometry_counts_as_missing():
 
 
 @pytest.mark.parametrize(('bad', 'text'), [
-    (OdometrySample(t_of(10), (0.0, math.nan, 1.0), (0.0, 0.0, 0.0)), 'non-finite'),
-    (OdometrySample(t_of(10), (0.0, 0.0, 1.0), (math.inf, 0.0, 0.0)), 'non-finite'),
-    (OdometrySample(math.nan, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0)), 'non-finite'),
-    (OdometrySample(t_of(10), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), 'position jumped'),
-    (OdometrySample(t_of(10), (0.0, 0.0, 1.0), (3.0, 0.0, 0.0)), 'velocity jumped'),
+    (odometry_at(t_of(10), (0.0, math.nan, 1.0), (0.0, 0.0, 0.0)), 'non-finite'),
+    (odometry_at(t_of(10), (0.0, 0.0, 1.0), (math.inf, 0.0, 0.0)), 'non-finite'),
+    (odometry_at(t_of(10), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), 'position jumped'),
+    (odometry_at(t_of(10), (0.0, 0.0, 1.0), (3.0, 0.0, 0.0)), 'velocity jumped'),
 ])
 def test_invalid_odometry_is_recorded_ignored_for_touchdown_and_recovers(bad, text):
     # the jump to z = 0 at rest would be a touchdown (dwell 0) if it were used
@@ -396,7 +396,7 @@ def test_a_real_position_reset_is_accepted_once_enough_time_has_passed():
     manager = make(max_position_jump_m=0.1)
 
     def odometry(k: int) -> OdometrySample:
-        return hover(k) if k <= 10 else OdometrySample(t_of(k), (0.45, 0.0, 1.0), (0, 0, 0))
+        return hover(k) if k <= 10 else odometry_at(t_of(k), (0.45, 0.0, 1.0), (0, 0, 0))
     statuses = run(manager, 20, odometry=odometry)
     assert statuses[11].reason == REASON.FAILSAFE_INVALID_ODOMETRY
     # 0.45 m from the last valid sample (k = 10): accepted after 5 periods (0.5 m allowed)
@@ -410,14 +410,14 @@ def test_jump_limit_scales_with_the_gap_between_samples():
     def odometry(k: int):
         if k <= 10:
             return hover(k)
-        return None if k < 15 else OdometrySample(t_of(k), (0.45, 0.0, 1.0), (0, 0, 0))
+        return None if k < 15 else odometry_at(t_of(k), (0.45, 0.0, 1.0), (0, 0, 0))
     statuses = run(manager, 16, odometry=odometry)
     assert all(s.odometry_failsafe is None for s in statuses.values())
 
 
 def test_invalid_then_missing_becomes_stale():
     manager = make(odometry_timeout_periods=3)
-    nan = OdometrySample(t_of(5), (math.nan, 0.0, 1.0), (0.0, 0.0, 0.0))
+    nan = odometry_at(t_of(5), (math.nan, 0.0, 1.0), (0.0, 0.0, 0.0))
     statuses = run(manager, 12, odometry=lambda k: hover(k) if k < 5 else nan)
     assert statuses[5].reason == REASON.FAILSAFE_INVALID_ODOMETRY
     assert statuses[8].reason == REASON.FAILSAFE_STALE_ODOMETRY
@@ -616,9 +616,3 @@ def test_scheduled_faults_from_lists():
         scheduled_faults_from_lists([2, 7], [0.0, 0.7], [1.0, 2.0])
 
 
-def test_odometry_sample_shape_is_checked():
-    with pytest.raises(ValueError, match='position_m'):
-        OdometrySample(0.0, (0.0, 0.0), (0.0, 0.0, 0.0))
-    sample = OdometrySample(0.0, [0, 0, 1], (3.0, 4.0, 0.0))
-    assert sample.position_m == (0.0, 0.0, 1.0) and sample.speed_mps() == 5.0
-    assert sample.is_finite()

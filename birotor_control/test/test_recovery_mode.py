@@ -2,23 +2,23 @@
 
 import math
 
+from odometry_samples import odometry_at
 import pytest
 
 from birotor_control.mode_manager import (
     FlightModeId,
     ModeManager,
     ModeManagerConfig,
-    OdometrySample,
     ScheduledFault,
     TransitionReason,
     is_recovered,
     recovery_summary,
     tilt_and_rates,
 )
+from birotor_msgs_py.samples import OdometrySample
 
 DT = 0.01
 MODE, REASON = FlightModeId, TransitionReason
-LEVEL = (1.0, 0.0, 0.0, 0.0)
 
 
 def tilted(deg: float) -> tuple[float, float, float, float]:
@@ -27,10 +27,9 @@ def tilted(deg: float) -> tuple[float, float, float, float]:
     return (math.cos(half), math.sin(half), 0.0, 0.0)
 
 
-def sample(k: int, tilt_deg: float = 0.0, rates=(0.0, 0.0, -7.0), speed: float = 0.0,
-           attitude: bool = True) -> OdometrySample:
-    return OdometrySample(k * DT, (0.0, 0.0, 1.5), (speed, 0.0, 0.0),
-                          tilted(tilt_deg) if attitude else None, rates if attitude else None)
+def sample(k: int, tilt_deg: float = 0.0, rates=(0.0, 0.0, -7.0),
+           speed: float = 0.0) -> OdometrySample:
+    return odometry_at(k * DT, (0.0, 0.0, 1.5), (speed, 0.0, 0.0), tilted(tilt_deg), rates)
 
 
 def fly(config: ModeManagerConfig, state, steps: int = 400, touchdown_at: int | None = None):
@@ -98,9 +97,9 @@ def test_touchdown_during_recovery_lands():
     assert not any(s[k].mode == MODE.EMERGENCY_LANDING for k in s)
 
 
-def test_without_attitude_the_speed_alone_decides():
+def test_a_level_spinning_vehicle_recovers_once_its_speed_drops():
     def state(k):
-        return sample(k, speed=0.2 if k >= 150 else 2.0, attitude=False)
+        return sample(k, speed=0.2 if k >= 150 else 2.0)
 
     _, s = fly(config(), state)
     k_el = min(k for k in s if s[k].mode == MODE.EMERGENCY_LANDING)
@@ -124,19 +123,8 @@ def test_recovered_thresholds_and_summary():
     assert not is_recovered(sample(0, speed=1.5), cfg)
     tilt, rates = tilt_and_rates(sample(0, tilt_deg=90.0, rates=(3.0, 4.0, 0.0)))
     assert tilt == pytest.approx(math.pi / 2) and rates == pytest.approx(5.0)
-    assert tilt_and_rates(sample(0, attitude=False)) == (None, None)
-    assert recovery_summary(sample(0, attitude=False, speed=0.5)) == 'speed 0.50 m/s'
-
-
-def test_odometry_sample_attitude_fields_are_validated():
-    s = OdometrySample(0.0, (0, 0, 1), (0, 0, 0), orientation_wxyz=[1, 0, 0, 0],
-                       angular_velocity_rad_s=[0, 0, 1])
-    assert s.orientation_wxyz == LEVEL and s.angular_velocity_rad_s == (0.0, 0.0, 1.0)
-    assert OdometrySample(0.0, (0, 0, 1), (0, 0, 0)).orientation_wxyz is None
-    with pytest.raises(ValueError, match='orientation_wxyz'):
-        OdometrySample(0.0, (0, 0, 1), (0, 0, 0), orientation_wxyz=(1, 0, 0))
-    with pytest.raises(ValueError, match='angular_velocity_rad_s'):
-        OdometrySample(0.0, (0, 0, 1), (0, 0, 0), angular_velocity_rad_s=(1, 2))
+    assert recovery_summary(sample(0, tilt_deg=90.0, rates=(3.0, 4.0, 0.0), speed=0.5)) == (
+        'tilt 90.0 deg, tilt rate 5.00 rad/s, speed 0.50 m/s')
 
 
 @pytest.mark.parametrize(('field', 'value'), [

@@ -16,11 +16,12 @@ diagonal): the grid holds 10, 6 and 2 rad/s there, 10 rad/s about the controlled
 import math
 
 import numpy as np
+from odometry_samples import odometry_at
 import pytest
 
 from birotor_control.controller_parameters import make_emergency_controller
 from birotor_control.frames import paper_reference_from_rep103, paper_state_from_rep103
-from birotor_control.mode_manager import ModeManagerConfig, OdometrySample, is_recovered
+from birotor_control.mode_manager import ModeManagerConfig, is_recovered
 from birotor_control.momentum_law import LqrWeights
 from birotor_control.params import BirotorGains, ModelParams
 from birotor_node_kit.shared_parameters import GyroscopicModel
@@ -67,8 +68,8 @@ def settle_from(tilt_deg: float, direction_deg: float, rates_flu, lag_s: float =
     m = sim.measure()
     # recovered as the mode manager judges it, the speed aside (the hold point is metres off
     # after such a start; what is tested here is the attitude)
-    sample = OdometrySample(m.time_s, tuple(m.position_m), (0.0, 0.0, 0.0),
-                            tuple(m.orientation_wxyz), tuple(m.angular_velocity_rad_s))
+    sample = odometry_at(m.time_s, tuple(m.position_m), (0.0, 0.0, 0.0),
+                         tuple(m.orientation_wxyz), tuple(m.angular_velocity_rad_s))
     return max_tilt, is_recovered(sample, config)
 
 

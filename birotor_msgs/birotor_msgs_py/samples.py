@@ -17,6 +17,8 @@ import math
 
 import numpy as np
 
+from birotor_node_kit.validation import is_integer
+
 #: The frames of the graph's topics (REP 105; docs/conventions.md).
 WORLD_FRAME = 'odom'
 BODY_FRAME = 'base_link'
@@ -37,22 +39,63 @@ class InvalidMessageError(ValueError):
 
 @dataclass(frozen=True)
 class OdometrySample:
-    """A vehicle state from nav_msgs/Odometry: pose in odom, velocity converted to odom.
+    """A vehicle state as nav_msgs/Odometry carries it, the velocity converted to odom.
 
-    stamp_ns: header stamp; position_m, velocity_mps (odom); orientation_wxyz (base_link ->
-    odom); angular_velocity_rad_s (base_link, FLU).
+    stamp_ns: header stamp; position_m, velocity_mps: (3,) in odom (z up); orientation_wxyz:
+    base_link -> odom; angular_velocity_rad_s: (3,) in base_link (FLU). The one sample every
+    core reads (mode manager, failure detector, planner, controller): the velocity is in odom
+    because the speed is frame-independent but the jump check is not (the birotor spins about
+    z at tens of rad/s and a body-frame velocity turns with it).
+
+    Vectors are tuples of floats (a sequence given is converted). The readers of this module
+    refuse non-finite numbers; a sample built by hand may hold them (the mode manager's
+    stand-in for a stamped but unreadable odometry does), and :meth:`is_finite` tells.
     """
 
     stamp_ns: int
-    position_m: np.ndarray
-    velocity_mps: np.ndarray
-    orientation_wxyz: np.ndarray
-    angular_velocity_rad_s: np.ndarray
+    position_m: tuple[float, float, float]
+    velocity_mps: tuple[float, float, float]
+    orientation_wxyz: tuple[float, float, float, float]
+    angular_velocity_rad_s: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        if type(self.stamp_ns) is not int:
+            if not is_integer(self.stamp_ns):
+                raise ValueError(f'stamp_ns must be an integer (ns), got {self.stamp_ns!r}')
+            object.__setattr__(self, 'stamp_ns', int(self.stamp_ns))
+        for name, size in _ODOMETRY_VECTORS:
+            value = getattr(self, name)
+            if type(value) is not tuple:
+                value = _float_tuple(name, value, size)
+                object.__setattr__(self, name, value)
+            if len(value) != size:
+                raise ValueError(f'{name} must have {size} numbers, got {len(value)}')
 
     @property
     def time_s(self) -> float:
         """The stamp in seconds."""
         return self.stamp_ns * 1e-9
+
+    def is_finite(self) -> bool:
+        """True if every number of the sample is finite."""
+        return all(map(math.isfinite, (*self.position_m, *self.velocity_mps,
+                                       *self.orientation_wxyz, *self.angular_velocity_rad_s)))
+
+    def speed_mps(self) -> float:
+        """Norm of the velocity, m/s."""
+        vx, vy, vz = self.velocity_mps
+        return math.sqrt(vx * vx + vy * vy + vz * vz)
+
+
+_ODOMETRY_VECTORS = (('position_m', 3), ('velocity_mps', 3), ('orientation_wxyz', 4),
+                     ('angular_velocity_rad_s', 3))
+
+
+def _float_tuple(name: str, value: Sequence[float], size: int) -> tuple[float, ...]:
+    try:
+        return tuple(map(float, value))
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} must be a sequence of {size} numbers, got {value!r}') from None
 
 
 @dataclass(frozen=True)
@@ -142,10 +185,8 @@ def odometry_sample_from_fields(stamp_ns: int, position: Sequence[float],
         raise InvalidMessageError(
             f'odometry orientation is not a unit quaternion (|q| = {norm})', stamp_ns)
     q = [w / norm, x / norm, y / norm, z / norm]
-    return OdometrySample(
-        stamp_ns=stamp_ns, position_m=np.array(position),
-        velocity_mps=np.array(_rotate(q, body_velocity, transpose=False)),
-        orientation_wxyz=np.array(q), angular_velocity_rad_s=np.array(angular_velocity))
+    return OdometrySample(stamp_ns, tuple(position), _rotate(q, body_velocity, transpose=False),
+                          tuple(q), tuple(angular_velocity))
 
 
 def setpoint_sample_from_fields(stamp_ns: int, frame_id: str,

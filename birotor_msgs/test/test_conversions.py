@@ -28,7 +28,7 @@ from birotor_msgs_py.conversions import (
     setpoint_message,
     setpoint_sample,
 )
-from birotor_msgs_py.samples import FlightModeSample, InvalidMessageError
+from birotor_msgs_py.samples import FlightModeSample, InvalidMessageError, OdometrySample
 
 RNG = np.random.default_rng(20261213)
 
@@ -84,6 +84,23 @@ def test_odometry_sample_same_from_message_and_bytes():
         np.testing.assert_array_equal(raw.position_m, args[1])
         np.testing.assert_allclose(raw.velocity_mps, args[2], atol=1e-12)  # odom -> body -> odom
         np.testing.assert_allclose(raw.orientation_wxyz, args[3], atol=1e-15)
+
+
+def test_odometry_sample_holds_float_tuples_and_checks_its_shape():
+    sample = OdometrySample(np.int64(5), [0, 0, 1], np.array([3.0, 4.0, 0.0]), [1, 0, 0, 0],
+                            (0.0, 0.0, 2.0))
+    assert type(sample.stamp_ns) is int and sample.time_s == pytest.approx(5e-9)
+    assert sample.position_m == (0.0, 0.0, 1.0) and type(sample.velocity_mps) is tuple
+    assert sample.speed_mps() == 5.0 and sample.is_finite()
+    assert not OdometrySample(0, (0, 0, 1), (0, 0, 0), (1, 0, 0, 0), (0, math.nan, 0)).is_finite()
+    with pytest.raises(ValueError, match='position_m'):
+        OdometrySample(0, (0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match='orientation_wxyz'):
+        OdometrySample(0, (0, 0, 1), (0, 0, 0), (1, 0, 0), (0, 0, 0))
+    with pytest.raises(ValueError, match='angular_velocity_rad_s'):
+        OdometrySample(0, (0, 0, 1), (0, 0, 0), (1, 0, 0, 0), 'abc')
+    with pytest.raises(ValueError, match='stamp_ns'):
+        OdometrySample(0.5, (0, 0, 1), (0, 0, 0), (1, 0, 0, 0), (0, 0, 0))
 
 
 @pytest.mark.parametrize('path', ['message', 'bytes'])

@@ -40,12 +40,7 @@ import numpy as np
 from birotor_control.controller_core import ControllerCore, controller_state_numbers
 from birotor_control.controller_parameters import PARAMETERS as CONTROLLER_PARAMETERS
 from birotor_control.controller_parameters import supervisor_from_parameters
-from birotor_control.mode_heartbeat import (
-    Heartbeat,
-    HeartbeatSchedule,
-    invalid_odometry,
-    mode_manager_odometry,
-)
+from birotor_control.mode_heartbeat import Heartbeat, HeartbeatSchedule, invalid_odometry
 from birotor_control.mode_manager import FlightModeId, ModeManager, RotorCommandSample
 from birotor_control.mode_manager_parameters import PARAMETERS as MODE_MANAGER_PARAMETERS
 from birotor_control.mode_manager_parameters import config_from_parameters
@@ -209,9 +204,7 @@ class _Run:
             self.heartbeats.touchdown_reported = True
         sample = _read_odometry(stamp_ns, output.measured)
         self._react(self.planner.add_odometry(stamp_ns, sample))
-        odometry = invalid_odometry(stamp_ns) if sample is None else mode_manager_odometry(
-            sample.time_s, sample.position_m, sample.velocity_mps, sample.orientation_wxyz,
-            sample.angular_velocity_rad_s)
+        odometry = invalid_odometry(stamp_ns) if sample is None else sample
         beats, _skipped = self.heartbeats.on_odometry(stamp_ns, odometry, self.last_command)
         for beat in beats:
             self._heartbeat(beat)

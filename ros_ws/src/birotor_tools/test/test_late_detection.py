@@ -7,9 +7,10 @@ recovery phase and where the landing is planned from, and the aims.
 import math
 
 import numpy as np
+from odometry_samples import odometry_at
 import pytest
 
-from birotor_control.mode_manager import ModeManagerConfig, OdometrySample, is_recovered
+from birotor_control.mode_manager import ModeManagerConfig, is_recovered
 from birotor_tools.late_detection import fly_late_detection
 
 _RECOVERY, _EMERGENCY_LANDING = 5, 2
@@ -56,8 +57,8 @@ def test_recovery_ends_and_the_landing_is_planned_from_the_recovered_state():
     q = data.odom['quaternion'][k]  # x, y, z, w
     trace = run.trace  # ground truth (no noise in this scenario: what the odometry says)
     rates = trace['angular_velocity_rad_s'][int(np.argmin(np.abs(trace['t'] - odom_t[k])))]
-    sample = OdometrySample(odom_t[k], tuple(decided), (0.0, 0.0, 0.0),
-                            (q[3], q[0], q[1], q[2]), tuple(rates))
+    sample = odometry_at(odom_t[k], tuple(decided), (0.0, 0.0, 0.0),
+                         (q[3], q[0], q[1], q[2]), tuple(rates))
     assert is_recovered(sample, config)
 
 

@@ -8,9 +8,10 @@ measured attitude and rates and the previous step's command, never the fault.
 import math
 
 import numpy as np
+from odometry_samples import odometry_at
 import pytest
 
-from birotor_control.failure_detector import Decision
+from birotor_control.failure_detector import Cause, Decision
 from birotor_control.frames import (
     paper_reference_from_rep103,
     paper_state_from_rep103,
@@ -20,7 +21,6 @@ from birotor_control.mode_manager import (
     FlightModeId,
     ModeManager,
     ModeManagerConfig,
-    OdometrySample,
     RotorCommandSample,
     ScheduledFault,
     TransitionReason,
@@ -54,9 +54,9 @@ def _fly(config: ModeManagerConfig, fault: ScheduledFault | None, duration_s: fl
     for k in range(int(round(duration_s / T))):
         t = k * T
         meas = sim.measure()
-        odometry = OdometrySample(t, tuple(meas.position_m), tuple(meas.velocity_mps),
-                                  tuple(meas.orientation_wxyz),
-                                  tuple(meas.angular_velocity_rad_s))
+        odometry = odometry_at(t, tuple(meas.position_m), tuple(meas.velocity_mps),
+                               tuple(meas.orientation_wxyz),
+                               tuple(meas.angular_velocity_rad_s))
         previous = k - command_lag
         command = (RotorCommandSample(previous * T, tuple(commands[previous]))
                    if previous in commands else None)
@@ -122,10 +122,11 @@ def test_unannounced_fault_is_not_switched_by_the_oracle():
     config = ModeManagerConfig(control_period_s=T, scheduled_faults=(fault,),
                                faults_annunciated=False, detector=detector_config(NoiseConfig()))
     manager = ModeManager(config)
-    for k in range(200):  # no attitude: the detector cannot run, nobody finds the fault
-        status = manager.step(k * T, OdometrySample(k * T, (0.0, 0.0, 1.5), (0.0, 0.0, 0.0)))
+    for k in range(200):  # no rotor command: the detector cannot predict, nobody finds it
+        status = manager.step(k * T, odometry_at(k * T, (0.0, 0.0, 1.5), (0.0, 0.0, 0.0)))
     assert status.mode == FlightModeId.NOMINAL
-    assert status.detector.decision == Decision.DISABLED
+    assert status.detector.decision == Decision.WAITING
+    assert status.detector.cause == Cause.INVALID_INPUT
     assert not any(t.reason == TransitionReason.FAULT_DETECTED for t in manager.history)
 
 
