@@ -12,33 +12,31 @@ QoS chosen on purpose:
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-# The frames (REP 105) are defined with the samples, which need them without ROS.
+# The frames (REP 105) are defined with the samples and the names in topic_names, which the
+# in-process engine and the bag readers need without ROS.
 from birotor_msgs_py.samples import BODY_FRAME, WORLD_FRAME  # noqa: F401
-
-CLOCK = '/clock'
-ODOMETRY = 'odometry'
-ODOMETRY_GROUND_TRUTH = 'odometry/ground_truth'
-ROTOR_SPEEDS_COMMAND = 'rotor_speeds/command'
-ROTOR_SPEEDS_APPLIED = 'rotor_speeds/applied'
-FAULT_INJECTED = 'fault/injected'
-FLIGHT_MODE = 'flight_mode'
-TRAJECTORY_SETPOINT = 'trajectory/setpoint'
-TRAJECTORY_PATH = 'trajectory/path'
-CONTROLLER_STATE = 'controller/state'
-FAILURE_DETECTOR_STATE = 'failure_detector/state'
-TOUCHDOWN = 'touchdown'
-VEHICLE_TRANSFORM = 'vehicle/transform'
-VEHICLE_MARKERS = 'vehicle/markers'
-VEHICLE_TRAIL = 'vehicle/trail'
-INJECT_FAULT_SERVICE = 'inject_fault'
-DISARM_SERVICE = 'disarm'
-PLAN_LANDING_SERVICE = 'plan_landing'
-# PX4-Gazebo-style propeller-failure trigger (std_msgs/Int32: motor 1..4, 0 restores).
-MOTOR_FAILURE = 'motor_failure/motor_number'
-# What the simulator applied for that trigger (birotor_msgs/MotorFault, the onset it took
-# effect at): the ground truth a recorded run is scored against; no flight software reads it.
-FAULT_TRIGGERED = 'fault/triggered'
-
+from birotor_msgs_py.topic_names import (  # noqa: F401
+    CLOCK,
+    CONTROLLER_STATE,
+    DISARM_SERVICE,
+    FAILURE_DETECTOR_STATE,
+    FAULT_INJECTED,
+    FAULT_TRIGGERED,
+    FLIGHT_MODE,
+    INJECT_FAULT_SERVICE,
+    MOTOR_FAILURE,
+    ODOMETRY,
+    ODOMETRY_GROUND_TRUTH,
+    PLAN_LANDING_SERVICE,
+    ROTOR_SPEEDS_APPLIED,
+    ROTOR_SPEEDS_COMMAND,
+    TOUCHDOWN,
+    TRAJECTORY_PATH,
+    TRAJECTORY_SETPOINT,
+    VEHICLE_MARKERS,
+    VEHICLE_TRAIL,
+    VEHICLE_TRANSFORM,
+)
 
 QOS_STREAM = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=100,

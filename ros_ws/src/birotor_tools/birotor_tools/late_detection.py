@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from birotor_control.mode_manager import FlightModeId
 from birotor_tools import metrics
 from birotor_tools.engine import EngineRun, run_scenario
 from birotor_tools.scenario import Scenario, build_scenario, repo_root
@@ -32,7 +33,8 @@ HOVER_ONSET_S = 3.0
 FORWARD_LEG_M = 4.0
 FORWARD_PEAK_SPEED_MPS = 1.0
 SEVENTH_ORDER_PEAK_OVER_MEAN = 35.0 / 16.0
-_MODE_EMERGENCY_LANDING, _MODE_RECOVERY = 2, 5
+_MODE_EMERGENCY_LANDING = int(FlightModeId.EMERGENCY_LANDING)
+_MODE_RECOVERY = int(FlightModeId.RECOVERY)
 
 
 def late_detection_scenario(latency_s: float, start: str = 'hover', height_m: float = 1.5,

@@ -53,6 +53,8 @@ from pathlib import Path
 import sys
 import time
 
+from birotor_msgs_py import topic_names as names
+from birotor_msgs_py.topic_names import absolute
 from birotor_node_kit.processes import ChildProcess
 from birotor_tools.cpu_latency import DEFAULT_POLICY as DEFAULT_LATENCY_POLICY
 from birotor_tools.cpu_latency import POLICIES as LATENCY_POLICIES
@@ -99,13 +101,12 @@ _ODOMETRY_SUBSCRIBERS = 4
 # Every topic the graph publishes that a bag needs. /clock is left out: the player publishes
 # /clock from the log times (as rosbag2's --clock), and a 100 Hz /clock costs the recorder a
 # callback per step.
-GRAPH_TOPICS = (
-    '/odometry', '/odometry/ground_truth', '/rotor_speeds/command',
-    '/rotor_speeds/applied', '/fault/injected', '/flight_mode', '/trajectory/setpoint',
-    '/trajectory/path', '/controller/state', '/touchdown', '/vehicle/transform',
-    '/vehicle/markers', '/vehicle/trail', '/rosout', '/failure_detector/state',
-    '/fault/triggered',
-)
+GRAPH_TOPICS = tuple(absolute(name) for name in (
+    names.ODOMETRY, names.ODOMETRY_GROUND_TRUTH, names.ROTOR_SPEEDS_COMMAND,
+    names.ROTOR_SPEEDS_APPLIED, names.FAULT_INJECTED, names.FLIGHT_MODE,
+    names.TRAJECTORY_SETPOINT, names.TRAJECTORY_PATH, names.CONTROLLER_STATE, names.TOUCHDOWN,
+    names.VEHICLE_TRANSFORM, names.VEHICLE_MARKERS, names.VEHICLE_TRAIL, '/rosout',
+    names.FAILURE_DETECTOR_STATE, names.FAULT_TRIGGERED))
 
 
 def run(scenario: Scenario, bags_dir: Path, timeout_s: float, make_report: bool,

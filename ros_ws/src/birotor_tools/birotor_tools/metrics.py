@@ -59,36 +59,36 @@ import math
 
 import numpy as np
 
+from birotor_control.failure_detector import Decision
+from birotor_control.mode_manager import FlightModeId, TransitionReason
+from birotor_msgs_py import topic_names
+from birotor_msgs_py.topic_names import absolute
+from birotor_planner.schedule import Phase
 from birotor_tools.bag_reader import BagReader
 
-TOPIC_CONTROLLER = '/controller/state'
-TOPIC_ODOM_TRUTH = '/odometry/ground_truth'
-TOPIC_ODOM = '/odometry'
-TOPIC_SETPOINT = '/trajectory/setpoint'
-TOPIC_PATH = '/trajectory/path'
-TOPIC_MODE = '/flight_mode'
-TOPIC_TOUCHDOWN = '/touchdown'
-TOPIC_FAULT = '/fault/injected'
-TOPIC_FAULT_TRIGGERED = '/fault/triggered'
-TOPIC_ROTOR_APPLIED = '/rotor_speeds/applied'
-TOPIC_DETECTOR = '/failure_detector/state'
-DECISION_HEALTHY = 2
-DECISION_SUSPECT = 3
-DECISION_PARTIAL_LOSS = 4
-DECISION_FAILURE = 5
-DECISION_NAMES = {0: 'DISABLED', 1: 'WAITING', 2: 'HEALTHY', 3: 'SUSPECT', 4: 'PARTIAL_LOSS',
-                  5: 'FAILURE'}
+# The recorded topics (absolute names, as a bag has them) and the detector's decisions
+TOPIC_CONTROLLER = absolute(topic_names.CONTROLLER_STATE)
+TOPIC_ODOM_TRUTH = absolute(topic_names.ODOMETRY_GROUND_TRUTH)
+TOPIC_ODOM = absolute(topic_names.ODOMETRY)
+TOPIC_SETPOINT = absolute(topic_names.TRAJECTORY_SETPOINT)
+TOPIC_PATH = absolute(topic_names.TRAJECTORY_PATH)
+TOPIC_MODE = absolute(topic_names.FLIGHT_MODE)
+TOPIC_TOUCHDOWN = absolute(topic_names.TOUCHDOWN)
+TOPIC_FAULT = absolute(topic_names.FAULT_INJECTED)
+TOPIC_FAULT_TRIGGERED = absolute(topic_names.FAULT_TRIGGERED)
+TOPIC_DETECTOR = absolute(topic_names.FAILURE_DETECTOR_STATE)
+DECISION_HEALTHY = int(Decision.HEALTHY)
+DECISION_SUSPECT = int(Decision.SUSPECT)
+DECISION_PARTIAL_LOSS = int(Decision.PARTIAL_LOSS)
+DECISION_FAILURE = int(Decision.FAILURE)
+DECISION_NAMES = {int(d): d.name for d in Decision}
 
-MODE_NAMES = {0: 'NOMINAL', 1: 'FAILURE_DETECTED', 2: 'EMERGENCY_LANDING', 3: 'LANDED',
-              4: 'DISARMED', 5: 'RECOVERY'}
-MODE_EMERGENCY_LANDING = 2
-MODE_LANDED = 3
-MODE_DISARMED = 4
-PHASE_HOLD = 2
-REASON_NAMES = {0: 'STARTUP', 1: 'FAULT_DETECTED', 2: 'LAW_SWITCHED', 3: 'TOUCHDOWN',
-                4: 'DISARM_AFTER_LANDING', 5: 'FAILSAFE_STALE_ODOMETRY',
-                6: 'FAILSAFE_INVALID_ODOMETRY', 7: 'OPERATOR', 8: 'RECOVERED',
-                9: 'RECOVERY_TIMEOUT'}
+MODE_NAMES = {int(m): m.name for m in FlightModeId}
+MODE_EMERGENCY_LANDING = int(FlightModeId.EMERGENCY_LANDING)
+MODE_LANDED = int(FlightModeId.LANDED)
+MODE_DISARMED = int(FlightModeId.DISARMED)
+PHASE_HOLD = int(Phase.HOLD)
+REASON_NAMES = {int(r): r.name for r in TransitionReason}
 
 
 def _empty(*shape):

@@ -30,6 +30,7 @@ import numpy as np
 
 from birotor_control.birotor_law import ControlledAxis
 from birotor_control.params import EmergencyLaw
+from birotor_control.supervisor import LawId
 from birotor_planner.cases import (
     CASE_A_STEADY_STATE_S,
     CASE_C_P1,
@@ -37,6 +38,7 @@ from birotor_planner.cases import (
     case_a_trajectory,
     case_c_trajectory,
 )
+from birotor_planner.schedule import Phase
 from birotor_sim.vehicle import VehicleParams
 from birotor_tools.engine import EngineRun, run_scenario
 from birotor_tools.scenario import Scenario, build_scenario, repo_root
@@ -44,9 +46,9 @@ from birotor_tools.scenario import Scenario, build_scenario, repo_root
 CONTROL_PERIOD_S = 0.01
 # Position error beyond which a run is declared diverged (the landings span ~1.7 m).
 DIVERGENCE_ERROR_M = 5.0
-# Laws in ControllerState.law that are birotor laws (LAW_BIROTOR_PAPER, LAW_BIROTOR_LQR).
-_BIROTOR_LAWS = (2, 3)
-_PHASE_EMERGENCY_LANDING = 1
+# Laws in ControllerState.law that are birotor laws.
+_BIROTOR_LAWS = (int(LawId.BIROTOR_PAPER), int(LawId.BIROTOR_LQR))
+_PHASE_EMERGENCY_LANDING = int(Phase.EMERGENCY_LANDING)
 # The paper's cases have no ground: the mode manager sees their end point (z = 0) as a
 # touchdown; LANDED keeps the birotor law flying, and the disarm waits past the run.
 _NEVER_DISARM = {'disarm_delay_s': 60.0}

@@ -19,6 +19,8 @@ from pathlib import Path
 import time
 from typing import TYPE_CHECKING
 
+from birotor_msgs_py import topic_names as names
+from birotor_msgs_py.topic_names import absolute
 from birotor_node_kit.processes import ChildProcess
 from birotor_tools.supervision import STOP_REQUESTED, LaunchError, check_alive, wait_for
 
@@ -29,26 +31,27 @@ if TYPE_CHECKING:  # run_monitor's loop uses check_no_foreign_publishers
 
 # Topics of the graph (publisher count, subscribers expected besides the recorder and this
 # launcher): the launcher waits for all of them before it releases the simulator.
-EXPECTED_ENDPOINTS = {
-    '/odometry': (1, 3),               # controller, mode manager, planner
-    '/odometry/ground_truth': (1, 0),
-    '/rotor_speeds/applied': (1, 0),
-    '/rotor_speeds/command': (1, 1),   # simulator
-    '/flight_mode': (1, 2),            # controller, planner
-    '/trajectory/setpoint': (1, 1),    # controller
-    '/trajectory/path': (1, 0),
-    '/controller/state': (1, 1),       # mode manager (the failure detector)
-    '/failure_detector/state': (1, 0),
-    '/fault/injected': (1, 1),         # simulator
-    '/fault/triggered': (1, 0),
-    '/touchdown': (1, 1),              # mode manager
-    '/vehicle/transform': (1, 0),
-    '/vehicle/markers': (1, 0),
-    '/vehicle/trail': (1, 0),
-}
+EXPECTED_ENDPOINTS = {absolute(name): counts for name, counts in (
+    (names.ODOMETRY, (1, 3)),                # controller, mode manager, planner
+    (names.ODOMETRY_GROUND_TRUTH, (1, 0)),
+    (names.ROTOR_SPEEDS_APPLIED, (1, 0)),
+    (names.ROTOR_SPEEDS_COMMAND, (1, 1)),    # simulator
+    (names.FLIGHT_MODE, (1, 2)),             # controller, planner
+    (names.TRAJECTORY_SETPOINT, (1, 1)),     # controller
+    (names.TRAJECTORY_PATH, (1, 0)),
+    (names.CONTROLLER_STATE, (1, 1)),        # mode manager (the failure detector)
+    (names.FAILURE_DETECTOR_STATE, (1, 0)),
+    (names.FAULT_INJECTED, (1, 1)),          # simulator
+    (names.FAULT_TRIGGERED, (1, 0)),
+    (names.TOUCHDOWN, (1, 1)),               # mode manager
+    (names.VEHICLE_TRANSFORM, (1, 0)),
+    (names.VEHICLE_MARKERS, (1, 0)),
+    (names.VEHICLE_TRAIL, (1, 0)),
+)}
 
 # This launcher's own subscriptions (Monitor)
-_LAUNCHER_SUBSCRIPTIONS = {'/flight_mode': 1, '/vehicle/transform': 1, '/touchdown': 1}
+_LAUNCHER_SUBSCRIPTIONS = {absolute(names.FLIGHT_MODE): 1, absolute(names.VEHICLE_TRANSFORM): 1,
+                           absolute(names.TOUCHDOWN): 1}
 
 #: Node names of a run (the launcher's own node included; the composed flight software keeps
 #: the names of its nodes).
