@@ -862,11 +862,6 @@ class ModeManager:
 
     # --- the failure detector (failure_detector.py) ----------------------------------------
 
-    @property
-    def detector_status(self) -> DetectorStatus | None:
-        """The failure detector after the last step (None: no detector)."""
-        return self._detector_status
-
     def _run_detector(self, sample: OdometrySample, command: RotorCommandSample | None) -> None:
         """Feed the detector one new valid sample (decided on the sample's own time).
 

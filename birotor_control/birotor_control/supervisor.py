@@ -133,11 +133,6 @@ class FlightControlSupervisor:
         self._last_command = np.zeros(4)
         self._last_valid_time_s: float | None = None
 
-    @property
-    def active_law(self) -> LawId:
-        """The law that gave the last command."""
-        return self._active
-
     def step(self, t_s: float, state: PaperState | None, reference: PaperReference | None,
              yaw_reference_paper_rad: float, mode: ModeInput,
              input_status: InputStatus = InputStatus.OK) -> StepResult:

@@ -113,16 +113,6 @@ class SetpointSample:
     plan_id: int
 
 
-def rotation_matrix_wxyz(q: Sequence[float]) -> np.ndarray:
-    """Rotation matrix of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
-
-
 def _require_finite(name: str, values: Sequence[float], stamp_ns: int | None = None) -> None:
     """math.isfinite per value: a tenth of np.all(np.isfinite()) on these short vectors."""
     if not all(map(math.isfinite, values)):
@@ -140,8 +130,8 @@ class FlightModeSample:
 
 
 def _rotate(q: Sequence[float], v: Sequence[float], transpose: bool) -> tuple[float, ...]:
-    """R(q) v, or R(q)^T v, for a unit quaternion (w, x, y, z): rotation_matrix_wxyz's
-    entries in float arithmetic (a few times cheaper than numpy's on 3-vectors)."""
+    """R(q) v, or R(q)^T v, for a unit quaternion (w, x, y, z), in float arithmetic (a few
+    times cheaper than numpy's on 3-vectors)."""
     w, x, y, z = q
     r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
     r10, r11, r12 = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)

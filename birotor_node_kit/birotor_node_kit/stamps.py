@@ -30,11 +30,6 @@ def to_nanoseconds(stamp: Time) -> int:
     return join_nanoseconds(stamp.sec, stamp.nanosec)
 
 
-def to_seconds(stamp: Time) -> float:
-    """Seconds of a builtin_interfaces/Time."""
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
 def from_nanoseconds(nanoseconds: int) -> Time:
     """builtin_interfaces/Time of a nanosecond count (>= 0)."""
     from builtin_interfaces.msg import Time

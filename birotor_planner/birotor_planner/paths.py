@@ -17,7 +17,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 from numpy.typing import ArrayLike
 
-from birotor_planner.polynomial import Polynomial7, rest_to_rest_law
+from birotor_planner.polynomial import rest_to_rest_law
 from birotor_planner.trajectory import (
     N_ORDERS,
     FixedEndsTrajectory,
@@ -286,12 +286,6 @@ class ArclengthTrajectory(FixedEndsTrajectory):
     def path(self) -> Path:
         """The traversed path."""
         return self._path
-
-    @property
-    def arclength_law(self) -> Polynomial7:
-        """s(t) [m], one-dimensional."""
-        return self._law
-
 
     def arclength(self, times_s: ArrayLike) -> np.ndarray:
         """s and its time derivatives 1..4 at ``times_s`` in [0, T]: shape (5, N) [m, m/s...]."""

@@ -126,13 +126,6 @@ def parse_qos_profiles(value) -> list[dict]:
     return [dict(p) for p in value]
 
 
-def format_type_hash(version: int, value: bytes) -> str:
-    """RIHS01_<64 hex> as rosbag2 stores topic_type_hash (empty if the hash is unknown)."""
-    if version is None or version <= 0 or len(value) != 32:
-        return ''
-    return f'RIHS{version:02d}_{value.hex()}'
-
-
 # --------------------------------------------------------------------------------------------
 # Message definitions (rosbag2_cpp LocalMessageDefinitionSource)
 # --------------------------------------------------------------------------------------------
