@@ -23,10 +23,11 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <!-- from PyPI (requirements-py.txt): the bag format, campaigns, the Foxglove bridge -->
+  <!-- from PyPI (requirements-py.txt; keys rosdistro lacks are in ros_ws/rosdep.yaml): the
+       bag format, campaigns, the Foxglove bridge -->
   <exec_depend>python3-mcap-pip</exec_depend>
-  <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
-  <exec_depend>python3-pyarrow</exec_depend>
+  <exec_depend>mcap-ros2-support</exec_depend>
+  <exec_depend>python3-pyarrow-pip</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-distributed-pip</exec_depend>
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>
