@@ -7,7 +7,7 @@ package_name = 'birotor_control'
 setup(
     name=package_name,
     version='0.1.0',
-    packages=find_packages(exclude=['test', 'benchmark']),
+    packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
