@@ -40,20 +40,31 @@ class HeartbeatSchedule:
         self.last_stamp_ns: int | None = None
         self.first_stamp_ns: int | None = None  # of the first odometry stepped on
         self.skipped_heartbeats = 0  # heartbeats stepped without their odometry
-        self.touchdown_reported = False  # ground contact reported since the last step
+        self._contact_ns: int | None = None  # a ground contact not yet stepped on
+        self._touchdown_reported = False  # ground contact for the next step
 
     def report_touchdown(self, stamp_ns: int) -> bool:
-        """Take a touchdown stamped stamp_ns [ns] for the next step; False if not taken.
+        """Take a ground contact stamped stamp_ns [ns]; False if refused.
 
-        The touchdown topic is latched: a mode manager started after the vehicle touched the
-        ground (by hand, in real time) gets that old contact at once. A contact from before
-        the first odometry this schedule stepped on tells nothing of the flight it
-        supervises, so it is never taken as a landing.
+        The contact is stepped once, with the first odometry stamped at or after it: an
+        odometry of an earlier period (still waiting for its command) must not see it, and
+        a contact the core did not count as a landing (a vehicle not yet airborne) must not
+        land the vehicle later in flight. The touchdown topic is latched: a mode manager
+        started after the vehicle touched the ground (by hand, in real time) gets that old
+        contact at once; a contact from before the first odometry this schedule stepped on
+        tells nothing of the flight it supervises, so it is refused.
         """
         if self.first_stamp_ns is None or stamp_ns < self.first_stamp_ns:
             return False
-        self.touchdown_reported = True
+        if self._contact_ns is None or stamp_ns < self._contact_ns:
+            self._contact_ns = stamp_ns
         return True
+
+    def _take_contact(self, now_ns: int) -> None:
+        """A contact stamped at or before now_ns [ns] goes to the next step, once."""
+        if self._contact_ns is not None and now_ns >= self._contact_ns:
+            self._touchdown_reported = True
+            self._contact_ns = None
 
     @property
     def lookahead_ns(self) -> int:
@@ -66,6 +77,7 @@ class HeartbeatSchedule:
         """The heartbeats owed on the odometry stamped stamp_ns (odometry None: unreadable but
         stamped) and how many of them were stepped without their odometry. command: the
         rotor speeds of the previous odometry's step, for the failure detector."""
+        self._take_contact(stamp_ns)
         target_ns = stamp_ns + self.lookahead_ns
         if self.last_stamp_ns is None:  # the first odometry: heartbeats from its stamp on
             self.first_stamp_ns = stamp_ns
@@ -78,10 +90,14 @@ class HeartbeatSchedule:
         beat = self.step(target_ns, odometry, command)
         return beats + ([beat] if beat else []), skipped
 
-    def step_without_odometry(self, until_ns: int) -> list[Heartbeat]:
-        """Step every stamp after the last heartbeat and before until_ns without odometry."""
+    def step_without_odometry(self, until_ns: int,
+                              now_ns: int | None = None) -> list[Heartbeat]:
+        """Step every stamp after the last heartbeat and before until_ns without odometry;
+        now_ns: the clock, when it drives the steps (a contact up to it is taken)."""
         if self.last_stamp_ns is None:
             return []
+        if now_ns is not None:
+            self._take_contact(now_ns)
         owed = range(self.last_stamp_ns + self._period_ns, until_ns, self._period_ns)
         return [b for stamp_ns in owed if (b := self.step(stamp_ns, None))]
 
@@ -90,8 +106,8 @@ class HeartbeatSchedule:
         """Step the core at stamp_ns; None if the stamp is out of date."""
         if self.last_stamp_ns is not None and stamp_ns <= self.last_stamp_ns:
             return None
-        status = self.core.step(stamp_ns * 1e-9, odometry, self.touchdown_reported, command)
-        self.touchdown_reported = False  # 'since the last step' (ModeManager.step)
+        status = self.core.step(stamp_ns * 1e-9, odometry, self._touchdown_reported, command)
+        self._touchdown_reported = False  # 'since the last step' (ModeManager.step)
         self.last_stamp_ns = stamp_ns
         transition_ns = round(max(0.0, status.transition_time_s) * NS_PER_S) \
             if math.isfinite(status.transition_time_s) else None

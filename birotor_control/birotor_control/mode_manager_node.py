@@ -172,7 +172,6 @@ class ModeManagerNode(_DetectorInputs, Node):
             Touchdown, topics.TOUCHDOWN, self._on_touchdown, topics.QOS_LATCHED)
         self.create_service(InjectFault, topics.INJECT_FAULT_SERVICE, self._on_inject)
         self.create_service(Disarm, topics.DISARM_SERVICE, self._on_disarm)
-        self._touchdown_ns: int | None = None  # contact time of the first touchdown
         self._init_detector_io(values)
         if uses_sim_time(self):
             # Polled on the wall clock, decided in sim time (see _on_timer): a sim-time timer
@@ -186,23 +185,15 @@ class ModeManagerNode(_DetectorInputs, Node):
             f'{faults}, detection latency {self._config.detection_latency_s * 1e3:g} ms')
 
     def _on_touchdown(self, message: Touchdown) -> None:
-        # Reported to the core with the first odometry at or after the contact, as the
-        # in-process engine does: an odometry that waits for its command (the detector's
-        # lock-step wait) must not see a touchdown of a later period.
+        # The schedule steps it once, with the first odometry at or after the contact (the
+        # in-process engine reports it the same way; HeartbeatSchedule.report_touchdown).
         stamp_ns = to_nanoseconds(message.header.stamp)
-        first_ns = self._heartbeats.first_stamp_ns
-        if first_ns is None or stamp_ns < first_ns:
+        if not self._heartbeats.report_touchdown(stamp_ns):
+            first_ns = self._heartbeats.first_stamp_ns
             since = ('before any odometry' if first_ns is None else
                      f'before the first odometry, t = {first_ns * 1e-9:.3f} s')
             self.get_logger().info(f'touchdown at t = {stamp_ns * 1e-9:.3f} s ignored: reported '
                                    f'{since} (not a landing of this flight)')
-            return
-        if self._touchdown_ns is None or stamp_ns < self._touchdown_ns:
-            self._touchdown_ns = stamp_ns
-
-    def _report_touchdown(self, stamp_ns: int) -> None:
-        if self._touchdown_ns is not None and stamp_ns >= self._touchdown_ns:
-            self._heartbeats.report_touchdown(self._touchdown_ns)
 
     def _on_odometry(self, message: Odometry | bytes) -> None:
         # The simulator publishes a step's touchdown before its odometry: take it first, so
@@ -228,7 +219,6 @@ class ModeManagerNode(_DetectorInputs, Node):
     def _handle_odometry(self, stamp_ns: int, odometry: OdometrySample,
                          command: RotorCommandSample | None) -> None:
         """Step the core on one odometry (the heartbeats it owes, then its own)."""
-        self._report_touchdown(stamp_ns)
         heartbeats, skipped = self._heartbeats.on_odometry(stamp_ns, odometry, command)
         if skipped:
             # Every period gets its heartbeat: stamps this odometry skipped over (the odometry
@@ -268,9 +258,9 @@ class ModeManagerNode(_DetectorInputs, Node):
             return  # an odometry waiting for its command is stepped when the command comes
         now_ns = self.get_clock().now().nanoseconds
         if now_ns - last_ns >= 2 * self._period_ns:
-            self._report_touchdown(now_ns)
             due_ns = (now_ns // self._period_ns + 1) * self._period_ns
-            for heartbeat in self._heartbeats.step_without_odometry(due_ns + self._period_ns):
+            for heartbeat in self._heartbeats.step_without_odometry(due_ns + self._period_ns,
+                                                                    now_ns):
                 self._publish(heartbeat)
 
     def _publish(self, heartbeat: Heartbeat) -> None:

@@ -88,4 +88,22 @@ def test_a_touchdown_from_before_the_first_odometry_is_not_taken():
     assert schedule.report_touchdown(140 * PERIOD_NS)
     beats, _ = schedule.on_odometry(140 * PERIOD_NS, _odometry(140 * PERIOD_NS))
     assert beats[-1].status.mode == FlightModeId.LANDED
-    assert not schedule.touchdown_reported  # taken by that step, not by every later one
+
+
+def test_a_contact_is_stepped_once_with_the_first_odometry_at_or_after_it():
+    """A contact of a vehicle not yet airborne is no landing, and must not become one when
+    the vehicle climbs: stepped once, it is gone."""
+    schedule = _schedule()
+    schedule.on_odometry(0, _odometry(0, z=0.0))  # resting on the ground, NOMINAL
+    assert schedule.report_touchdown(3 * PERIOD_NS)
+    for k in range(1, 3):  # older odometry (waiting for its command) does not see it
+        schedule.on_odometry(k * PERIOD_NS, _odometry(k * PERIOD_NS, z=0.0))
+        assert schedule._contact_ns == 3 * PERIOD_NS
+    schedule.on_odometry(3 * PERIOD_NS, _odometry(3 * PERIOD_NS, z=0.0))
+    assert schedule._contact_ns is None
+    modes = set()
+    for k in range(4, 200):  # climbs at 1 m/s to 1.5 m and hovers there
+        z = min(1.5, 0.01 * (k - 3))
+        beats, _ = schedule.on_odometry(k * PERIOD_NS, _odometry(k * PERIOD_NS, z=z))
+        modes |= {b.status.mode for b in beats}
+    assert modes == {FlightModeId.NOMINAL}

@@ -297,6 +297,23 @@ def test_a_touchdown_from_before_the_first_odometry_is_not_a_landing():
         assert published[-1].mode == FlightMode.MODE_LANDED
 
 
+def test_a_contact_before_take_off_does_not_land_the_vehicle_once_airborne():
+    """A contact while the vehicle rests on the ground (not yet airborne) is no landing; the
+    node must not hand that latched contact to the core again once the vehicle flies (it
+    would land it in the air, then disarm it)."""
+    zero = (0.0, 0.0, 0.0)
+    with in_process_node(ModeManagerNode, use_sim_time=True) as node:
+        published = _capture_heartbeats(node)
+        for k in range(100, 300):
+            if k == 103:
+                node._on_touchdown(_touchdown(102 * PERIOD_NS))
+            z = min(1.5, 0.01 * max(0, k - 110))  # on the ground, then up at 1 m/s
+            node.get_clock().set_ros_time_override(Time(nanoseconds=k * PERIOD_NS))
+            node._on_odometry(odometry_message(k * PERIOD_NS, (0.0, 0.0, z), zero,
+                                               (1.0, 0.0, 0.0, 0.0), zero))
+        assert published and {m.mode for m in published} == {FlightMode.MODE_NOMINAL}
+
+
 def test_a_future_or_far_past_odometry_steps_nothing():
     """Stamped 100 s ahead of the clock, at sec = 2^31-1 (with NaN too), or 50 s behind:
     refused, counted, no heartbeat; the next real sample gets its heartbeat."""

@@ -201,7 +201,8 @@ class _Run:
         self._record_state(output)
         for touchdown in output.touchdowns:
             self._record_touchdown(touchdown)
-            self.heartbeats.touchdown_reported = True
+            # as the node has it: the Touchdown message's stamp, whole nanoseconds
+            self.heartbeats.report_touchdown(round(touchdown.time_s * 1e9))
         sample = _read_odometry(stamp_ns, output.measured)
         self._react(self.planner.add_odometry(stamp_ns, sample))
         odometry = invalid_odometry(stamp_ns) if sample is None else sample
