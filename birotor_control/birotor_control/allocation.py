@@ -36,16 +36,23 @@ def wrench_from_squared_speeds(model: ModelParams, squared_speeds) -> np.ndarray
 
 def quadrotor_squared_speeds(model: ModelParams, thrust_n: float, torque_frd_n_m) -> np.ndarray:
     """(3) inverted in closed form (unclamped squared speeds of motors 1..4)."""
-    rho, arm, c = model.thrust_coefficient, model.arm_length_m, model.drag_torque_coefficient
     tau_phi, tau_theta, tau_psi = (float(v) for v in torque_frd_n_m)
+    return np.array(quadrotor_squared_speed_tuple(model, thrust_n, tau_phi, tau_theta, tau_psi))
+
+
+def quadrotor_squared_speed_tuple(model: ModelParams, thrust_n: float, tau_phi: float,
+                                  tau_theta: float, tau_psi: float
+                                  ) -> tuple[float, float, float, float]:
+    """quadrotor_squared_speeds as floats (the laws call it every control period, where float
+    arithmetic is several times cheaper than numpy's on 4-vectors)."""
+    rho, arm, c = model.thrust_coefficient, model.arm_length_m, model.drag_torque_coefficient
     s = thrust_n / rho              # w1^2 + w2^2 + w3^2 + w4^2
     d13 = tau_theta / (arm * rho)   # w3^2 - w1^2
     d24 = tau_phi / (arm * rho)     # w2^2 - w4^2
     y = tau_psi / c               # (w1^2 + w3^2) - (w2^2 + w4^2)
     s13 = 0.5 * (s + y)
     s24 = 0.5 * (s - y)
-    return np.array([0.5 * (s13 - d13), 0.5 * (s24 + d24), 0.5 * (s13 + d13),
-                     0.5 * (s24 - d24)])
+    return (0.5 * (s13 - d13), 0.5 * (s24 + d24), 0.5 * (s13 + d13), 0.5 * (s24 - d24))
 
 
 # The active pair of each birotor: (motor whose w^2 adds to the controlled torque,
@@ -63,13 +70,19 @@ def birotor_squared_speeds(model: ModelParams, pair: tuple[int, int], thrust_n: 
     u = rho (w_plus^2 + w_minus^2), tau = l rho (w_plus^2 - w_minus^2); the motors not in the
     pair are exactly 0.
     """
+    return np.array(birotor_squared_speed_tuple(model, pair, thrust_n, tau_controlled_n_m))
+
+
+def birotor_squared_speed_tuple(model: ModelParams, pair: tuple[int, int], thrust_n: float,
+                                tau_controlled_n_m: float) -> tuple[float, ...]:
+    """birotor_squared_speeds as floats (for the per-period laws)."""
     rho, arm = model.thrust_coefficient, model.arm_length_m
     total = thrust_n / rho
     diff = tau_controlled_n_m / (arm * rho)
-    out = np.zeros(4)
+    out = [0.0, 0.0, 0.0, 0.0]
     out[pair[0] - 1] = 0.5 * (total + diff)
     out[pair[1] - 1] = 0.5 * (total - diff)
-    return out
+    return tuple(out)
 
 
 def clamp_squared_speeds(model: ModelParams, squared_speeds,
@@ -81,9 +94,11 @@ def clamp_squared_speeds(model: ModelParams, squared_speeds,
     off_motors (1-based) are exactly 0 and never flagged.
     """
     w_max_sq = model.max_rotor_speed_sq
-    speeds = np.zeros(4)
+    values = (squared_speeds.tolist() if isinstance(squared_speeds, np.ndarray)
+              else [float(v) for v in squared_speeds])
+    speeds = [0.0, 0.0, 0.0, 0.0]
     saturated = [False] * 4
-    for i, w_sq in enumerate(np.asarray(squared_speeds, dtype=float)):
+    for i, w_sq in enumerate(values):
         if (i + 1) in off_motors:
             continue
         if w_sq < 0.0:
@@ -93,7 +108,7 @@ def clamp_squared_speeds(model: ModelParams, squared_speeds,
             saturated[i] = True
             w_sq = w_max_sq
         speeds[i] = math.sqrt(w_sq)
-    return speeds, tuple(saturated)
+    return np.array(speeds), tuple(saturated)
 
 
 def desaturated_quadrotor_squared_speeds(model: ModelParams, thrust_n: float,
@@ -113,21 +128,31 @@ def desaturated_quadrotor_squared_speeds(model: ModelParams, thrust_n: float,
 
     Returns squared speeds of motors 1..4 within [0, w_max^2] (up to rounding; clamp after).
     """
-    w2max = model.max_rotor_speed_sq
     tau_phi, tau_theta, tau_psi = (float(v) for v in torque_frd_n_m)
-    tilt = quadrotor_squared_speeds(model, 0.0, (tau_phi, tau_theta, 0.0))
+    return np.array(desaturated_squared_speed_tuple(model, thrust_n, tau_phi, tau_theta,
+                                                    tau_psi))
+
+
+def desaturated_squared_speed_tuple(model: ModelParams, thrust_n: float, tau_phi: float,
+                                    tau_theta: float, tau_psi: float) -> tuple[float, ...]:
+    """desaturated_quadrotor_squared_speeds as floats (for the per-period laws)."""
+    w2max = model.max_rotor_speed_sq
+    tilt = quadrotor_squared_speed_tuple(model, 0.0, tau_phi, tau_theta, 0.0)
     collective = thrust_n / (4.0 * model.thrust_coefficient)
-    spread = float(np.max(tilt) - np.min(tilt))
+    spread = max(tilt) - min(tilt)
     if spread > w2max:
-        tilt = tilt * (w2max / spread)
-    base = tilt + collective
-    low, high = -float(np.min(base)), w2max - float(np.max(base))
-    base = base + min(max(0.0, low), high)
-    yaw = quadrotor_squared_speeds(model, 0.0, (0.0, 0.0, tau_psi))
+        scale = w2max / spread
+        tilt = tuple(t * scale for t in tilt)
+    base = [t + collective for t in tilt]
+    low, high = -min(base), w2max - max(base)
+    shift = min(max(0.0, low), high)
+    base = [b + shift for b in base]
+    yaw = quadrotor_squared_speed_tuple(model, 0.0, 0.0, 0.0, tau_psi)
     k = 1.0
     for b, y in zip(base, yaw, strict=True):
         if y > 0.0:
             k = min(k, (w2max - b) / y)
         elif y < 0.0:
             k = min(k, -b / y)
-    return base + max(0.0, k) * yaw
+    k = max(0.0, k)
+    return tuple(b + k * y for b, y in zip(base, yaw, strict=True))

@@ -82,7 +82,7 @@ from typing import Any
 import numpy as np
 from scipy.linalg import expm, solve_discrete_are
 
-from birotor_control.allocation import PITCH_PAIR, ROLL_PAIR, birotor_squared_speeds
+from birotor_control.allocation import PITCH_PAIR, ROLL_PAIR, birotor_squared_speed_tuple
 from birotor_control.birotor_law import (
     BirotorOutput,
     BirotorPair,
@@ -468,11 +468,11 @@ class MomentumAwareController(BirotorPair):
         model = self._model
         rho, arm = model.thrust_coefficient, model.arm_length_m
         w2_max = model.max_rotor_speed_sq
-        raw = birotor_squared_speeds(model, self._pair, u, tau).tolist()
+        raw = birotor_squared_speed_tuple(model, self._pair, u, tau)
         saturated = tuple((i + 1) not in self._motors_off and (raw[i] < 0.0 or raw[i] > w2_max)
                           for i in range(4))
         diff = min(max(tau / (arm * rho), -w2_max), w2_max)
         total = min(max(u / rho, abs(diff)), 2.0 * w2_max - abs(diff))
-        squared = birotor_squared_speeds(model, self._pair, total * rho, diff * arm * rho)
-        speeds = np.array([math.sqrt(min(max(w2, 0.0), w2_max)) for w2 in squared.tolist()])
+        squared = birotor_squared_speed_tuple(model, self._pair, total * rho, diff * arm * rho)
+        speeds = np.array([math.sqrt(min(max(w2, 0.0), w2_max)) for w2 in squared])
         return speeds, saturated, diff * arm * rho

@@ -25,8 +25,8 @@ import numpy as np
 
 from birotor_control.allocation import (
     clamp_squared_speeds,
-    desaturated_quadrotor_squared_speeds,
-    quadrotor_squared_speeds,
+    desaturated_squared_speed_tuple,
+    quadrotor_squared_speed_tuple,
 )
 from birotor_control.frames import PaperReference, PaperState
 from birotor_control.params import ModelParams, NominalGains
@@ -116,12 +116,13 @@ class NominalController:
         J = self._J_floats
         gyro = _cross(W, (J[0] * W[0], J[1] * W[1], J[2] * W[2]))
         K_R, K_W = self._K_R_floats, self._K_W_floats
-        M = np.array([-K_R[i] * e_R[i] - K_W[i] * W[i] + gyro[i] for i in range(3)])
+        M = [-K_R[i] * e_R[i] - K_W[i] * W[i] + gyro[i] for i in range(3)]
         # saturated: the rotors whose unprioritised command left the range
         _, saturated = clamp_squared_speeds(self._model,
-                                            quadrotor_squared_speeds(self._model, f, M))
+                                            quadrotor_squared_speed_tuple(self._model, f, *M))
         speeds, _ = clamp_squared_speeds(
-            self._model, desaturated_quadrotor_squared_speeds(self._model, f, M))
+            self._model, desaturated_squared_speed_tuple(self._model, f, *M))
+        M = np.array(M)
         speeds.flags.writeable = False
         M.flags.writeable = False
         return NominalOutput(rotor_speeds_rad_s=speeds, thrust_n=f, torque_n_m=M,
