@@ -360,9 +360,9 @@ class BirotorController(BirotorPair):
         # (4a), (4c) (or the roll analogue), clamped.
         squared = birotor_squared_speeds(self._model, self._pair, u, tau_k)
         speeds, saturated = clamp_squared_speeds(self._model, squared, self._motors_off)
-        speeds.flags.writeable = False
+        speeds.setflags(write=False)
         error = np.array(e)
-        error.flags.writeable = False
+        error.setflags(write=False)
         return BirotorOutput(
             rotor_speeds_rad_s=speeds, thrust_n=u, tau_controlled_n_m=tau_k,
             controlled_axis=self._axis, desired_angle_rad=angle_d,

@@ -37,7 +37,7 @@ def _vector3(name: str, value) -> np.ndarray:
 
 def _frozen(array: np.ndarray) -> np.ndarray:
     array = np.array(array, dtype=float)
-    array.flags.writeable = False
+    array.setflags(write=False)
     return array
 
 
@@ -56,9 +56,11 @@ def _floats3(name: str, value) -> tuple[float, float, float]:
     return x, y, z
 
 
-def _frozen_floats(*values: float) -> np.ndarray:
+def _read_only(values: tuple[float, ...]) -> np.ndarray:
+    """One read-only float array of values: a conversion's vectors are views of it (one
+    array and one flag change per conversion instead of one per vector)."""
     array = np.array(values)
-    array.flags.writeable = False
+    array.setflags(write=False)
     return array
 
 
@@ -192,11 +194,11 @@ class PaperState:
         """A PaperState of arrays already float, shaped and read-only (no copies): the
         per-period conversion below builds them so, and knows whether they are finite."""
         state = object.__new__(cls)
-        for name, value in (('p', p), ('p_dot', p_dot), ('eta', eta), ('eta_dot', eta_dot),
-                            ('omega_body', omega_body), ('R', R)):
-            object.__setattr__(state, name, value)
+        # the fields set at once in the instance's __dict__ (frozen: no __setattr__)
+        state.__dict__.update(p=p, p_dot=p_dot, eta=eta, eta_dot=eta_dot,
+                              omega_body=omega_body, R=R)
         if finite:
-            object.__setattr__(state, '_finite', True)
+            state.__dict__['_finite'] = True
         return state
 
     def is_finite(self) -> bool:
@@ -229,9 +231,8 @@ class PaperReference:
                    j_d: np.ndarray) -> 'PaperReference':
         """A PaperReference of read-only float (3,) arrays, without copies."""
         reference = object.__new__(cls)
-        for name, value in (('p_d', p_d), ('v_d', v_d), ('a_d', a_d), ('j_d', j_d)):
-            object.__setattr__(reference, name, value)
-        object.__setattr__(reference, '_finite', True)  # from checked floats, negated
+        # (finite: built from checked floats, negated)
+        reference.__dict__.update(p_d=p_d, v_d=v_d, a_d=a_d, j_d=j_d, _finite=True)
         return reference
 
     def is_finite(self) -> bool:
@@ -281,13 +282,10 @@ def paper_state_from_rep103(position_m, velocity_mps_odom, orientation_wxyz,
     t_th = s_th / c_th
     rates = (wx + s_phi * t_th * wy + c_phi * t_th * wz, c_phi * wy - s_phi * wz,
              s_phi / c_th * wy + c_phi / c_th * wz)
-    eta_dot = _frozen_floats(*rates)
-    R = np.array(((r00, r01, r02), (r10, r11, r12), (r20, r21, r22)))
-    R.flags.writeable = False
-    return PaperState._of_frozen(
-        _frozen_floats(px, -py, -pz), _frozen_floats(vx, -vy, -vz),
-        _frozen_floats(phi, theta, psi), eta_dot, _frozen_floats(wx, wy, wz), R,
-        finite=all(map(math.isfinite, rates)))
+    v = _read_only((px, -py, -pz, vx, -vy, -vz, phi, theta, psi, *rates, wx, wy, wz,
+                    r00, r01, r02, r10, r11, r12, r20, r21, r22))
+    return PaperState._of_frozen(v[0:3], v[3:6], v[6:9], v[9:12], v[12:15],
+                                 v[15:24].reshape(3, 3), finite=all(map(math.isfinite, rates)))
 
 
 def rep103_from_paper_state(state: PaperState) -> tuple[np.ndarray, np.ndarray, np.ndarray,
@@ -308,12 +306,12 @@ def paper_state_from_euler(p, p_dot, eta, eta_dot) -> PaperState:
 
 def paper_reference_from_rep103(position, velocity, acceleration, jerk) -> PaperReference:
     """A reference (position, velocity, acceleration, jerk) in odom -> paper world."""
-    flipped = []
-    for name, vector in (('position', position), ('velocity', velocity),
-                         ('acceleration', acceleration), ('jerk', jerk)):
-        x, y, z = _floats3(name, vector)
-        flipped.append(_frozen_floats(x, -y, -z))
-    return PaperReference._of_frozen(*flipped)
+    px, py, pz = _floats3('position', position)
+    vx, vy, vz = _floats3('velocity', velocity)
+    ax, ay, az = _floats3('acceleration', acceleration)
+    jx, jy, jz = _floats3('jerk', jerk)
+    v = _read_only((px, -py, -pz, vx, -vy, -vz, ax, -ay, -az, jx, -jy, -jz))
+    return PaperReference._of_frozen(v[0:3], v[3:6], v[6:9], v[9:12])
 
 
 def hold_reference_paper(position_paper) -> PaperReference:

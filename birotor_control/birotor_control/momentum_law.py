@@ -326,7 +326,7 @@ def tilt_error(n: np.ndarray) -> tuple[float, float]:
     keeps growing up to a = pi, so the restoring torque does not fade past 90 deg; exactly
     inverted (nx = ny = 0, nz = -1) the axis is undefined and body x is taken.
     """
-    nx, ny, nz = (float(v) for v in n)
+    nx, ny, nz = map(float, n)
     s = math.hypot(nx, ny)
     angle = math.atan2(s, nz)
     if s < 1e-9:
@@ -427,7 +427,7 @@ class MomentumAwareController(BirotorPair):
         p, q, r = state.omega_body.tolist()
         ex, ey = tilt_error(n)
         x = (p, q, ex, ey, self._tau_applied)[:len(self._K_floats)]
-        tau = -sum(k * xi for k, xi in zip(self._K_floats, x, strict=True))
+        tau = -sum([k * xi for k, xi in zip(self._K_floats, x, strict=True)])
         speeds, saturated, tau_applied = self._allocate(u, tau)
         decay = self._lag_decay
         self._tau_applied = decay * self._tau_applied + (1.0 - decay) * tau_applied
@@ -443,11 +443,11 @@ class MomentumAwareController(BirotorPair):
             angle_err = -math.asin(max(-1.0, min(1.0, n[1])))
             rate_err = -p
         # x^T (Q + K^T R K) x
-        decrease = sum(xi * sum(c * xj for c, xj in zip(row, x, strict=True))
-                       for xi, row in zip(x, self._decrease_matrix, strict=True))
+        decrease = sum([xi * sum([c * xj for c, xj in zip(row, x, strict=True)])
+                        for xi, row in zip(x, self._decrease_matrix, strict=True)])
         error = np.array(e)
-        error.flags.writeable = False
-        speeds.flags.writeable = False
+        error.setflags(write=False)
+        speeds.setflags(write=False)
         return BirotorOutput(
             rotor_speeds_rad_s=speeds, thrust_n=u, tau_controlled_n_m=tau,
             controlled_axis=self._axis, desired_angle_rad=angle_d,

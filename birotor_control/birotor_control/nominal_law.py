@@ -123,8 +123,8 @@ class NominalController:
         speeds, _ = clamp_squared_speeds(
             self._model, desaturated_squared_speed_tuple(self._model, f, *M))
         M = np.array(M)
-        speeds.flags.writeable = False
-        M.flags.writeable = False
+        speeds.setflags(write=False)
+        M.setflags(write=False)
         return NominalOutput(rotor_speeds_rad_s=speeds, thrust_n=f, torque_n_m=M,
                              saturated=saturated)
 

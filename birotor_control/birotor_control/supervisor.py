@@ -142,14 +142,13 @@ class FlightControlSupervisor:
              yaw_reference_paper_rad: float, mode: ModeInput,
              input_status: InputStatus = InputStatus.OK) -> StepResult:
         """One control period at time t_s (s). state None = no valid state this period."""
-        zero = np.zeros(3)
         birotor = mode.failed_motor in _MOTORS
         if mode.mode == FlightModeId.DISARMED or (
                 mode.mode == FlightModeId.LANDED and not birotor):
             # Disarmed, or landed on four rotors: on the ground, every motor off.
             self._active = LawId.NONE
             self._last_command = np.zeros(4)
-            return StepResult(np.zeros(4), LawId.NONE, 0, input_status, zero)
+            return StepResult(np.zeros(4), LawId.NONE, 0, input_status, np.zeros(3))
         if state is None or reference is None:
             return self._without_state(t_s, mode, input_status)
         if mode.mode == FlightModeId.NOMINAL or not birotor:
@@ -175,7 +174,7 @@ class FlightControlSupervisor:
             vector_paper_to_rep103(reference.p_d - state.p),
             roll_rad=float(state.eta[0]), pitch_rad=float(state.eta[1]),
             yaw_rate_rad_s=float(state.eta_dot[2]), thrust_n=float(out.thrust_n),
-            saturated=tuple(bool(s) for s in out.saturated))
+            saturated=tuple(map(bool, out.saturated)))
 
     def _birotor_step(self, state: PaperState, reference: PaperReference, mode: ModeInput,
                       input_status: InputStatus) -> StepResult:
@@ -198,7 +197,7 @@ class FlightControlSupervisor:
             pitch_rad=float(state.eta[1]), yaw_rate_rad_s=float(state.eta_dot[2]),
             thrust_n=float(out.thrust_n), alpha_mps2=float(out.alpha_mps2),
             lyapunov_derivative=float(out.lyapunov_derivative),
-            saturated=tuple(bool(s) for s in out.saturated))
+            saturated=tuple(map(bool, out.saturated)))
 
     def _without_state(self, t_s: float, mode: ModeInput,
                        input_status: InputStatus) -> StepResult:
@@ -227,8 +226,9 @@ class FlightControlSupervisor:
 def _apply_motors_off(speeds: np.ndarray, motors_off: Sequence[bool]) -> np.ndarray:
     """A copy of the law's speeds with every motor the mode manager switched off at zero."""
     out = np.array(speeds, dtype=float)
-    if any(motors_off):
-        out[np.asarray(motors_off, dtype=bool)] = 0.0
+    for i, off in enumerate(motors_off):
+        if off:
+            out[i] = 0.0
     return out
 
 
