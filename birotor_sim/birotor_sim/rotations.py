@@ -45,24 +45,34 @@ def euler_rpy_from_rotation_matrix(R: np.ndarray) -> np.ndarray:
 
 def quat_multiply(a: Sequence[float], b: Sequence[float]) -> np.ndarray:
     """Hamilton product a * b of quaternions (w, x, y, z)."""
-    aw, ax, ay, az = (float(v) for v in a)
-    bw, bx, by, bz = (float(v) for v in b)
-    return np.array([
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    ])
+    return np.array(quat_multiply_tuple(a, b))
+
+
+def quat_multiply_tuple(a: Sequence[float], b: Sequence[float]
+                        ) -> tuple[float, float, float, float]:
+    """quat_multiply as floats (the measurement runs it every control period, where float
+    arithmetic is several times cheaper than numpy's on 4-vectors)."""
+    aw, ax, ay, az = map(float, a)
+    bw, bx, by, bz = map(float, b)
+    return (aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw)
 
 
 def quat_from_rotation_vector(v: Sequence[float]) -> np.ndarray:
     """Quaternion exp(v / 2) of a rotation by |v| rad about v (any frame), shape (4,)."""
-    vx, vy, vz = (float(c) for c in v)
+    return np.array(quat_from_rotation_vector_tuple(v))
+
+
+def quat_from_rotation_vector_tuple(v: Sequence[float]) -> tuple[float, float, float, float]:
+    """quat_from_rotation_vector as floats (for the per-period measurement)."""
+    vx, vy, vz = map(float, v)
     angle = math.sqrt(vx * vx + vy * vy + vz * vz)
     if angle < 1e-12:
-        return np.array([1.0, 0.5 * vx, 0.5 * vy, 0.5 * vz])
+        return (1.0, 0.5 * vx, 0.5 * vy, 0.5 * vz)
     s = math.sin(0.5 * angle) / angle
-    return np.array([math.cos(0.5 * angle), s * vx, s * vy, s * vz])
+    return (math.cos(0.5 * angle), s * vx, s * vy, s * vz)
 
 
 def rotation_vector_from_quat(q: Sequence[float]) -> np.ndarray:

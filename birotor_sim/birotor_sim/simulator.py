@@ -42,8 +42,8 @@ from birotor_sim import dynamics, wind
 from birotor_sim.rotations import (
     euler_rpy_from_rotation_matrix,
     quat_from_euler_rpy,
-    quat_from_rotation_vector,
-    quat_multiply,
+    quat_from_rotation_vector_tuple,
+    quat_multiply_tuple,
     quat_to_rotation_matrix,
 )
 from birotor_sim.vehicle import N_ROTORS, VehicleParams
@@ -329,6 +329,7 @@ class Simulator:
         self._sigma = np.sqrt([noise.position_variance_m2] * 3 + [noise.velocity_variance_m2_s2]
                               * 3 + [noise.orientation_variance_rad2] * 3
                               + [noise.angular_velocity_variance_rad2_s2] * 3)
+        self._sigma_floats = tuple(self._sigma.tolist())  # (the per-period measurement's)
         self._td = np.zeros(dynamics.N_TOUCHDOWN)
         # compile (or load from the cache) now: a zero-step call
         dynamics.integrate(self._x, 0, self._dt, self._cmd, np.ones(N_ROTORS), self._prm,
@@ -522,17 +523,16 @@ class Simulator:
         run is reproducible for a seed. Rotor speeds, time and on_ground are exact.
         """
         x = self._x
-        n = self._rng.standard_normal(12) * self._sigma
+        n = [z * sigma for z, sigma in zip(self._rng.standard_normal(12).tolist(),
+                                           self._sigma_floats, strict=True)]
+        s = x[0:17].tolist()
+        w, qx, qy, qz = quat_multiply_tuple(s[6:10], quat_from_rotation_vector_tuple(n[6:9]))
+        norm = math.sqrt(w * w + qx * qx + qy * qy + qz * qz)
         # one array holding every field (they are views of it): position, velocity,
         # orientation, angular velocity, rotor speeds, as in the state vector
-        y = x[0:17].copy()
-        y[0:6] += n[0:6]
-        w, qx, qy, qz = quat_multiply(x[6:10].tolist(), quat_from_rotation_vector(
-            n[6:9].tolist()).tolist()).tolist()
-        norm = math.sqrt(w * w + qx * qx + qy * qy + qz * qz)
-        y[6:10] = (w / norm, qx / norm, qy / norm, qz / norm)
-        y[10:13] += n[9:12]
-        _read_only(y)
+        y = _read_only(np.array([
+            *(s[i] + n[i] for i in range(6)), w / norm, qx / norm, qy / norm, qz / norm,
+            *(s[10 + i] + n[9 + i] for i in range(3)), *s[13:17]]))
         return State(time_s=self.time_s, position_m=y[0:3], velocity_mps=y[3:6],
                      orientation_wxyz=y[6:10], angular_velocity_rad_s=y[10:13],
                      rotor_speeds_rad_s=y[13:17],
