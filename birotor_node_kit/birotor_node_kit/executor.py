@@ -62,7 +62,8 @@ class StaticSingleThreadedExecutor(Executor):
     time. 0 waits on everything always.
     """
 
-    def __init__(self, *, context=None, slow_poll_period_s: float = 0.05) -> None:
+    def __init__(self, *, context: Context | None = None,
+                 slow_poll_period_s: float = 0.05) -> None:
         super().__init__(context=context)
         if not slow_poll_period_s >= 0.0:
             raise ValueError(f'slow_poll_period_s must be >= 0, got {slow_poll_period_s}')
@@ -248,7 +249,7 @@ class StaticSingleThreadedExecutor(Executor):
         if self._tasks:
             self._run_tasks()  # what a client response or a callback of this round unblocked
 
-    def _call(self, callback, *args) -> None:
+    def _call(self, callback: Callable[..., object], *args: object) -> None:
         """Call a callback; a coroutine (async callback) becomes a task run to its first await."""
         self.callbacks_run += 1
         result = callback(*args)

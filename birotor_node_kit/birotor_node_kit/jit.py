@@ -9,6 +9,9 @@ read the same.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TypeVar
+
 try:  # numba is optional: the same code runs as plain Python without it
     import numba as _numba
 except ImportError:  # pragma: no cover - exercised only where numba is missing
@@ -17,8 +20,10 @@ except ImportError:  # pragma: no cover - exercised only where numba is missing
 #: True when the kernels run compiled (numba importable and NUMBA_DISABLE_JIT not set).
 JIT_ENABLED = _numba is not None and not _numba.config.DISABLE_JIT
 
+_F = TypeVar('_F', bound=Callable)
 
-def jit(func):
+
+def jit(func: _F) -> _F:
     """func compiled with numba.njit(cache=True) when numba is importable; else func."""
     if _numba is None:  # pragma: no cover
         return func

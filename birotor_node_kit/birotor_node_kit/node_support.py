@@ -9,7 +9,7 @@ place, and a bad value is refused with its name and its range.
 from __future__ import annotations
 
 import collections
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 import contextlib
 import difflib
 import os
@@ -272,7 +272,7 @@ PROFILE_ENV = 'BIROTOR_PROFILE_DIR'
 
 
 @contextlib.contextmanager
-def _profiled(nodes: Sequence[Node]):
+def _profiled(nodes: Sequence[Node]) -> Iterator[None]:
     """With BIROTOR_PROFILE_DIR set, cProfile the spin into DIR/<node names>.prof.
 
     For finding where a node's time goes (python -m pstats DIR/controller.prof); the

@@ -17,7 +17,7 @@ import os
 from pathlib import Path
 import signal
 import subprocess
-from typing import Any
+from typing import Any, BinaryIO
 
 
 def reset_signals_in_child() -> None:
@@ -124,7 +124,7 @@ class ChildProcess:
                     self.popen = self._popen(stdout, stderr)
         return self
 
-    def _popen(self, stdout, stderr) -> subprocess.Popen:
+    def _popen(self, stdout: BinaryIO, stderr: BinaryIO | int) -> subprocess.Popen:
         return subprocess.Popen(self.command, stdout=stdout, stderr=stderr,
                                 stdin=subprocess.DEVNULL, env=self.env,
                                 preexec_fn=self.preexec, start_new_session=self.new_session)
