@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 import math
+from typing import Protocol
 
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -314,7 +315,55 @@ def controller_command_sample(message: ControllerState | bytes
 _DETECTOR_STATE = Codec(FailureDetectorState)
 
 
-def failure_detector_state_cdr(stamp_ns: int, status, acting: bool) -> bytes:
+class DetectorStatusFields(Protocol):
+    """What failure_detector_state_cdr reads of a detector status (failure_detector.py).
+
+    Read-only members, so that a frozen dataclass matches.
+    """
+
+    @property
+    def decision(self) -> int:
+        """The decision (an int enum)."""
+
+    @property
+    def cause(self) -> int:
+        """The cause of the decision (an int enum)."""
+
+    @property
+    def motor(self) -> int:
+        """The motor of the latched decision (0: none)."""
+
+    @property
+    def effectiveness(self) -> float:
+        """The effectiveness of the latched decision."""
+
+    @property
+    def decision_time_s(self) -> float:
+        """The sample time of the latch (NaN before)."""
+
+    @property
+    def candidate_motor(self) -> int:
+        """The motor flagged (0: none)."""
+
+    @property
+    def residual(self) -> Sequence[float]:
+        """The one-period residual (4 values)."""
+
+    @property
+    def loss_estimate(self) -> Sequence[float]:
+        """delta_j of every motor."""
+
+    @property
+    def loss_sigma(self) -> Sequence[float]:
+        """sigma_j of every motor."""
+
+    @property
+    def score(self) -> Sequence[float]:
+        """(delta_j - b_j) / sigma_j of every motor."""
+
+
+def failure_detector_state_cdr(stamp_ns: int, status: DetectorStatusFields,
+                               acting: bool) -> bytes:
     """birotor_msgs/FailureDetectorState of a detector status (failure_detector.py), CDR.
 
     stamp_ns: the odometry time the status was decided on; NaN arrays are written as NaN.
