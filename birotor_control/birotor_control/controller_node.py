@@ -18,7 +18,9 @@ notices stale odometry (no message for `odometry_timeout_periods`) and does the 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import time
+from typing import TypeVar
 
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -55,6 +57,9 @@ from birotor_node_kit.node_support import (
 )
 from birotor_node_kit.shared_parameters import MAX_LOOKAHEAD_PERIODS
 from birotor_node_kit.wire import Codec
+
+_Message = TypeVar('_Message')
+_Sample = TypeVar('_Sample', SetpointSample, FlightModeSample)
 
 
 class ControllerNode(Node):
@@ -121,7 +126,9 @@ class ControllerNode(Node):
     def _on_mode(self, message: FlightMode | bytes) -> None:
         self._store_step_input(self._modes, _known_flight_mode, 'flight mode', message)
 
-    def _store_step_input(self, table: dict, read, name: str, message) -> None:
+    def _store_step_input(self, table: dict[int, _Sample],
+                          read: Callable[[_Message], _Sample], name: str,
+                          message: _Message) -> None:
         """Keep a step's setpoint or mode by its stamp (the last 100 periods), try the step."""
         try:
             sample = read(message)
@@ -193,7 +200,7 @@ class ControllerNode(Node):
         self._run_step(now_ns, None, InputStatus.ODOMETRY_STALE)
 
     # ---- the step -------------------------------------------------------------------------
-    def _latest(self, table: dict, stamp_ns: int):
+    def _latest(self, table: dict[int, _Sample], stamp_ns: int) -> _Sample | None:
         if stamp_ns in table:
             return table[stamp_ns]
         older = [s for s in table if s <= stamp_ns]

@@ -6,6 +6,7 @@ same table (birotor_node_kit.parameters.resolve_parameters) and builds the same 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict
 
 from birotor_control.birotor_law import BirotorController
@@ -107,14 +108,20 @@ def make_emergency_controller(law: EmergencyLaw | str, model: ModelParams,
     return MomentumAwareController(model, gains, failed_motor, lqr)
 
 
-def _law_factory(name: str, momentum: dict):
+#: An emergency law's constructor: (model, gains, failed_motor) -> law.
+EmergencyLawFactory = Callable[[ModelParams, BirotorGains, int],
+                               BirotorController | MomentumAwareController]
+
+
+def _law_factory(name: str, momentum: dict) -> tuple[LawId, EmergencyLawFactory]:
     """(law id, constructor with BirotorController's signature) of an emergency law."""
     law = EmergencyLaw(name)
     if law is EmergencyLaw.PAPER:
         return LawId.BIROTOR_PAPER, BirotorController
     weights = LqrWeights.from_mapping(momentum)
 
-    def make(model: ModelParams, gains: BirotorGains, failed_motor: int):
+    def make(model: ModelParams, gains: BirotorGains,
+             failed_motor: int) -> BirotorController | MomentumAwareController:
         return make_emergency_controller(law, model, gains, failed_motor, weights)
     return LawId.BIROTOR_LQR, make
 

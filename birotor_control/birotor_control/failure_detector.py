@@ -63,6 +63,7 @@ import enum
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from birotor_control.params import ModelParams
 from birotor_node_kit.jit import jit
@@ -74,6 +75,8 @@ MOTOR_NONE = 0
 GYROSCOPE_NONE = 'none'
 GYROSCOPIC_MODELS = (GyroscopicModel.CONSISTENT.value, GyroscopicModel.PAPER.value,
                      GYROSCOPE_NONE)
+#: A window's (residual, delta, sigma, score, share), (4,) each.
+_WindowResult = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 class Decision(enum.IntEnum):
@@ -438,7 +441,7 @@ class FailureDetector:
                                 result=shown, residual=residual)
         return self._status(t, Decision.HEALTHY, Cause.NONE, result=shown, residual=residual)
 
-    def _evaluate(self, n: int):
+    def _evaluate(self, n: int) -> _WindowResult | None:
         """(residual, delta, sigma, score, share) of the window of n periods, or None."""
         if len(self._intervals) < n:
             return None
@@ -454,7 +457,7 @@ class FailureDetector:
             max(cfg.velocity_noise_sigma_mps, 0.0) ** 2,
             max(cfg.disturbance_vertical_mps2, 0.0) ** 2, self._kappa)
 
-    def _flagged(self, result) -> int:
+    def _flagged(self, result: _WindowResult) -> int:
         """The motor flagged by one window's result, or 0 (module docstring)."""
         cfg = self._config
         _residual, delta, _sigma, score, share = result
@@ -467,13 +470,15 @@ class FailureDetector:
     # --- status -----------------------------------------------------------------------------
 
     def _status(self, t: float, decision: Decision, cause: Cause, candidate: int = MOTOR_NONE,
-                result=None, residual=None) -> DetectorStatus:
+                result: _WindowResult | None = None,
+                residual: np.ndarray | None = None) -> DetectorStatus:
         if self._latch is not None and decision in (Decision.WAITING, Decision.DISABLED):
             return self._latched_status(t)
         return DetectorStatus(time_s=float(t), decision=decision, cause=cause,
                               candidate_motor=candidate, **_diagnostics(result, residual))
 
-    def _latched_status(self, t: float, result=None, residual=None,
+    def _latched_status(self, t: float, result: _WindowResult | None = None,
+                        residual: np.ndarray | None = None,
                         new: bool = False) -> DetectorStatus:
         decision, cause, motor, effectiveness, when = self._latch
         return DetectorStatus(time_s=float(t), decision=decision, cause=cause, motor=motor,
@@ -482,7 +487,7 @@ class FailureDetector:
                               **_diagnostics(result, residual))
 
 
-def _diagnostics(result, residual) -> dict:
+def _diagnostics(result: _WindowResult | None, residual: np.ndarray | None) -> dict:
     out = {}
     if residual is not None:
         out['residual'] = tuple(residual.tolist())
@@ -540,7 +545,7 @@ def _window_kernel(dt: np.ndarray, predicted_ring: np.ndarray, control_ring: np.
                    signature_ring: np.ndarray, head: int, depth: int, n: int, span: float,
                    rates_end: np.ndarray, rates_start: np.ndarray, dvz: float,
                    rate_noise2: float, rate_floor2: float, velocity_noise2: float,
-                   velocity_floor2: float, kappa: np.ndarray):
+                   velocity_floor2: float, kappa: np.ndarray) -> _WindowResult:
     """
     (residual, delta, sigma, score, share) (4,) each of the window of the newest n periods
     of the ring (module docstring): the dt-weighted mean prediction against the measured
@@ -598,7 +603,9 @@ def _r33(q: np.ndarray) -> float:
     return 1.0 - 2.0 * (x * x + y * y)
 
 
-def _finite_arrays(t_s, orientation, rates, velocity):
+def _finite_arrays(t_s: float, orientation: ArrayLike | None, rates: ArrayLike | None,
+                   velocity: ArrayLike | None
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     try:
         t = float(t_s)
         q = np.asarray(orientation, dtype=float).reshape(4)
@@ -615,7 +622,7 @@ def _finite_arrays(t_s, orientation, rates, velocity):
     return q / norm, w, v
 
 
-def _finite_command(command) -> np.ndarray | None:
+def _finite_command(command: ArrayLike | None) -> np.ndarray | None:
     if command is None:
         return None
     try:

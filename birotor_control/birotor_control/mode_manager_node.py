@@ -127,7 +127,7 @@ class _DetectorInputs:
             self._last_odometry_ns = stamp_ns
             self._handle_odometry(stamp_ns, odometry, command)
 
-    def _on_controller_state(self, message) -> None:
+    def _on_controller_state(self, message: ControllerState | bytes) -> None:
         if self._config.detector is None:
             return
         try:
