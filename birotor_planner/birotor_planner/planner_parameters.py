@@ -68,7 +68,7 @@ PARAMETERS = (
 
 
 def _case_trajectory(name: str, landing_point: np.ndarray, hold_s: float,
-                     bulge: list[float], points: list[float]):
+                     bulge: list[float], points: list[float]) -> Trajectory:
     if name in ('case_a', 'case_b'):
         return case_a_trajectory(landing_point=landing_point, steady_state_s=hold_s)
     direction = None if not any(bulge) else bulge
