@@ -28,11 +28,17 @@ real ros2cli is used instead and this file is never run.
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 import math
 import os
 from pathlib import Path
 import sys
 import time
+from typing import TYPE_CHECKING, Any, TypeVar
+
+if TYPE_CHECKING:  # imported where used: `ros2 run` and `ros2 pkg` start without rclpy
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile
 
 SUPPORTED = ('run, pkg prefix, topic list, topic echo, topic hz, topic pub, service call, '
              'param get, param set')
@@ -40,6 +46,10 @@ NOT_AVAILABLE = (
     'bag', 'launch', 'node', 'action', 'interface', 'doctor', 'daemon',
     'lifecycle', 'multicast', 'security', 'component', 'wtf',
 )
+
+#: A generated ROS message, request or response (they share no base class).
+RosMessage = Any
+_Message = TypeVar('_Message')
 
 
 def _fail(message: str, code: int = 1) -> int:
@@ -71,7 +81,7 @@ def cmd_run(package: str, executable: str, args: list[str]) -> int:
     return 0  # not reached
 
 
-def _with_node(work) -> int:
+def _with_node(work: Callable[[Node], int]) -> int:
     """Run work(node) in a short-lived node; quiet on Ctrl-C."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -86,7 +96,7 @@ def _with_node(work) -> int:
         rclpy.try_shutdown()
 
 
-def _wait_for_graph(node, seconds: float = 1.5) -> list[tuple[str, list[str]]]:
+def _wait_for_graph(node: Node, seconds: float = 1.5) -> list[tuple[str, list[str]]]:
     import rclpy
     deadline = time.monotonic() + seconds
     topics = node.get_topic_names_and_types()
@@ -98,14 +108,14 @@ def _wait_for_graph(node, seconds: float = 1.5) -> list[tuple[str, list[str]]]:
 
 def cmd_topic_list(show_types: bool) -> int:
     """``ros2 topic list [-t]``."""
-    def work(node) -> int:
+    def work(node: Node) -> int:
         for name, types in sorted(_wait_for_graph(node)):
             print(f"{name} [{', '.join(types)}]" if show_types else name)
         return 0
     return _with_node(work)
 
 
-def _resolve(node, topic: str, timeout_s: float = 5.0):
+def _resolve(node: Node, topic: str, timeout_s: float = 5.0) -> tuple[type, QoSProfile]:
     """Wait for a publisher of topic; return (message class, QoS matching the publishers)."""
     import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -127,7 +137,7 @@ def _resolve(node, topic: str, timeout_s: float = 5.0):
     return message_class, qos
 
 
-def message_to_yaml(message, indent: int = 0, no_arrays: bool = False) -> str:
+def message_to_yaml(message: RosMessage, indent: int = 0, no_arrays: bool = False) -> str:
     """Render a ROS message as YAML, as `ros2 topic echo` does: a mapping per message, a
     block sequence per array of messages, a flow sequence per array of numbers, and the
     constant's name as a comment after an integer that has one (``constant_name``)."""
@@ -155,7 +165,7 @@ def message_to_yaml(message, indent: int = 0, no_arrays: bool = False) -> str:
     return '\n'.join(lines)
 
 
-def constant_name(message_class, field: str, value) -> str | None:
+def constant_name(message_class: type, field: str, value: object) -> str | None:
     """The constant of ``message_class`` that names ``value`` of an integer ``field``: one of
     the constants grouped under the field's name (FlightMode's ``mode`` 0: MODE_NOMINAL,
     ``reason``: REASON_*), or under its last word (``failed_motor`` 0: MOTOR_NONE); None when
@@ -171,7 +181,7 @@ def constant_name(message_class, field: str, value) -> str | None:
     return None
 
 
-def _yaml_scalar(value) -> str:
+def _yaml_scalar(value: object) -> str:
     """A scalar as YAML reads it back: strings quoted where YAML needs it, floats as YAML's
     .nan / .inf, booleans as true / false."""
     if isinstance(value, str):
@@ -196,14 +206,14 @@ def cmd_topic_echo(topic: str, once: bool, no_arrays: bool) -> int:
     """``ros2 topic echo TOPIC [--once] [--no-arr]``."""
     import rclpy
 
-    def work(node) -> int:
+    def work(node: Node) -> int:
         try:
             message_class, qos = _resolve(node, topic)
         except (LookupError, ImportError, AttributeError) as error:
             return _fail(str(error))
         received = []
 
-        def on_message(message) -> None:
+        def on_message(message: RosMessage) -> None:
             print(message_to_yaml(message, no_arrays=no_arrays))
             print('---', flush=True)
             received.append(1)
@@ -215,7 +225,7 @@ def cmd_topic_echo(topic: str, once: bool, no_arrays: bool) -> int:
     return _with_node(work)
 
 
-def interface_class(type_name: str, kind: str):
+def interface_class(type_name: str, kind: str) -> type:
     """The class of ``pkg/<kind>/Type`` (or ``pkg/Type``); ``kind`` is 'msg' or 'srv'.
 
     LookupError naming the type when it is not installed or not of that kind.
@@ -234,13 +244,13 @@ def interface_class(type_name: str, kind: str):
                           'ros_ws/env.sh sourced?)') from None
 
 
-def _field_class(element: str):
+def _field_class(element: str) -> type | None:
     """The message class of a field's element type such as 'std_msgs/Header'; None for a
     primitive."""
     return interface_class(element, 'msg') if '/' in element else None
 
 
-def fill_message(message, values, path: str = ''):
+def fill_message(message: RosMessage, values: object, path: str = '') -> RosMessage:
     """Set the fields of ``message`` from ``values`` (a mapping, as yaml.safe_load gives it),
     nested mappings for nested messages, lists for arrays. ValueError naming the field for a
     field the type does not have or a value the field cannot take."""
@@ -298,7 +308,7 @@ _INTEGER_BITS = {'int8': (8, True), 'uint8': (8, False), 'int16': (16, True),
                  'octet': (8, False), 'char': (8, False)}
 
 
-def _primitive(type_text: str, value, where: str):
+def _primitive(type_text: str, value: object, where: str) -> object:
     """``value`` checked (and converted) for a primitive field of type ``type_text``: the
     generated Python messages do not check (unless ROS_PYTHON_CHECK_FIELDS is set)."""
     base = type_text.split('<=')[0]
@@ -327,7 +337,7 @@ def _primitive(type_text: str, value, where: str):
     return value
 
 
-def parse_values(text: str, message_class):
+def parse_values(text: str, message_class: type[_Message]) -> _Message:
     """A message of ``message_class`` from ros2cli's YAML ``values`` argument."""
     import yaml
     try:
@@ -357,7 +367,7 @@ def cmd_topic_pub(topic: str, type_name: str, values: str, rate_hz: float, times
     if rate_hz <= 0.0 or not math.isfinite(rate_hz):
         return _fail(f'-r/--rate must be a positive number of Hz, got {rate_hz:g}')
 
-    def work(node) -> int:
+    def work(node: Node) -> int:
         if durability is None:
             # Offer what every subscriber there asks for: a transient-local reader (a latched
             # topic's) matches only a transient-local writer; reliable matches every reader.
@@ -411,7 +421,7 @@ def cmd_service_call(service: str, type_name: str, values: str, rate_hz: float |
     if rate_hz is not None and (rate_hz <= 0.0 or not math.isfinite(rate_hz)):
         return _fail(f'-r/--rate must be a positive number of Hz, got {rate_hz:g}')
 
-    def work(node) -> int:
+    def work(node: Node) -> int:
         client = node.create_client(service_class, service)
         print('waiting for service to become available...', flush=True)
         while True:
@@ -437,7 +447,7 @@ def cmd_topic_hz(topic: str, window: int) -> int:
     """``ros2 topic hz TOPIC [--window N]``."""
     import rclpy
 
-    def work(node) -> int:
+    def work(node: Node) -> int:
         try:
             message_class, qos = _resolve(node, topic)
         except (LookupError, ImportError, AttributeError) as error:
@@ -461,8 +471,8 @@ def cmd_topic_hz(topic: str, window: int) -> int:
     return _with_node(work)
 
 
-def _call_parameter_service(node, node_name: str, service: str, service_type, request,
-                            timeout_s: float = 10.0):
+def _call_parameter_service(node: Node, node_name: str, service: str, service_type: type,
+                            request: RosMessage, timeout_s: float = 10.0) -> RosMessage:
     """Call <node>/<service> (rcl_interfaces); the response, or LookupError."""
     import rclpy
 
@@ -492,7 +502,7 @@ def cmd_param_get(node_name: str, name: str) -> int:
              ParameterType.PARAMETER_STRING_ARRAY: 'String values are',
              ParameterType.PARAMETER_BYTE_ARRAY: 'Byte values are'}
 
-    def work(node) -> int:
+    def work(node: Node) -> int:
         try:
             response = _call_parameter_service(node, node_name, 'get_parameters', GetParameters,
                                                GetParameters.Request(names=[name]))
@@ -518,7 +528,7 @@ def cmd_param_set(node_name: str, name: str, value_text: str) -> int:
     if value is None:
         value = value_text
 
-    def work(node) -> int:
+    def work(node: Node) -> int:
         try:
             request = set_parameters_request({name: value})
         except (TypeError, ValueError) as error:
