@@ -49,6 +49,10 @@ from rclpy.waitable import NumberOfEntities
 EXECUTOR_ENV = 'BIROTOR_EXECUTOR'
 EXECUTOR_CHOICES = ('static', 'rclpy')
 
+#: The message info rclpy passes a two-argument subscription callback: source_timestamp,
+#: received_timestamp [ns], publication_sequence_number, reception_sequence_number.
+MessageInfo = dict[str, int]
+
 
 class StaticSingleThreadedExecutor(Executor):
     """Runs callbacks in the spinning thread from a wait list rebuilt only on change.

@@ -44,8 +44,20 @@ import fnmatch
 import queue
 import threading
 import time
+from typing import TYPE_CHECKING
 
 from birotor_tools import bag_format
+
+if TYPE_CHECKING:  # imported where used: the ROS-free part needs neither rclpy nor the node
+    import foxglove
+    from foxglove._foxglove_py import BaseChannel
+    from foxglove.websocket import ChannelView, Client, ClientChannel
+    from rclpy.client import Client as ServiceClient
+    from rclpy.node import Node
+    from rclpy.subscription import Subscription
+
+    from birotor_node_kit.executor import MessageInfo
+    from birotor_node_kit.parameters import ParameterSpec
 
 NODE_NAME = 'foxglove_bridge'
 DEFAULT_PORT = 8765
@@ -128,16 +140,17 @@ class ChannelTable:
     does; Foxglove lists it but cannot decode it).
     """
 
-    def __init__(self, context, definitions: bag_format.MessageDefinitionSource | None = None,
+    def __init__(self, context: foxglove.Context,
+                 definitions: bag_format.MessageDefinitionSource | None = None,
                  warn: Callable[[str], None] | None = None) -> None:
         self._context = context
         self._definitions = definitions or bag_format.MessageDefinitionSource()
         self._warn = warn or (lambda _text: None)
         self._lock = threading.Lock()
-        self._channels: dict[ChannelKey, object] = {}
+        self._channels: dict[ChannelKey, BaseChannel] = {}
         self._by_id: dict[int, ChannelKey] = {}
 
-    def schema(self, type_name: str):
+    def schema(self, type_name: str) -> foxglove.Schema | None:
         """The foxglove Schema of a type: the recorder's (encoding, text), or None."""
         import foxglove
         encoding, text = self._definitions.get_full_text(type_name)
@@ -176,7 +189,7 @@ class ChannelTable:
             added.append(key)
         return added, removed
 
-    def channel(self, key: ChannelKey):
+    def channel(self, key: ChannelKey) -> BaseChannel | None:
         """The channel of ``key`` or None."""
         with self._lock:
             return self._channels.get(key)
@@ -288,13 +301,14 @@ class ClientPublishing:
             return set(self._channels.values())
 
 
-def service_schema(definitions: bag_format.MessageDefinitionSource, service_type: str):
+def service_schema(definitions: bag_format.MessageDefinitionSource,
+                   service_type: str) -> foxglove.ServiceSchema:
     """The foxglove ServiceSchema of 'pkg/srv/Type': CDR request and response with their
     ``ros2msg`` texts (named pkg/srv/Type_Request and _Response, as rosidl names them)."""
     import foxglove
     request_text, response_text = definitions.get_service_texts(service_type)
 
-    def half(suffix: str, text: str):
+    def half(suffix: str, text: str) -> foxglove.MessageSchema:
         return foxglove.MessageSchema(encoding=MESSAGE_ENCODING, schema=foxglove.Schema(
             name=f'{service_type}_{suffix}', encoding=bag_format.SCHEMA_ENCODING_MSG,
             data=text.encode('utf-8')))
@@ -324,19 +338,19 @@ class BridgeListener:
         self.client_messages = 0
         self.client_messages_dropped = 0
 
-    def on_subscribe(self, client, channel) -> None:
+    def on_subscribe(self, client: Client, channel: ChannelView) -> None:
         """A client subscribed to a channel (SDK callback)."""
         if self.counts.subscribe(client.id, channel.id):
             self.work.put(('subscribe', channel.id))
             self._wake()
 
-    def on_unsubscribe(self, client, channel) -> None:
+    def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
         """A client unsubscribed from a channel (SDK callback)."""
         if self.counts.unsubscribe(client.id, channel.id):
             self.work.put(('unsubscribe', channel.id))
             self._wake()
 
-    def on_client_advertise(self, client, channel) -> None:
+    def on_client_advertise(self, client: Client, channel: ClientChannel) -> None:
         """A client advertised a channel to publish on (SDK callback)."""
         refusal = self.publishing.advertise(client.id, channel.id, channel.topic,
                                             channel.encoding, channel.schema_name)
@@ -346,11 +360,11 @@ class BridgeListener:
         self.work.put(('publisher', self.publishing.lookup(client.id, channel.id)))
         self._wake()
 
-    def on_client_unadvertise(self, client, client_channel_id: int) -> None:
+    def on_client_unadvertise(self, client: Client, client_channel_id: int) -> None:
         """A client withdrew a channel (SDK callback)."""
         self.publishing.unadvertise(client.id, client_channel_id)
 
-    def on_message_data(self, client, client_channel_id: int, data: bytes) -> None:
+    def on_message_data(self, client: Client, client_channel_id: int, data: bytes) -> None:
         """A client published a message (SDK callback)."""
         key = self.publishing.lookup(client.id, client_channel_id)
         if key is None:
@@ -366,7 +380,7 @@ class BridgeListener:
 # The node
 # ------------------------------------------------------------------------------------------
 
-def _parameter_table():
+def _parameter_table() -> tuple[ParameterSpec, ...]:
     from birotor_node_kit.parameters import ParameterSpec
     d = BridgeConfig()
     return (
@@ -415,7 +429,7 @@ def config_from_parameters(values: dict) -> BridgeConfig:
         raise ParameterError(str(error)) from None
 
 
-def _make_bridge_class():
+def _make_bridge_class() -> type[Node]:
     import foxglove
     from foxglove.websocket import Capability, StatusLevel
     from rclpy.clock import Clock, ClockType
@@ -430,7 +444,7 @@ def _make_bridge_class():
     from birotor_node_kit.node_support import declare_parameters, log_at_exit
     from birotor_tools.record_node import ReceiptClock, import_message_class
 
-    def import_service_class(type_name: str):
+    def import_service_class(type_name: str) -> type | None:
         return import_message_class(type_name)  # 'pkg/srv/Type' imports the same way
 
     class FoxgloveBridge(Node):
@@ -617,7 +631,7 @@ def _make_bridge_class():
             if subscription is not None:
                 self.destroy_subscription(subscription)
 
-        def _batched(self, subscription):
+        def _batched(self, subscription: Subscription) -> Subscription:
             """With batch_period_s > 0, a passive subscription (birotor_node_kit.executor):
             taken, with all the others, when the batch timer wakes the node, instead of one
             wake-up per message (a wake-up costs about a message's CPU on this machine)."""
@@ -658,7 +672,7 @@ def _make_bridge_class():
             self.get_logger().info(f'clients may now publish on {topic} [{type_name}]')
 
         # ----------------------------------------------------- the hot paths
-        def _on_clock(self, data: bytes, info) -> None:
+        def _on_clock(self, data: bytes, info: MessageInfo) -> None:
             try:
                 stamp = clock_stamp_ns(data)
             except InvalidMessageError:
@@ -670,7 +684,7 @@ def _make_bridge_class():
                 self.sim_time_ns = stamp
                 self.server.broadcast_time(stamp)
 
-        def _log_time_ns(self, info) -> int | None:
+        def _log_time_ns(self, info: MessageInfo) -> int | None:
             """The sim time in force when a message was received (the recorder's rule,
             ReceiptClock): taken in batches, its take time would be up to a batch late."""
             received = info.get('received_timestamp')
@@ -684,10 +698,11 @@ def _make_bridge_class():
             sim_ns = self._receipt_clock.sim_time_at(received)
             return self.sim_time_ns if sim_ns is None else sim_ns
 
-        def _message_handler(self, channel, is_clock: bool):
+        def _message_handler(self, channel: BaseChannel,
+                             is_clock: bool) -> Callable[[bytes, MessageInfo], None]:
             log = channel.log
 
-            def handler(data: bytes, info) -> None:
+            def handler(data: bytes, info: MessageInfo) -> None:
                 # The bytes as received, stamped with the sim time of their receipt; the SDK
                 # queues them per client (bounded, oldest dropped) and never blocks. No
                 # logging here.
@@ -710,10 +725,11 @@ def _make_bridge_class():
             publisher.publish(bytes(data))
             return True
 
-        def _service_handler(self, name: str, cls, client):
+        def _service_handler(self, name: str, cls: type, client: ServiceClient
+                             ) -> Callable[[foxglove.ServiceRequest], bytes]:
             timeout_s = self.config.service_timeout_s
 
-            def handler(request) -> bytes:
+            def handler(request: foxglove.ServiceRequest) -> bytes:
                 """On the SDK's thread: forward a CDR request, wait for the answer."""
                 if request.encoding != MESSAGE_ENCODING:
                     raise ValueError(f'{name}: request encoding {request.encoding!r}; '

@@ -70,7 +70,7 @@ class FoxgloveClient:
                 raise AssertionError(f'timed out after {timeout_s} s waiting for {what}')
             self.poll(0.05)
 
-    def _handle(self, frame) -> None:
+    def _handle(self, frame: str | bytes) -> None:
         if isinstance(frame, str):
             op = json.loads(frame)
             kind = op['op']

@@ -24,15 +24,26 @@ to ``DIR/recording_stats.json``; exit code 0 (1 on an error, e.g. the output exi
 from __future__ import annotations
 
 import bisect
+from collections.abc import Callable, Sequence
 import importlib
 import signal
 import sys
 import threading
 import time
+from types import FrameType
+from typing import TYPE_CHECKING
 
 from birotor_tools import bag_format
 from birotor_tools.bag_reader import BagError
 from birotor_tools.bag_writer import BagWriteError, BagWriter, default_bag_name
+
+if TYPE_CHECKING:  # imported where used: importing this module needs no rclpy
+    from rclpy.executors import Executor
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile
+    from rclpy.subscription import Subscription
+
+    from birotor_node_kit.executor import MessageInfo
 
 NODE_NAME = 'recorder'
 #: The default batch_period [s] (the module docstring says why).
@@ -93,7 +104,7 @@ def import_message_class(type_name: str) -> type | None:
         return None
 
 
-def qos_profile_to_dict(qos) -> dict:
+def qos_profile_to_dict(qos: QoSProfile) -> dict:
     """An rclpy QoSProfile (from endpoint info) as a rosbag2 QoS YAML dict."""
     return bag_format.qos_dict(
         history=qos.history, depth=qos.depth, reliability=qos.reliability,
@@ -108,7 +119,7 @@ def is_hidden_topic(name: str) -> bool:
     return any(part.startswith('_') for part in name.split('/') if part)
 
 
-def _make_recorder_class():
+def _make_recorder_class() -> type[Node]:
     from rcl_interfaces.msg import ParameterDescriptor
     from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
@@ -137,7 +148,7 @@ def _make_recorder_class():
             self.declare_parameter('chunk_size', 768 * 1024)
             self.declare_parameter('custom_data', None, dynamic)
 
-            def names(param):
+            def names(param: str) -> list[str]:
                 raw = self.get_parameter(param).value or []
                 if isinstance(raw, str):
                     raw = [raw]
@@ -246,7 +257,7 @@ def _make_recorder_class():
                 f'({"reliable" if reliable else "best effort"}'
                 f'{", transient local" if latched else ""})')
 
-        def _qos_for(self, offered) -> QoSProfile:
+        def _qos_for(self, offered: Sequence[QoSProfile]) -> QoSProfile:
             """What rosbag2 requests of publishers offering ``offered``: reliable if all
             are, transient local if all are, a deep KEEP_LAST history."""
             reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
@@ -267,7 +278,7 @@ def _make_recorder_class():
                 self._qos_for([p.qos_profile for p in publishers]), raw=True)
             set_passive(self._receipt_sub)  # taken when a message needs it (_log_time_ns)
 
-        def _on_clock_tick(self, data: bytes, info) -> None:
+        def _on_clock_tick(self, data: bytes, info: MessageInfo) -> None:
             received = info.get('received_timestamp')
             try:
                 sim_ns = clock_stamp_ns(data)
@@ -278,7 +289,7 @@ def _make_recorder_class():
             if received:
                 self._receipt_clock.add(received, sim_ns)
 
-        def _log_time_ns(self, info, clock) -> int:
+        def _log_time_ns(self, info: MessageInfo, clock: Clock) -> int:
             """The log time of a message: on sim time, the tick received last before it
             (ReceiptClock); else, or before any tick, the node's clock now."""
             received = info.get('received_timestamp')
@@ -291,20 +302,20 @@ def _make_recorder_class():
                     return log_ns
             return clock.now().nanoseconds
 
-        def _take_in_batches(self, subscription) -> None:
+        def _take_in_batches(self, subscription: Subscription) -> None:
             """With batch_period > 0: a passive subscription (birotor_node_kit.executor), taken
             with everything else queued when spin_until_stopped spins."""
             if self.batch_period_s > 0.0:
                 set_passive(subscription)
 
-        def _make_callback(self, topic: str):
+        def _make_callback(self, topic: str) -> Callable[[bytes, MessageInfo], None]:
             writer = self.writer
             rec = writer.topics[topic]
             clock = self.get_clock()
             logger = self.get_logger()
             last_seq = [None]
 
-            def callback(data, info):  # two arguments: rclpy passes the message info
+            def callback(data: bytes, info: MessageInfo) -> None:  # rclpy passes the info too
                 if self.closed:
                     return
                 now = self._log_time_ns(info, clock)
@@ -373,9 +384,10 @@ def format_stats(stats: dict) -> str:
     return '\n'.join(lines)
 
 
-def spin_until_stopped(node, executor, stop: threading.Event, drain_idle_s: float = 0.2,
-                       drain_max_s: float = 3.0) -> None:
-    """Spin until ``stop`` is set, then take what is still queued (until idle).
+def spin_until_stopped(node: Node, executor: Executor, stop: threading.Event,
+                       drain_idle_s: float = 0.2, drain_max_s: float = 3.0) -> None:
+    """Spin ``node`` (a recorder_class() node) until ``stop`` is set, then take what is still
+    queued (until idle).
 
     With a StaticSingleThreadedExecutor and ``node.batch_period_s`` > 0, the recorder's
     subscriptions are passive (Recorder._take_in_batches): messages queue for the batch
@@ -417,7 +429,7 @@ def init_with_stop_signals(argv: list[str] | None) -> threading.Event:
     from rclpy.signals import SignalHandlerOptions
     stop = threading.Event()
 
-    def on_signal(signum, _frame):
+    def on_signal(signum: int, _frame: FrameType | None) -> None:
         if stop.is_set():  # second signal: stop now
             raise KeyboardInterrupt
         stop.set()
