@@ -25,6 +25,7 @@ ones rosbag2 writes; any YAML parser reads them.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import json
 import os
 import re
@@ -55,6 +56,9 @@ LIVELINESS = {0: 'system_default', 1: 'automatic', 3: 'manual_by_topic', 4: 'unk
 
 DELIMITER = '=' * 80 + '\n'
 
+#: A QoS policy: its rosbag2 string, or its rmw integer (rclpy's policies are IntEnums).
+Policy = str | int
+
 
 class DefinitionNotFoundError(LookupError):
     """No .msg (nor .idl) definition is installed for a type."""
@@ -80,17 +84,18 @@ def duration_ns(node: dict) -> int:
     return min(sec * 1_000_000_000 + nsec, DURATION_INFINITE_NS)
 
 
-def _policy_name(table: dict, value) -> str:
+def _policy_name(table: dict[int, str], value: Policy) -> str:
     if isinstance(value, str):
         return value
     value = int(getattr(value, 'value', value))
     return table.get(value, 'unknown')
 
 
-def qos_dict(history='keep_last', depth=10, reliability='reliable', durability='volatile',
-             deadline_ns=DURATION_INFINITE_NS, lifespan_ns=DURATION_INFINITE_NS,
-             liveliness='automatic', liveliness_lease_duration_ns=DURATION_INFINITE_NS,
-             avoid_ros_namespace_conventions=False) -> dict:
+def qos_dict(history: Policy = 'keep_last', depth: int = 10, reliability: Policy = 'reliable',
+             durability: Policy = 'volatile', deadline_ns: int = DURATION_INFINITE_NS,
+             lifespan_ns: int = DURATION_INFINITE_NS, liveliness: Policy = 'automatic',
+             liveliness_lease_duration_ns: int = DURATION_INFINITE_NS,
+             avoid_ros_namespace_conventions: bool = False) -> dict:
     """One QoS profile in rosbag2's (version 9) YAML shape, keys in rosbag2's order.
 
     Policies may be given as rosbag2 strings, as rmw enum integers or as rclpy enums.
@@ -113,7 +118,7 @@ def serialize_qos_profiles(profiles: list[dict]) -> str:
     return dump_yaml(list(profiles))
 
 
-def parse_qos_profiles(value) -> list[dict]:
+def parse_qos_profiles(value: str | list[dict] | None) -> list[dict]:
     """QoS profiles from a channel's metadata string or a metadata.yaml list."""
     import yaml
 
@@ -179,7 +184,7 @@ class MessageDefinitionSource:
     ``share_lookup`` maps a package name to its share directory (tests may pass their own).
     """
 
-    def __init__(self, share_lookup=None):
+    def __init__(self, share_lookup: Callable[[str], str] | None = None) -> None:
         self._share = share_lookup or _share_directory
         self._cache: dict[tuple[str, str], tuple[str, list[str]]] = {}
 
@@ -281,7 +286,7 @@ _YAML_SPECIAL = re.compile(
     r'0x[0-9a-fA-F]+|0o[0-7]+|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$')
 
 
-def _scalar(value) -> str:
+def _scalar(value: object) -> str:
     if value is None:
         return '~'
     if isinstance(value, bool):
@@ -298,7 +303,7 @@ def _scalar(value) -> str:
     return json.dumps(text)  # a JSON string is a valid YAML double-quoted scalar
 
 
-def _emit(node, indent: int, lines: list[str]) -> None:
+def _emit(node: object, indent: int, lines: list[str]) -> None:
     pad = ' ' * indent
     if isinstance(node, dict):
         for key, value in node.items():
@@ -321,7 +326,7 @@ def _emit(node, indent: int, lines: list[str]) -> None:
         lines.append(pad + _scalar(node))
 
 
-def _inline(value) -> str:
+def _inline(value: object) -> str:
     if isinstance(value, dict):
         return '{}'
     if isinstance(value, list):
@@ -329,7 +334,7 @@ def _inline(value) -> str:
     return _scalar(value)
 
 
-def dump_yaml(node) -> str:
+def dump_yaml(node: object) -> str:
     """YAML text of ``node`` (dict/list/scalars) as yaml-cpp's ``YAML::Dump`` writes it
     (no trailing newline)."""
     if isinstance(node, (dict, list)) and not node:

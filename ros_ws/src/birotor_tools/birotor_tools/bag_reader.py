@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import logging
 import os
 import sys
+from typing import TextIO
 import warnings
 
 from birotor_tools import bag_format
@@ -314,7 +315,8 @@ def _abs(topic: str) -> str:
 
 def cli_warnings(prog: str) -> None:
     """Print warnings (e.g. a truncated bag) as one plain line on stderr (for the CLIs)."""
-    def show(message, category, filename, lineno, file=None, line=None):
+    def show(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+             file: TextIO | None = None, line: str | None = None) -> None:
         print(f'{prog}: warning: {message}', file=sys.stderr)
 
     warnings.showwarning = show

@@ -27,6 +27,7 @@ keeps what was written up to its last complete chunk (``bag_recover`` makes it c
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 import contextlib
 from dataclasses import dataclass
 import json
@@ -207,7 +208,7 @@ class BagWriter:
                 self.flush()
 
     @contextlib.contextmanager
-    def _failing_on_os_errors(self):
+    def _failing_on_os_errors(self) -> Iterator[None]:
         """An OSError in the block stops the bag with one BagWriteError (raised)."""
         try:
             yield

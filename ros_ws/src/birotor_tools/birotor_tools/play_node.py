@@ -21,12 +21,18 @@ Exit code 0 (also on Ctrl-C / SIGTERM), 1 if the bag cannot be read (message nam
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 import sys
 import threading
 import time
+from typing import TYPE_CHECKING
 
 from birotor_tools.bag_reader import BagError, BagReader, cli_warnings
 from birotor_tools.record_node import import_message_class, init_with_stop_signals
+
+if TYPE_CHECKING:  # imported where used: importing this module needs no rclpy
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile
 
 NODE_NAME = 'player'
 CLOCK_TOPIC = '/clock'
@@ -36,7 +42,7 @@ _DURABILITY = {'transient_local': 1, 'volatile': 2, 'best_available': 4}
 _LIVELINESS = {'automatic': 1, 'manual_by_topic': 3, 'best_available': 5}
 
 
-def playback_qos(profiles: list[dict], default_depth: int = 100):
+def playback_qos(profiles: list[dict], default_depth: int = 100) -> QoSProfile:
     """rclpy QoSProfile to offer for a topic recorded with ``profiles`` (rosbag2 YAML dicts).
 
     As rosbag2's ``Rosbag2QoS::adapt_offer_to_recorded_offers``: the first profile if all
@@ -53,7 +59,7 @@ def playback_qos(profiles: list[dict], default_depth: int = 100):
 
     from birotor_tools import bag_format
 
-    def same(a, b):
+    def same(a: dict, b: dict) -> bool:
         keys = ('reliability', 'durability', 'deadline', 'liveliness',
                 'liveliness_lease_duration')
         return all(a.get(k) == b.get(k) for k in keys)
@@ -81,7 +87,7 @@ def playback_qos(profiles: list[dict], default_depth: int = 100):
     return qos
 
 
-def _make_player_class():
+def _make_player_class() -> type[Node]:
     from rcl_interfaces.msg import ParameterDescriptor
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -249,7 +255,7 @@ def player_class() -> type:
     return _PLAYER_CLASS
 
 
-def _names(value) -> list[str]:
+def _names(value: str | Sequence[str] | None) -> list[str]:
     if not value:
         return []
     if isinstance(value, str):
