@@ -18,10 +18,13 @@ relative change of its speed, duration_s)), e.g. a short torque spike.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 import math
+from typing import Literal
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from birotor_control.failure_detector import (
     DetectorStatus,
@@ -38,21 +41,26 @@ from birotor_control.params import ModelParams, NominalGains
 from birotor_node_kit.shared_parameters import GyroscopicModel
 from birotor_planner.landing import LandingLimits
 from birotor_planner.mission import nominal_mission
+from birotor_planner.trajectory import Trajectory
 from birotor_sim.simulator import (
     InitialState,
     MotorFault,
     NoiseConfig,
     SimConfig,
     Simulator,
+    State,
 )
 from birotor_sim.vehicle import VehicleParams
 
 CONTROL_PERIOD_S = 0.01
 NO_NOISE = NoiseConfig()
+#: corrupt(t_s, measurement, command) of fly(): what the detector sees instead, (t_s, q, w, v,
+#: command), or 'skip' (no sample), or None (the sample as measured).
+Corruption = Callable[[float, State, np.ndarray], tuple | Literal['skip'] | None]
 
 
-def hovering_simulator(vehicle: VehicleParams, position_m, noise: NoiseConfig = NO_NOISE,
-                       seed: int = 0,
+def hovering_simulator(vehicle: VehicleParams, position_m: ArrayLike,
+                       noise: NoiseConfig = NO_NOISE, seed: int = 0,
                        gyroscopic_model: GyroscopicModel | str = GyroscopicModel.CONSISTENT
                        ) -> Simulator:
     """The simulator of ``vehicle`` in the air (no ground) at position_m (m, odom), its four
@@ -138,11 +146,11 @@ def detector_config(noise: NoiseConfig, vehicle: VehicleParams | None = None,
     return FailureDetectorConfig(**values)
 
 
-def fly(trajectory, duration_s: float, *, noise: NoiseConfig = NO_NOISE, seed: int = 0,
+def fly(trajectory: Trajectory, duration_s: float, *, noise: NoiseConfig = NO_NOISE, seed: int = 0,
         fault: MotorFault | None = None, vehicle: VehicleParams | None = None,
         detector: FailureDetectorConfig | None = None,
         disturbance: Disturbance | None = None, stop_at_decision: bool = True,
-        stop_after_s: float = 0.05, corrupt=None,
+        stop_after_s: float = 0.05, corrupt: Corruption | None = None,
         gyroscopic_model: str = 'consistent') -> LoopResult:
     """
     Fly ``trajectory`` (odom) with the nominal law for duration_s, the detector watching.
@@ -212,19 +220,19 @@ def fly(trajectory, duration_s: float, *, noise: NoiseConfig = NO_NOISE, seed: i
                       max_speed_mps=max_speed)
 
 
-def hover(position=(0.0, 0.0, 1.5), duration_s: float = 10.0):
+def hover(position: ArrayLike = (0.0, 0.0, 1.5), duration_s: float = 10.0) -> Trajectory:
     """A hover reference."""
     return nominal_mission(np.asarray(position, dtype=float), dwell_s=duration_s)
 
 
-def forward_flight(speed_mps: float = 1.0):
+def forward_flight(speed_mps: float = 1.0) -> Trajectory:
     """A long straight leg (8 m) flown at up to speed_mps: the fault lands mid-leg."""
     limits = LandingLimits(max_speed_mps=speed_mps, max_acceleration_mps2=1.5)
     return nominal_mission([[0.0, 0.0, 1.5], [8.0, 0.0, 1.5]], limits=limits, dwell_s=0.5)
 
 
 def fastest_legs(rng: np.random.Generator, n_legs: int = 8, max_speed_mps: float = 2.0,
-                 max_acceleration_mps2: float = 3.0, extent_m: float = 3.0):
+                 max_acceleration_mps2: float = 3.0, extent_m: float = 3.0) -> Trajectory:
     """Random waypoints flown rest-to-rest at the shortest durations the limits allow."""
     points = [np.array([0.0, 0.0, 2.0])]
     for _ in range(n_legs):

@@ -89,7 +89,7 @@ def late_detection_row(run: EngineRun) -> dict:
     window = (t >= detected) & (t <= (ended if math.isfinite(ended) else detected))
     lost = float(z[t >= detected][0] - np.min(z[window])) if window.any() else math.nan
 
-    def number(key):
+    def number(key: str) -> float:
         value = s.get(key)
         return math.nan if value is None else float(value)
 

@@ -22,6 +22,7 @@ stopped being finite; its rows end there (the engine flies on, the analysis does
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 import math
 from pathlib import Path
@@ -44,6 +45,8 @@ from birotor_tools.engine import EngineRun, run_scenario
 from birotor_tools.scenario import Scenario, build_scenario, repo_root
 
 CONTROL_PERIOD_S = 0.01
+#: A point or vector of three values (a list, a tuple or an array).
+Vector3 = Sequence[float] | np.ndarray
 # Position error beyond which a run is declared diverged (the landings span ~1.7 m).
 DIVERGENCE_ERROR_M = 5.0
 # Laws in ControllerState.law that are birotor laws.
@@ -99,10 +102,11 @@ def paper_case(name: str, gyroscopic_model: str = 'paper', seed: int = 1,
     return build_scenario(data, Path(f'{data["name"]}.yaml'), repo_root())
 
 
-def hover_failure(failed_motor: int, hover_m, fault_onset_s: float, duration_s: float,
-                  gyroscopic_model: str = 'paper', law: str = 'paper',
+def hover_failure(failed_motor: int, hover_m: Vector3, fault_onset_s: float,
+                  duration_s: float, gyroscopic_model: str = 'paper', law: str = 'paper',
                   lqr_design: str | None = None, roll_rad: float = 0.0,
-                  pitch_rad: float = 0.0, angular_velocity_rad_s=(0.0, 0.0, 0.0)) -> Scenario:
+                  pitch_rad: float = 0.0,
+                  angular_velocity_rad_s: Vector3 = (0.0, 0.0, 0.0)) -> Scenario:
     """A four-rotor hover at hover_m (odom) from the given attitude and body rates (FLU),
     failed_motor lost at fault_onset_s (detected one period later), landed at the origin
     on the plan from the state of the switch (ground on)."""
@@ -123,9 +127,10 @@ def hover_failure(failed_motor: int, hover_m, fault_onset_s: float, duration_s: 
     return build_scenario(data, Path(f'{data["name"]}.yaml'), repo_root())
 
 
-def nominal_hover(target_m, initial_m, duration_s: float, roll_rad: float = 0.0,
-                  pitch_rad: float = 0.0, yaw_rad: float = 0.0,
-                  angular_velocity_rad_s=(0.0, 0.0, 0.0), yaw_reference_rad: float = 0.0,
+def nominal_hover(target_m: Vector3, initial_m: Vector3, duration_s: float,
+                  roll_rad: float = 0.0, pitch_rad: float = 0.0, yaw_rad: float = 0.0,
+                  angular_velocity_rad_s: Vector3 = (0.0, 0.0, 0.0),
+                  yaw_reference_rad: float = 0.0,
                   ground_enabled: bool = False) -> Scenario:
     """The nominal law from initial_m and the given attitude to a hover at target_m (odom)
     with yaw_reference_rad (REP 103); no fault."""
@@ -194,10 +199,10 @@ class CaseRun:
         traj = (t >= self.switch_time_s - 1e-9) & (t <= self.trajectory_end_s + 1e-9)
         hold = t > self.trajectory_end_s + 1e-9
 
-        def rms(mask):
+        def rms(mask: np.ndarray) -> float:
             return float(np.sqrt(np.mean(self.error_m[mask] ** 2))) if np.any(mask) else math.nan
 
-        def peak(mask):
+        def peak(mask: np.ndarray) -> float:
             return float(np.max(self.error_m[mask])) if np.any(mask) else math.nan
 
         if self.touchdown is not None:

@@ -20,6 +20,7 @@ reported up to its last complete chunk with a warning.
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
 import json
 import math
 import os
@@ -42,7 +43,7 @@ MODE_COLORS = {0: '0.5', 1: 'tab:orange', 2: 'tab:red', 3: 'tab:green', 4: 'k'}
 # Panels
 # ------------------------------------------------------------------------------------------
 
-def _events(ax, run: metrics.RunData, label: bool = True) -> None:
+def _events(ax: Axes, run: metrics.RunData, label: bool = True) -> None:
     """Vertical lines at the fault onset and at each flight-mode transition."""
     ymax = 0.98
     lines = []
@@ -59,12 +60,13 @@ def _events(ax, run: metrics.RunData, label: bool = True) -> None:
                     bbox={'facecolor': 'white', 'alpha': 0.6, 'edgecolor': 'none', 'pad': 0.5})
 
 
-def _no_data(ax, what: str) -> None:
+def _no_data(ax: Axes, what: str) -> None:
     ax.text(0.5, 0.5, f'no {what} in the bag', transform=ax.transAxes, ha='center',
             va='center', color='0.4')
 
 
-def _series(ax, run, key, title, ylabel, scale=1.0, label=True):
+def _series(ax: Axes, run: metrics.RunData, key: str, title: str, ylabel: str,
+            scale: float = 1.0, label: bool = True) -> None:
     ax.set_title(title, fontsize=10)
     ax.set_xlabel('time [s]')
     ax.set_ylabel(ylabel)
@@ -103,8 +105,9 @@ def panel_roll(ax: Axes, run: metrics.RunData, label: bool = True) -> None:
     _series(ax, run, 'roll', '(d) roll', 'phi [deg]', scale=180.0 / math.pi, label=label)
 
 
-def _per_motor(ax, run, source: str, topic: str, key: str, title: str, ylabel: str,
-               linewidth: float = 1.0, clip: tuple[float, float] | None = None) -> bool:
+def _per_motor(ax: Axes, run: metrics.RunData, source: str, topic: str, key: str, title: str,
+               ylabel: str, linewidth: float = 1.0,
+               clip: tuple[float, float] | None = None) -> bool:
     """One line per motor of run.<source>[key] (N, 4); False (and said) without data."""
     ax.set_title(title, fontsize=10)
     ax.set_xlabel('time [s]')
@@ -207,7 +210,7 @@ def panel_path(ax: Axes, run: metrics.RunData, label: bool = True) -> None:
         ax.text2D(0.5, 0.5, 'no path in the bag', transform=ax.transAxes, ha='center')
 
 
-def _equal_3d(ax, arrays) -> None:
+def _equal_3d(ax: Axes, arrays: Sequence[np.ndarray]) -> None:
     pts = np.vstack([a for a in arrays if len(a)])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     center, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 0.5)
@@ -260,7 +263,7 @@ _ROWS = [
 ]
 
 
-def _fmt(value) -> str:
+def _fmt(value: object) -> str:
     if value is None:
         return 'n/a'
     if isinstance(value, bool):
@@ -334,7 +337,7 @@ def write_report(run: metrics.RunData, out_dir: str, title: str, bag: str = '') 
     return summary
 
 
-def _json_default(value):
+def _json_default(value: object) -> object:
     if isinstance(value, np.generic):
         return value.item()
     raise TypeError(f'not JSON serializable: {type(value).__name__}')

@@ -12,11 +12,17 @@ from __future__ import annotations
 from collections.abc import Sequence
 import math
 import time
+from typing import TYPE_CHECKING
 
 from birotor_node_kit.processes import ChildProcess
 from birotor_tools.scenario import Scenario
 from birotor_tools.start_gate import check_no_foreign_publishers
 from birotor_tools.supervision import LaunchError, check_alive
+
+if TYPE_CHECKING:  # imported where used: the launcher imports this module before rclpy
+    from geometry_msgs.msg import TransformStamped
+
+    from birotor_msgs.msg import Touchdown
 
 MODE_NAMES = {0: 'NOMINAL', 1: 'FAILURE_DETECTED', 2: 'EMERGENCY_LANDING', 3: 'LANDED',
               4: 'DISARMED', 5: 'RECOVERY'}
@@ -70,7 +76,7 @@ class Monitor:
             if heartbeat.mode == 4 and self.disarmed_at_s is None:
                 self.disarmed_at_s = stamp
 
-    def _on_transform(self, message) -> None:
+    def _on_transform(self, message: TransformStamped) -> None:
         self.time_s = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
         now = time.monotonic()
         if self.first_seen is None:
@@ -79,7 +85,7 @@ class Monitor:
         p = message.transform.translation
         self.position = (p.x, p.y, p.z)
 
-    def _on_touchdown(self, message) -> None:
+    def _on_touchdown(self, message: Touchdown) -> None:
         self.touchdown = message
 
     def stepping_real_time_factor(self) -> float | None:

@@ -58,7 +58,7 @@ Top-level keys (units in the names; see ros_ws/scenarios/*.yaml for commented ex
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 import copy
 from dataclasses import dataclass, field
 import math
@@ -207,7 +207,7 @@ def _check(key: str, value: Any, spec: Any) -> None:
 class _UniqueKeyLoader(yaml.SafeLoader):
     """yaml.SafeLoader that refuses a key given twice in one mapping (PyYAML keeps the last)."""
 
-    def construct_mapping(self, node, deep=False):
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
         seen: dict[Any, Any] = {}
         for key_node, _value in node.value:
             key = self.construct_object(key_node, deep=deep)
@@ -267,7 +267,7 @@ def _check_overrides(data: Mapping[str, Any]) -> None:
                                     f'{", ".join(sorted(known[section]))})')
 
 
-def _floats(values) -> list[float]:
+def _floats(values: Iterable[float]) -> list[float]:
     return [float(v) for v in values]
 
 

@@ -31,6 +31,7 @@ import math
 import sys
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from birotor_control.allocation import (
     PITCH_PAIR,
@@ -100,7 +101,8 @@ def hover_spin_rate_frd(vehicle: VehicleParams, failed_motor: int) -> float:
         vehicle.thrust_coefficient * vehicle.friction_coefficients[2])
 
 
-def sim_state(p_paper, v_paper, eta, omega_frd, speeds) -> np.ndarray:
+def sim_state(p_paper: ArrayLike, v_paper: ArrayLike, eta: ArrayLike, omega_frd: ArrayLike,
+              speeds: ArrayLike) -> np.ndarray:
     """Simulator state (odom/FLU) from the paper's frames: positions, ZYX angles, FRD rates."""
     x = np.zeros(dynamics.STATE_SIZE)
     x[0:3] = np.asarray(p_paper, float) * _FLIP
@@ -402,7 +404,8 @@ def print_linearisation(vehicle: VehicleParams) -> None:
         w_bar = vehicle.hover_rotor_speed_rad_s(2)
         speeds = np.array([w_bar, 0.0, w_bar, 0.0])
 
-        def wdot(w, plant=plant, speeds=speeds):
+        def wdot(w: np.ndarray, plant: Plant = plant,
+                 speeds: np.ndarray = speeds) -> np.ndarray:
             return plant.omega_dot_frd(_attitude_x(plant, np.array([0.0, 0.0, *w])), speeds)
 
         J = jacobian(wdot, np.array([0.0, 0.0, r_bar]))
