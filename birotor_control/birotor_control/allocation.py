@@ -8,6 +8,7 @@ in docs/conventions.md (array index i holds motor i + 1).
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from birotor_control.params import ModelParams
 
@@ -29,12 +30,13 @@ def allocation_matrix(model: ModelParams) -> np.ndarray:
     ])
 
 
-def wrench_from_squared_speeds(model: ModelParams, squared_speeds) -> np.ndarray:
+def wrench_from_squared_speeds(model: ModelParams, squared_speeds: ArrayLike) -> np.ndarray:
     """(3): [u, tau_phi, tau_theta, tau_psi] from the squared speeds of motors 1..4."""
     return allocation_matrix(model) @ np.asarray(squared_speeds, dtype=float)
 
 
-def quadrotor_squared_speeds(model: ModelParams, thrust_n: float, torque_frd_n_m) -> np.ndarray:
+def quadrotor_squared_speeds(model: ModelParams, thrust_n: float,
+                             torque_frd_n_m: ArrayLike) -> np.ndarray:
     """(3) inverted in closed form (unclamped squared speeds of motors 1..4)."""
     tau_phi, tau_theta, tau_psi = (float(v) for v in torque_frd_n_m)
     return np.array(quadrotor_squared_speed_tuple(model, thrust_n, tau_phi, tau_theta, tau_psi))
@@ -85,7 +87,7 @@ def birotor_squared_speed_tuple(model: ModelParams, pair: tuple[int, int], thrus
     return tuple(out)
 
 
-def clamp_squared_speeds(model: ModelParams, squared_speeds,
+def clamp_squared_speeds(model: ModelParams, squared_speeds: ArrayLike,
                          off_motors: tuple[int, ...] = ()) -> tuple[np.ndarray, tuple[bool, ...]]:
     """
     Clamp w_i^2 to [0, w_max^2] and take square roots.
@@ -112,7 +114,7 @@ def clamp_squared_speeds(model: ModelParams, squared_speeds,
 
 
 def desaturated_quadrotor_squared_speeds(model: ModelParams, thrust_n: float,
-                                         torque_frd_n_m) -> np.ndarray:
+                                         torque_frd_n_m: ArrayLike) -> np.ndarray:
     """
     (3) inverted with priorities when a rotor would leave [0, w_max^2], after PX4's
     ControlAllocationSequentialDesaturation (roll and pitch first, then yaw, the thrust

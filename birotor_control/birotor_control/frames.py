@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 _FLIP = np.array([1.0, -1.0, -1.0])  # diagonal of Rx(pi)
 RX_PI = np.diag(_FLIP)
@@ -26,7 +27,7 @@ def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      a[0] * b[1] - a[1] * b[0]])
 
 
-def _vector3(name: str, value) -> np.ndarray:
+def _vector3(name: str, value: ArrayLike) -> np.ndarray:
     array = np.asarray(value, dtype=float).reshape(-1)
     if array.shape != (3,):
         raise ValueError(f'{name} must have 3 components, got shape {array.shape}')
@@ -41,7 +42,7 @@ def _frozen(array: np.ndarray) -> np.ndarray:
     return array
 
 
-def _floats3(name: str, value) -> tuple[float, float, float]:
+def _floats3(name: str, value: ArrayLike) -> tuple[float, float, float]:
     """A finite 3-vector as Python floats (ValueError naming it otherwise): the conversions
     run every control period, where float arithmetic is several times cheaper than numpy's
     on 3-vectors."""
@@ -64,17 +65,17 @@ def _read_only(values: tuple[float, ...]) -> np.ndarray:
     return array
 
 
-def vector_rep103_to_paper(vector) -> np.ndarray:
+def vector_rep103_to_paper(vector: ArrayLike) -> np.ndarray:
     """A vector in odom (or base_link FLU) -> paper world (or body FRD): (x, -y, -z)."""
     return np.asarray(vector, dtype=float) * _FLIP
 
 
-def vector_paper_to_rep103(vector) -> np.ndarray:
+def vector_paper_to_rep103(vector: ArrayLike) -> np.ndarray:
     """A vector in paper world (or body FRD) -> odom (or base_link FLU); Rx(pi) is involutive."""
     return np.asarray(vector, dtype=float) * _FLIP
 
 
-def rotation_from_quaternion_wxyz(quaternion_wxyz) -> np.ndarray:
+def rotation_from_quaternion_wxyz(quaternion_wxyz: ArrayLike) -> np.ndarray:
     """Rotation matrix of a (normalised here) quaternion (w, x, y, z): body -> world."""
     q = np.asarray(quaternion_wxyz, dtype=float).reshape(-1)
     if q.shape != (4,) or not np.isfinite(q).all():
@@ -90,7 +91,7 @@ def rotation_from_quaternion_wxyz(quaternion_wxyz) -> np.ndarray:
     ])
 
 
-def quaternion_wxyz_from_rotation(R) -> np.ndarray:
+def quaternion_wxyz_from_rotation(R: ArrayLike) -> np.ndarray:
     """Unit quaternion (w, x, y, z), w >= 0, of a rotation matrix (Shepperd's method)."""
     R = np.asarray(R, dtype=float)
     trace = R[0, 0] + R[1, 1] + R[2, 2]
@@ -111,7 +112,7 @@ def quaternion_wxyz_from_rotation(R) -> np.ndarray:
     return q if q[0] >= 0.0 else -q
 
 
-def rotation_paper_from_odom(R_odom) -> np.ndarray:
+def rotation_paper_from_odom(R_odom: ArrayLike) -> np.ndarray:
     """R_paper = Rx(pi) R_odom Rx(pi): FRD -> paper world, from FLU -> odom."""
     return RX_PI @ np.asarray(R_odom, dtype=float) @ RX_PI
 
@@ -128,7 +129,7 @@ def rotation_zyx(phi: float, theta: float, psi: float) -> np.ndarray:
     ])
 
 
-def euler_zyx_from_rotation(R) -> np.ndarray:
+def euler_zyx_from_rotation(R: ArrayLike) -> np.ndarray:
     """(phi, theta, psi) with R = Rz(psi) Ry(theta) Rx(phi), theta in [-pi/2, pi/2]."""
     R = np.asarray(R, dtype=float)
     phi = math.atan2(R[2, 1], R[2, 2])
@@ -137,7 +138,7 @@ def euler_zyx_from_rotation(R) -> np.ndarray:
     return np.array([phi, theta, psi])
 
 
-def euler_rate_matrix(eta) -> np.ndarray:
+def euler_rate_matrix(eta: ArrayLike) -> np.ndarray:
     """The paper's Q(eta): omega_body = Q(eta) eta_dot (Sec. II)."""
     phi, theta = float(eta[0]), float(eta[1])
     c_phi, s_phi = math.cos(phi), math.sin(phi)
@@ -149,7 +150,7 @@ def euler_rate_matrix(eta) -> np.ndarray:
     ])
 
 
-def euler_rate_matrix_inverse(eta) -> np.ndarray:
+def euler_rate_matrix_inverse(eta: ArrayLike) -> np.ndarray:
     """Q(eta)^-1 (defined for theta != +-pi/2)."""
     phi, theta = float(eta[0]), float(eta[1])
     c_phi, s_phi = math.cos(phi), math.sin(phi)
@@ -243,8 +244,9 @@ class PaperReference:
                         for name in ('p_d', 'v_d', 'a_d', 'j_d')))
 
 
-def paper_state_from_rep103(position_m, velocity_mps_odom, orientation_wxyz,
-                            angular_velocity_flu_rad_s) -> PaperState:
+def paper_state_from_rep103(position_m: ArrayLike, velocity_mps_odom: ArrayLike,
+                            orientation_wxyz: ArrayLike,
+                            angular_velocity_flu_rad_s: ArrayLike) -> PaperState:
     """
     Convert a REP 103 state to the paper's frames.
 
@@ -296,7 +298,8 @@ def rep103_from_paper_state(state: PaperState) -> tuple[np.ndarray, np.ndarray, 
             state.omega_body * _FLIP)
 
 
-def paper_state_from_euler(p, p_dot, eta, eta_dot) -> PaperState:
+def paper_state_from_euler(p: ArrayLike, p_dot: ArrayLike, eta: ArrayLike,
+                           eta_dot: ArrayLike) -> PaperState:
     """Build a PaperState directly in the paper's frames (tests, design-model simulation)."""
     eta = np.asarray(eta, dtype=float)
     eta_dot = np.asarray(eta_dot, dtype=float)
@@ -304,7 +307,8 @@ def paper_state_from_euler(p, p_dot, eta, eta_dot) -> PaperState:
                       omega_body=euler_rate_matrix(eta) @ eta_dot, R=rotation_zyx(*eta))
 
 
-def paper_reference_from_rep103(position, velocity, acceleration, jerk) -> PaperReference:
+def paper_reference_from_rep103(position: ArrayLike, velocity: ArrayLike,
+                                acceleration: ArrayLike, jerk: ArrayLike) -> PaperReference:
     """A reference (position, velocity, acceleration, jerk) in odom -> paper world."""
     px, py, pz = _floats3('position', position)
     vx, vy, vz = _floats3('velocity', velocity)
@@ -314,7 +318,7 @@ def paper_reference_from_rep103(position, velocity, acceleration, jerk) -> Paper
     return PaperReference._of_frozen(v[0:3], v[3:6], v[6:9], v[9:12])
 
 
-def hold_reference_paper(position_paper) -> PaperReference:
+def hold_reference_paper(position_paper: ArrayLike) -> PaperReference:
     """A hover reference at a point of the paper world (zero derivatives)."""
     zero = np.zeros(3)
     return PaperReference(p_d=np.asarray(position_paper, float), v_d=zero, a_d=zero, j_d=zero)

@@ -18,6 +18,7 @@ the motor lag (NominalGains.lag_limited_gains). Setting Omega_d = 0 is exact
 for a setpoint and a small lag on slow trajectories (left out: Omega_d from the jerk).
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 import math
 
@@ -129,11 +130,11 @@ class NominalController:
                              saturated=saturated)
 
 
-def _cross(a, b) -> tuple[float, float, float]:
+def _cross(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float]:
     """a x b of two float 3-vectors."""
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-def _dot_column(b, R: list[list[float]], j: int) -> float:
+def _dot_column(b: Sequence[float], R: list[list[float]], j: int) -> float:
     """b . R e_j (column j of R, as nested lists)."""
     return b[0] * R[0][j] + b[1] * R[1][j] + b[2] * R[2][j]

@@ -158,7 +158,9 @@ def pack_parameters(vehicle: VehicleParams, gyroscopic_model: GyroscopicModel | 
 
 
 @_jit
-def derivative(x, cmd, eff, prm, mix, hcoef, out, wx=0.0, wy=0.0, wz=0.0):
+def derivative(x: np.ndarray, cmd: np.ndarray, eff: np.ndarray, prm: np.ndarray,
+               mix: np.ndarray, hcoef: np.ndarray, out: np.ndarray, wx: float = 0.0,
+               wy: float = 0.0, wz: float = 0.0) -> None:
     """
     Write dx/dt of the flying vehicle into out[0:17] (layout IDX_*), for (1a)-(1c).
 
@@ -253,7 +255,7 @@ def derivative(x, cmd, eff, prm, mix, hcoef, out, wx=0.0, wy=0.0, wz=0.0):
 
 
 @_jit
-def _hermite(s, y0, y1, d0, d1):
+def _hermite(s: float, y0: float, y1: float, d0: float, d1: float) -> float:
     """Cubic Hermite interpolant at s in [0, 1] of end values y0, y1 and end slopes d0, d1."""
     s2 = s * s
     s3 = s2 * s
@@ -262,7 +264,7 @@ def _hermite(s, y0, y1, d0, d1):
 
 
 @_jit
-def gust_velocity(t, gust, out):
+def gust_velocity(t: float, gust: np.ndarray, out: np.ndarray) -> None:
     """The gust velocity (odom, m/s) at time t [s] from the gust table into out (3)."""
     out[0] = 0.0
     out[1] = 0.0
@@ -275,7 +277,9 @@ _NO_GUSTS = np.zeros((0, N_GUST_COLUMNS))
 
 
 @_jit
-def integrate(x, n_steps, h, cmd, eff, prm, mix, hcoef, td, t0=0.0, gust=_NO_GUSTS):
+def integrate(x: np.ndarray, n_steps: int, h: float, cmd: np.ndarray, eff: np.ndarray,
+              prm: np.ndarray, mix: np.ndarray, hcoef: np.ndarray, td: np.ndarray,
+              t0: float = 0.0, gust: np.ndarray = _NO_GUSTS) -> int:
     """
     Advance the state x (STATE_SIZE, in place) by up to n_steps fixed RK4 steps of h seconds.
 

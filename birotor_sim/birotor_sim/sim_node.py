@@ -35,8 +35,10 @@ Pausing a simulation that has started is refused.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 import math
 import time
+from typing import TYPE_CHECKING
 
 from geometry_msgs.msg import Point, PoseStamped, TransformStamped
 from nav_msgs.msg import Odometry, Path
@@ -65,6 +67,9 @@ from birotor_node_kit.stamps import from_nanoseconds, to_nanoseconds
 from birotor_sim.sim_parameters import PARAMETERS, simulation_from_parameters
 from birotor_sim.simulator import Simulator, State, Touchdown
 from birotor_sim.stepping import ControlPeriodStepper, StepOutput
+
+if TYPE_CHECKING:
+    from builtin_interfaces.msg import Time
 
 _MOTOR_COLOURS = {
     'running': ColorRGBA(r=0.1, g=0.8, b=0.2, a=0.9),
@@ -356,7 +361,7 @@ class SimulatorNode(Node):
             f'{touchdown.vertical_speed_mps:.3f} m/s, tilt {math.degrees(touchdown.tilt_rad):.1f}'
             f' deg, spin {touchdown.spin_rate_rad_s:.2f} rad/s')
 
-    def _publish_visualization(self, truth: State, stamp) -> None:
+    def _publish_visualization(self, truth: State, stamp: Time) -> None:
         transform = TransformStamped()
         transform.header.stamp = stamp
         transform.header.frame_id = topics.WORLD_FRAME
@@ -390,7 +395,7 @@ class SimulatorNode(Node):
                         f'{self.rejected_commands} rejected')
         super().destroy_node()
 
-    def _vehicle_markers(self, truth: State, stamp) -> MarkerArray:
+    def _vehicle_markers(self, truth: State, stamp: Time) -> MarkerArray:
         """Arms and rotors in base_link; rotors green running, grey off, red failed.
 
         The geometry is built once; each publication restamps it and sets the rotor colours
@@ -441,7 +446,7 @@ class SimulatorNode(Node):
         return markers
 
 
-def _timing_summary(command_waits_s, step_times_s) -> str:
+def _timing_summary(command_waits_s: Sequence[float], step_times_s: Sequence[float]) -> str:
     waits, steps = np.asarray(command_waits_s), np.asarray(step_times_s)
     return (f'lock-step, last {steps.size} steps: per step, simulator '
             f'{steps.mean() * 1e6:.0f} us, waiting for the command {waits.mean() * 1e6:.0f} us '

@@ -33,18 +33,19 @@ import json
 import math
 from pathlib import Path
 import time
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
 from birotor_control.controller_core import ControllerCore, controller_state_numbers
 from birotor_control.controller_parameters import PARAMETERS as CONTROLLER_PARAMETERS
 from birotor_control.controller_parameters import supervisor_from_parameters
+from birotor_control.failure_detector import DetectorStatus
 from birotor_control.mode_heartbeat import Heartbeat, HeartbeatSchedule, invalid_odometry
 from birotor_control.mode_manager import FlightModeId, ModeManager, RotorCommandSample
 from birotor_control.mode_manager_parameters import PARAMETERS as MODE_MANAGER_PARAMETERS
 from birotor_control.mode_manager_parameters import config_from_parameters
-from birotor_control.supervisor import InputStatus
+from birotor_control.supervisor import InputStatus, StepResult
 from birotor_msgs_py.samples import (
     WORLD_FRAME,
     FlightModeSample,
@@ -61,7 +62,7 @@ from birotor_planner.planner_parameters import PARAMETERS as PLANNER_PARAMETERS
 from birotor_planner.planner_parameters import planner_setup_from_parameters
 from birotor_sim.sim_parameters import PARAMETERS as SIMULATOR_PARAMETERS
 from birotor_sim.sim_parameters import simulation_from_parameters
-from birotor_sim.simulator import Simulator, State
+from birotor_sim.simulator import Simulator, State, Touchdown
 from birotor_sim.stepping import ControlPeriodStepper, StepOutput
 from birotor_tools import metrics
 from birotor_tools.scenario import Scenario, resolve_hover, vehicle_parameters
@@ -294,7 +295,7 @@ class _Run:
             trace['angular_velocity_rad_s'].append(output.truth.angular_velocity_rad_s)
             trace['rotor_speeds_rad_s'].append(output.truth.rotor_speeds_rad_s)
 
-    def _record_detector(self, stamp_ns: int, status) -> None:
+    def _record_detector(self, stamp_ns: int, status: DetectorStatus) -> None:
         """failure_detector/state as the recorder keeps it (metrics' detector records)."""
         det = self.record.detector
         det['t'].append(stamp_ns)
@@ -310,7 +311,7 @@ class _Run:
         det['loss_estimate'].append(list(status.loss_estimate))
         det['score'].append(list(status.score))
 
-    def _record_touchdown(self, touchdown) -> None:
+    def _record_touchdown(self, touchdown: Touchdown) -> None:
         if self.record.touchdown is None:
             self.record.touchdown = {
                 't_ns': round(touchdown.time_s * 1e9),
@@ -319,7 +320,7 @@ class _Run:
                 'horizontal_speed': float(touchdown.horizontal_speed_mps),
                 'tilt': float(touchdown.tilt_rad), 'spin_rate': float(touchdown.spin_rate_rad_s)}
 
-    def _record_controller(self, stamp_ns: int, result) -> None:
+    def _record_controller(self, stamp_ns: int, result: StepResult) -> None:
         numbers = controller_state_numbers(result)
         ctrl = self.record.ctrl
         ctrl['t'].append(stamp_ns)
@@ -350,7 +351,10 @@ def _read_odometry(stamp_ns: int, measured: State) -> OdometrySample | None:
         return None
 
 
-def _latest(table: dict, stamp_ns: int):
+_Stamped = TypeVar('_Stamped')
+
+
+def _latest(table: dict[int, _Stamped], stamp_ns: int) -> _Stamped | None:
     """The entry stamped stamp_ns, else the latest older one (the controller's fallback)."""
     if stamp_ns in table:
         return table[stamp_ns]

@@ -56,6 +56,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
+from typing import Any
 
 import numpy as np
 
@@ -91,7 +92,7 @@ PHASE_HOLD = int(Phase.HOLD)
 REASON_NAMES = {int(r): r.name for r in TransitionReason}
 
 
-def _empty(*shape):
+def _empty(*shape: int) -> np.ndarray:
     return np.zeros((0,) + shape)
 
 
@@ -119,7 +120,7 @@ class RunData:
         return bool(d) and len(d.get('t', ())) > 0
 
 
-def _stamp_ns(msg, log_time: int) -> int:
+def _stamp_ns(msg: Any, log_time: int) -> int:
     header = getattr(msg, 'header', None)
     if header is not None:
         ns = int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
@@ -132,7 +133,7 @@ def _stamp_ns(msg, log_time: int) -> int:
 _SIM_TIME_LIMIT_NS = 10 * 365 * 86400 * 1_000_000_000
 
 
-def _time_ns(t) -> int:
+def _time_ns(t: Any) -> int:
     return int(t.sec) * 1_000_000_000 + int(t.nanosec)
 
 
@@ -250,7 +251,7 @@ def run_data_from_records(bag: str, ctrl: dict[str, list], odom: dict[str, list]
         # times do not depend on which message happened to be recorded first.
         t0 = 0
 
-    def rel(values):
+    def rel(values: list[int]) -> np.ndarray:
         return (np.asarray(values, dtype=np.int64) - t0) / 1e9 if values else np.zeros(0)
 
     run = RunData(bag=bag, t0_ns=t0, odom_topic=odom_topic, topic_counts=topic_counts,
@@ -309,7 +310,7 @@ def mode_intervals(run: RunData, mode: int, t_end: float) -> list[tuple[float, f
     return out
 
 
-def _in_intervals(t: np.ndarray, intervals) -> np.ndarray:
+def _in_intervals(t: np.ndarray, intervals: list[tuple[float, float]]) -> np.ndarray:
     mask = np.zeros(t.shape, dtype=bool)
     for a, b in intervals:
         mask |= (t >= a) & (t < b)
@@ -357,7 +358,7 @@ def _max(x: np.ndarray) -> float | None:
     return float(np.max(x)) if x.size else None
 
 
-def _final_setpoint(run: RunData):
+def _final_setpoint(run: RunData) -> np.ndarray | None:
     if run.has('setpoint'):
         return np.asarray(run.setpoint['position'][-1], dtype=float)
     if run.path.size:
