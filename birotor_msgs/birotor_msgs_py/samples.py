@@ -100,14 +100,15 @@ def _float_tuple(name: str, value: Sequence[float], size: int) -> tuple[float, .
 
 @dataclass(frozen=True)
 class SetpointSample:
-    """A trajectory sample from birotor_msgs/TrajectorySetpoint (odom)."""
+    """A trajectory sample from birotor_msgs/TrajectorySetpoint (odom): the vectors as tuples
+    of floats, like OdometrySample's."""
 
     stamp_ns: int
-    position_m: np.ndarray
-    velocity_mps: np.ndarray
-    acceleration_mps2: np.ndarray
-    jerk_mps3: np.ndarray
-    snap_mps4: np.ndarray
+    position_m: tuple[float, float, float]
+    velocity_mps: tuple[float, float, float]
+    acceleration_mps2: tuple[float, float, float]
+    jerk_mps3: tuple[float, float, float]
+    snap_mps4: tuple[float, float, float]
     yaw_rad: float
     phase: int
     plan_id: int
@@ -187,8 +188,10 @@ def setpoint_sample_from_fields(stamp_ns: int, frame_id: str,
     non-finite number."""
     if frame_id not in ('', WORLD_FRAME):
         raise InvalidMessageError(f"setpoint frame '{frame_id}' is not '{WORLD_FRAME}'")
-    _require_finite('setpoint', [c for v in vectors for c in v])
+    position, velocity, acceleration, jerk, snap = (_floats(v) for v in vectors)
+    _require_finite('setpoint', (*position, *velocity, *acceleration, *jerk, *snap))
     if not math.isfinite(yaw_rad):
         raise InvalidMessageError('setpoint yaw is not finite')
-    return SetpointSample(stamp_ns, *(np.array(v, dtype=float) for v in vectors),
-                          yaw_rad=float(yaw_rad), phase=int(phase), plan_id=int(plan_id))
+    return SetpointSample(stamp_ns, tuple(position), tuple(velocity), tuple(acceleration),
+                          tuple(jerk), tuple(snap), yaw_rad=float(yaw_rad), phase=int(phase),
+                          plan_id=int(plan_id))

@@ -363,9 +363,13 @@ def _latest(table: dict[int, _Stamped], stamp_ns: int) -> _Stamped | None:
 
 
 def _prune(table: dict, older_than: int) -> None:
-    if table and next(iter(table)) < older_than:
-        for stamp in [s for s in table if s < older_than]:
-            del table[stamp]
+    """Drop the entries stamped before older_than: the first ones, as the tables are filled in
+    stamp order (a stamp given again keeps its place)."""
+    while table:
+        oldest = next(iter(table))
+        if oldest >= older_than:
+            return
+        del table[oldest]
 
 
 def run_scenario(scenario: Scenario, *, keep_run_data: bool = False) -> EngineRun:
