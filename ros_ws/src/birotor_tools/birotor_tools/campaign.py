@@ -95,6 +95,12 @@ METRICS = ('landed', 'landed_within_tolerance', 'landing_error_m', 'touchdown_sp
 TIMING_COLUMNS = ('wall_time_s', 'cpu_time_s', 'real_time_factor')
 RESULTS_DIR = 'results.parquet'
 FLUSH_PERIOD_S = 1.0
+#: Dask settings of `--dask local`. A sample is one long task that holds the GIL, so the
+#: worker's statistical profiler (a stack sample every 10 ms, taken in the event-loop thread)
+#: and the event-loop health tick (every 20 ms in the worker, the nanny and the scheduler)
+#: only take the GIL and CPU from the samples; the tick still warns of a loop blocked 3 s.
+LOCAL_CLUSTER_CONFIG = {'distributed.worker.profile.enabled': False,
+                        'distributed.admin.tick.interval': '1s'}
 
 _PART = re.compile(r'([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$')
 _INDEX = re.compile(r'\[(\d+)\]')
@@ -525,7 +531,8 @@ class ExecutorHandle:
 def make_executor(workers: int | None = None, dask: str | None = None) -> ExecutorHandle:
     """
     The executor of the command line: None -> a local process pool (the default),
-    'local' -> a Dask LocalCluster on 127.0.0.1 (no dashboard), else a scheduler address.
+    'local' -> a Dask LocalCluster on 127.0.0.1 (no dashboard, LOCAL_CLUSTER_CONFIG), else
+    a scheduler address (its workers keep the settings they were started with).
 
     The only place that imports dask.
     """
@@ -534,11 +541,14 @@ def make_executor(workers: int | None = None, dask: str | None = None) -> Execut
         pool = cf.ProcessPoolExecutor(max_workers=workers)
         return ExecutorHandle(pool, f'process pool, {workers} workers',
                               lambda: pool.shutdown(cancel_futures=True))
+    from dask import config as dask_config
     from distributed import Client, LocalCluster
     if dask == 'local':
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               host='127.0.0.1', dashboard_address=None,
-                               scheduler_port=0, silence_logs=40)
+        # the scheduler and nannies read the settings here; each nanny hands them to its worker
+        with dask_config.set(LOCAL_CLUSTER_CONFIG):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   host='127.0.0.1', dashboard_address=None,
+                                   scheduler_port=0, silence_logs=40)
         client = Client(cluster)
 
         def close() -> None:

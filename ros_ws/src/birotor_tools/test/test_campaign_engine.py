@@ -133,6 +133,26 @@ def test_dask_local_gives_the_pools_rows(reference):
     pd.testing.assert_frame_equal(_rows(folder / 'dask'), _rows(folder / 'pool'))
 
 
+def _periodic_callbacks(dask_worker):
+    return {name: pc.callback_time for name, pc in dask_worker.periodic_callbacks.items()}
+
+
+def _periodic_callbacks_of_scheduler(dask_scheduler):
+    return _periodic_callbacks(dask_scheduler)
+
+
+def test_dask_local_workers_run_without_the_profiler_and_with_a_slow_tick():
+    """LOCAL_CLUSTER_CONFIG reaches the spawned workers (not only this process's scheduler)."""
+    handle = make_executor(1, 'local')
+    try:
+        (callbacks,) = handle.executor.run(_periodic_callbacks).values()
+        scheduler = handle.executor.run_on_scheduler(_periodic_callbacks_of_scheduler)
+    finally:
+        handle.close()
+    assert 'profile' not in callbacks
+    assert callbacks['tick'] == scheduler['tick'] == 1000  # ms
+
+
 def test_a_failing_scenario_file_reproduces_its_samples_numbers(reference):
     _campaign, folder, _summary = reference
     table = _rows(folder / 'pool')
