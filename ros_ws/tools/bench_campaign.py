@@ -9,9 +9,12 @@ local process pool (the default executor) with 1 and 2 workers, and a Dask Local
 127.0.0.1 with 1 and 2 workers. It prints, per row, the executor's start-up (the pool or
 cluster started and every worker's engine imported), the wall time of the samples after it and
 the runs per second they give (the steady rate), the same including the start-up (what a user
-waits for), each run's CPU time in its worker
-(which the machine's load does not inflate) with the flight's real-time factor on that CPU,
-and the load average before and after the row. Then the 2-worker speed-up of each
+waits for), the CPU time per run: in its worker process (the flight and whatever else that
+process does meanwhile, e.g. Dask's event loop) with the flight's real-time factor on that
+CPU, in this process while the samples ran (the campaign loop, the Parquet batches, and for a
+LocalCluster its scheduler and nannies), and of every process from start-up to shutdown; and
+the load average before and after the row. CPU times are less inflated by the machine's load
+than wall times, not immune to it. Then the 2-worker speed-up of each
 executor and the Dask overhead (1 - Dask rate / pool rate at equal workers). ``--full N``
 adds one run of N samples with the default executor (the target: 1,000 in at most 2 min).
 
@@ -23,6 +26,7 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
+import resource
 import sys
 import tempfile
 import time
@@ -56,6 +60,11 @@ def _warm(handle, workers: int) -> None:
     wait([executor.submit(_import_engine) for _ in range(workers)])
 
 
+def _cpu(who: int) -> float:
+    usage = resource.getrusage(who)
+    return usage.ru_utime + usage.ru_stime
+
+
 def measure(samples: int, workers: int, dask: str | None, folder: Path) -> dict:
     """One row: run `samples` main demos; times and rates."""
     from birotor_tools.campaign import load_campaign, make_executor, run_campaign
@@ -64,17 +73,21 @@ def measure(samples: int, workers: int, dask: str | None, folder: Path) -> dict:
     path.write_text(CAMPAIGN.format(samples=samples))
     campaign = load_campaign(path, ROOT)
     load = os.getloadavg()[0]
+    # workers are children of this process: their CPU counts once shut down (waited for)
+    cpu_start = _cpu(resource.RUSAGE_SELF) + _cpu(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     handle = make_executor(workers, dask)
     try:
         _warm(handle, workers)
-        started = time.perf_counter()
+        started, parent_start = time.perf_counter(), _cpu(resource.RUSAGE_SELF)
         summary = run_campaign(campaign, folder / path.stem, handle.executor,
                                progress=False, report=False,
                                executor_description=handle.description)
+        parent_cpu = _cpu(resource.RUSAGE_SELF) - parent_start
     finally:
         handle.close()
     end = time.perf_counter()
+    all_cpu = _cpu(resource.RUSAGE_SELF) + _cpu(resource.RUSAGE_CHILDREN) - cpu_start
     wall, steady = end - start, end - started
     return {'executor': handle.description, 'runs': summary['runs'], 'wall_s': wall,
             'startup_s': started - start, 'steady_s': steady,
@@ -83,6 +96,7 @@ def measure(samples: int, workers: int, dask: str | None, folder: Path) -> dict:
             'recovered': summary['recovered'], 'sim_time_s': summary['sim_time_s'],
             'sample_wall_s': summary['sample_wall_time_s'],
             'sample_cpu_s': summary['sample_cpu_time_s'],
+            'parent_cpu_s': parent_cpu, 'all_cpu_s': all_cpu,
             'load': (load, os.getloadavg()[0])}
 
 
@@ -91,9 +105,11 @@ def _print(row: dict) -> None:
     rtf = row['sim_time_s'] / row['sample_cpu_s'] if row['sample_cpu_s'] else float('nan')
     print(f"  {row['executor']:<30} start-up {row['startup_s']:5.1f} s, {row['runs']} runs in "
           f"{row['steady_s']:6.1f} s = {row['runs_per_s']:5.2f} runs/s "
-          f"({row['with_startup']:5.2f} with the start-up) | CPU per run {cpu:.3f} s "
-          f"({rtf:.0f}x real time) | load {row['load'][0]:.1f} -> {row['load'][1]:.1f} | "
-          f"errors {row['errors']}", flush=True)
+          f"({row['with_startup']:5.2f} with the start-up) | CPU per run: worker {cpu:.3f} s "
+          f"({rtf:.0f}x real time), here {1000 * row['parent_cpu_s'] / row['runs']:.1f} ms, "
+          f"all processes with the start-up {row['all_cpu_s'] / row['runs']:.3f} s | "
+          f"load {row['load'][0]:.1f} -> {row['load'][1]:.1f} | errors {row['errors']}",
+          flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
