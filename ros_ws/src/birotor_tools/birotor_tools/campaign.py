@@ -34,9 +34,12 @@ sample's run id adds a hash of its scenario, so a resumed campaign never mixes t
 Running (python-adaptive's runner shape): one executor seam, `ensure_executor`, takes a
 concurrent.futures.Executor or a distributed.Client; at most 2 x cores samples are in flight;
 a sample that raises is a row with its traceback, not a dead campaign. Rows are written by this
-(parent) process as they finish, one Parquet file per batch into ``results.parquet/`` with
-pyarrow.dataset.write_dataset (append: a fresh basename per batch); a batch is written at
-least every second, and at once on Ctrl-C or SIGTERM. Resuming is a set difference: the ids
+(parent) process as they finish: each row at once as one JSON line of a journal
+(``results.journal.jsonl``, flushed per row), and at least every second the rows of the
+journal as one Parquet batch into ``results.parquet/`` with pyarrow.dataset.write_dataset
+(append: a fresh basename per batch), the journal then emptied; on Ctrl-C or SIGTERM the
+batch is written at once. A kill (SIGKILL, a crash) so loses only the samples in flight: the
+next run moves the journal's rows into a batch first. Resuming is a set difference: the ids
 already on disk are skipped, the rest submitted.
 """
 
@@ -68,10 +71,16 @@ import numpy as np
 import yaml
 
 if TYPE_CHECKING:  # imported where used: a campaign without results needs no pyarrow
+    from types import FrameType
+
     import pyarrow as pa
+    from tqdm import tqdm
+
+    from birotor_tools.engine import EngineRun
 
 from birotor_tools.scenario import (
     SCHEMA,
+    Scenario,
     ScenarioError,
     build_scenario,
     find_scenario,
@@ -94,6 +103,7 @@ METRICS = ('landed', 'landed_within_tolerance', 'landing_error_m', 'touchdown_sp
 #: Columns that measure the machine, not the flight: they differ between runs of a sample.
 TIMING_COLUMNS = ('wall_time_s', 'cpu_time_s', 'real_time_factor')
 RESULTS_DIR = 'results.parquet'
+JOURNAL = 'results.journal.jsonl'
 FLUSH_PERIOD_S = 1.0
 #: Dask settings of `--dask local`. A sample is one long task that holds the GIL, so the
 #: worker's statistical profiler (a stack sample every 10 ms, taken in the event-loop thread)
@@ -448,7 +458,7 @@ def _check_values(campaign: Campaign) -> None:
 
 
 # ----------------------------------------------------------------------------- worker
-def _default_runner(scenario):
+def _default_runner(scenario: Scenario) -> EngineRun:
     from birotor_tools.engine import run_scenario  # imported in the worker process
     return run_scenario(scenario)
 
@@ -585,7 +595,7 @@ def read_table(out_dir: Path) -> pa.Table:
     return ds.dataset(files, schema=schema, format='parquet').to_table()
 
 
-def _column_type(values: list[Any]):
+def _column_type(values: list[Any]) -> pa.DataType:
     import pyarrow as pa
     seen = {type(v) for v in values if v is not None}
     if not seen:  # no value in this batch: another batch's file gives the type
@@ -599,7 +609,7 @@ def _column_type(values: list[Any]):
     return pa.string()
 
 
-def _schema(rows: list[dict], keys: list[str]):
+def _schema(rows: list[dict], keys: list[str]) -> pa.Schema:
     """Column order and types: ids, values, seed, metrics, extra summary keys, times, error."""
     import pyarrow as pa
     names: list[str] = list(dict.fromkeys(['sample_id', *keys, 'seed', *METRICS]))
@@ -643,6 +653,57 @@ def write_batch(out_dir: Path, rows: list[dict], keys: list[str], batch: int) ->
     for part in incoming.glob('*.parquet'):
         part.rename(out_dir / RESULTS_DIR / part.name)
     incoming.rmdir()
+
+
+def _json_value(value: Any) -> Any:
+    """A numpy scalar as its Python value (json.dumps refuses it)."""
+    if hasattr(value, 'item'):
+        return value.item()
+    raise TypeError(f'{type(value).__name__} is not a result value')
+
+
+class Journal:
+    """The finished rows not yet in a Parquet batch: one JSON line each, flushed as it comes,
+    so a kill loses no finished row (module docstring)."""
+
+    def __init__(self, out_dir: Path) -> None:
+        self._file = (out_dir / JOURNAL).open('a', encoding='utf-8')
+
+    def append(self, row: dict) -> None:
+        """Write one row (flushed to the OS, which keeps it when this process dies)."""
+        self._file.write(json.dumps(row, default=_json_value) + '\n')
+        self._file.flush()
+
+    def clear(self) -> None:
+        """Forget the rows: call once their batch is on disk."""
+        self._file.truncate(0)
+
+    def close(self) -> None:
+        """Close the file; an empty journal is removed."""
+        self._file.close()
+        path = Path(self._file.name)
+        if path.is_file() and path.stat().st_size == 0:
+            path.unlink()
+
+
+def recover_journal(out_dir: Path, keys: list[str], done: set[str]) -> list[dict]:
+    """The rows a killed run left in its journal (those not already in a batch, and not the
+    line the kill cut short), written as one batch; the journal is then removed."""
+    path = out_dir / JOURNAL
+    if not path.is_file():
+        return []
+    rows: list[dict] = []
+    for line in path.read_text(encoding='utf-8').splitlines():
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            continue  # the last line, cut short by the kill
+        if row.get('sample_id') not in done:
+            done.add(row['sample_id'])
+            rows.append(row)
+    write_batch(out_dir, rows, keys, 0)
+    path.unlink()
+    return rows
 
 
 # ----------------------------------------------------------------------------- summary
@@ -882,6 +943,7 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor: Any = None, *,
     prepare_output(campaign, out_dir)
     shutil.rmtree(out_dir / '.incoming', ignore_errors=True)  # a batch cut short by a kill
     rows = read_rows(out_dir)
+    rows += recover_journal(out_dir, campaign.keys, {r['sample_id'] for r in rows})
     for row in rows:  # stable run ids: a row of another scenario is never taken as done
         if row['run_id'] != campaign.sample(int(row['sample_id'][1:])).run_id:
             raise CampaignError(f"{out_dir}: row {row['sample_id']} does not match this "
@@ -909,6 +971,7 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor: Any = None, *,
     bar = _progress(progress, campaign.size, len(rows), campaign.name)
     previous_handler = _install_sigterm()
     interrupted = False
+    journal = Journal(out_dir)
     try:
         exhausted = False
         while pending or not exhausted:
@@ -926,6 +989,7 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor: Any = None, *,
             for future in finished:
                 values = pending.pop(future)
                 row = _row(future, values, campaign)
+                journal.append(row)
                 buffer.append(row)
                 rows.append(row)
                 ok += recovered(row)
@@ -936,6 +1000,7 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor: Any = None, *,
             if buffer and time.perf_counter() - last_flush >= FLUSH_PERIOD_S:
                 batch += 1
                 write_batch(out_dir, buffer, campaign.keys, batch)
+                journal.clear()
                 buffer, last_flush = [], time.perf_counter()
     except (KeyboardInterrupt, _TerminatedError):
         interrupted = True
@@ -945,6 +1010,8 @@ def run_campaign(campaign: Campaign, out_dir: Path, executor: Any = None, *,
         if buffer:
             batch += 1
             write_batch(out_dir, buffer, campaign.keys, batch)
+            journal.clear()
+        journal.close()
         if owned:
             pool.shutdown(wait=not interrupted, cancel_futures=True)
         signal.signal(signal.SIGTERM, previous_handler)
@@ -996,7 +1063,7 @@ def finish(campaign: Campaign, out_dir: Path, rows: list[dict], wall: float,
     return summary
 
 
-def _progress(enabled: bool, total: int, initial: int, name: str):
+def _progress(enabled: bool, total: int, initial: int, name: str) -> tqdm | None:
     if not enabled:
         return None
     from tqdm import tqdm
@@ -1004,8 +1071,8 @@ def _progress(enabled: bool, total: int, initial: int, name: str):
     return tqdm(total=total, initial=initial, desc=name, unit='run', dynamic_ncols=True)
 
 
-def _install_sigterm():
-    def handler(_signum, _frame):
+def _install_sigterm() -> Callable | int | None:
+    def handler(_signum: int, _frame: FrameType | None) -> None:
         raise _TerminatedError()
     try:
         return signal.signal(signal.SIGTERM, handler)

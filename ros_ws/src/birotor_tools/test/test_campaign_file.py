@@ -204,6 +204,42 @@ def test_resume_is_a_set_difference(tmp_path):
     pd.testing.assert_frame_equal(whole, parts[whole.columns])
 
 
+def test_a_kill_loses_no_finished_row_the_journal_goes_into_the_results(tmp_path):
+    """Rows reach the journal as they finish. A run killed before its batch was written
+    (here: no batch written, the journal kept) leaves them there; the next run moves them
+    into the results without flying those samples again, and drops the line the kill cut
+    short."""
+    campaign = _load(tmp_path)
+    killed = tmp_path / 'killed'
+    journal = killed / 'results.journal.jsonl'
+    with ThreadPoolExecutor(2) as pool:
+        run_campaign(campaign, tmp_path / 'whole', pool, worker=fake_worker, progress=False,
+                     report=False)
+        with patch('birotor_tools.campaign.write_batch'), \
+                patch('birotor_tools.campaign.Journal.clear'), \
+                patch('birotor_tools.campaign.finish'):
+            run_campaign(campaign, killed, pool, worker=fake_worker, progress=False, limit=5,
+                         report=False)
+        lines = journal.read_text().splitlines()
+        assert len(lines) == 5 and not (killed / 'results.parquet').exists()
+        journal.write_text('\n'.join(lines) + '\n' + lines[0][:30])  # the kill's cut line
+        seen = []
+
+        def counting_worker(task):
+            seen.append(task[1])
+            return fake_worker(task)
+        run_campaign(campaign, killed, pool, worker=counting_worker, progress=False,
+                     report=False)
+    assert len(seen) == campaign.size - 5 and not journal.exists()
+
+    def columns(t):
+        t = t.drop(columns=list(TIMING_COLUMNS), errors='ignore')
+        return t.sort_values('sample_id').reset_index(drop=True)
+    whole = columns(read_table(tmp_path / 'whole').to_pandas())
+    again = columns(read_table(killed).to_pandas())
+    pd.testing.assert_frame_equal(whole, again[whole.columns])
+
+
 def test_an_output_dir_of_another_campaign_is_refused(tmp_path):
     campaign = _load(tmp_path)
     with ThreadPoolExecutor(1) as pool:
