@@ -208,19 +208,31 @@ def _attitude_x(plant: Plant, y: np.ndarray, speeds: np.ndarray | None = None) -
     return sim_state(np.zeros(3), np.zeros(3), (y[0], y[1], 0.0), y[2:5], speeds)
 
 
+def _paper_loop(vehicle: VehicleParams, setting: str, failed_motor: int,
+                gains: BirotorGains | None
+                ) -> tuple[BirotorGains, ModelParams, ControlledAxis, Plant, int]:
+    """The paper's angle loop on the plant: gains, model, controlled axis, plant and the
+    index of the controlled angle in y (the integrator's error)."""
+    gains = BirotorGains() if gains is None else gains
+    axis = axis_for_failed_motor(failed_motor)
+    return (gains, model_from_vehicle(vehicle), axis, Plant(vehicle, setting, failed_motor),
+            1 if axis is ControlledAxis.PITCH else 0)
+
+
+def _angles_and_rates(y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(eta, omega, eta_dot) of y = (phi, theta, p, q, r, ...), psi = 0."""
+    eta = np.array([y[0], y[1], 0.0])
+    omega = np.asarray(y[2:5])
+    return eta, omega, euler_rate_matrix_inverse(eta) @ omega
+
+
 def paper_loop_field(vehicle: VehicleParams, setting: str, failed_motor: int = 2,
                      gains: BirotorGains | None = None) -> Callable:
     """Continuous closed loop y = (phi, theta, p, q, r, xi) -> y_dot (law applied instantly)."""
-    gains = BirotorGains() if gains is None else gains
-    model = model_from_vehicle(vehicle)
-    axis = axis_for_failed_motor(failed_motor)
-    plant = Plant(vehicle, setting, failed_motor)
-    k = 1 if axis is ControlledAxis.PITCH else 0
+    gains, model, axis, plant, k = _paper_loop(vehicle, setting, failed_motor, gains)
 
     def field(y: np.ndarray) -> np.ndarray:
-        eta = np.array([y[0], y[1], 0.0])
-        omega = np.asarray(y[2:5])
-        eta_dot = euler_rate_matrix_inverse(eta) @ omega
+        eta, omega, eta_dot = _angles_and_rates(y)
         # continuous integrator: xi_dot = e; the law with 'integral + e dt' -> xi (dt -> 0)
         g0 = replace(gains, control_period_s=1e-12)
         speeds = paper_angle_loop_speeds(model, g0, axis, eta, eta_dot, omega, y[5])
@@ -233,16 +245,10 @@ def paper_loop_field(vehicle: VehicleParams, setting: str, failed_motor: int = 2
 def paper_loop_map(vehicle: VehicleParams, setting: str, failed_motor: int = 2,
                    gains: BirotorGains | None = None) -> Callable:
     """Sampled-data closed loop y_k = (phi, theta, p, q, r, xi) -> y_{k+1} (10 ms, ZOH)."""
-    gains = BirotorGains() if gains is None else gains
-    model = model_from_vehicle(vehicle)
-    axis = axis_for_failed_motor(failed_motor)
-    plant = Plant(vehicle, setting, failed_motor)
-    k = 1 if axis is ControlledAxis.PITCH else 0
+    gains, model, axis, plant, k = _paper_loop(vehicle, setting, failed_motor, gains)
 
     def step(y: np.ndarray) -> np.ndarray:
-        eta = np.array([y[0], y[1], 0.0])
-        omega = np.asarray(y[2:5])
-        eta_dot = euler_rate_matrix_inverse(eta) @ omega
+        eta, omega, eta_dot = _angles_and_rates(y)
         speeds = paper_angle_loop_speeds(model, gains, axis, eta, eta_dot, omega, y[5])
         x1 = plant.step(_attitude_x(plant, y, speeds), speeds)
         s = paper_state(x1)
