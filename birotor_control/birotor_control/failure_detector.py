@@ -315,6 +315,11 @@ class FailureDetector:
                                       .rotor_momentum_signs_flu()))
         self._kappa = np.array([max(cfg.inertia_uncertainty, 0.0)] * 3
                                + [max(cfg.thrust_uncertainty, 0.0)])
+        # the noise and floor variances of the rate and vertical channels, per window
+        self._variances = (max(cfg.rate_noise_sigma_rad_s, 0.0) ** 2,
+                           max(cfg.disturbance_rad_s2, 0.0) ** 2,
+                           max(cfg.velocity_noise_sigma_mps, 0.0) ** 2,
+                           max(cfg.disturbance_vertical_mps2, 0.0) ** 2)
         self._windows = [_Window(1, max(cfg.dwell_s, 0.0), Cause.FAST_RESIDUAL)]
         n_slow = cfg.slow_window_periods
         if n_slow > 1:
@@ -386,7 +391,7 @@ class FailureDetector:
     def _predict(self, command: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """a_hat, az_hat and the signatures over the period just ended (module docstring)."""
         cfg, m = self._config, self._config.model
-        w = np.clip(command, 0.0, m.max_rotor_speed_rad_s)
+        w = np.minimum(command, m.max_rotor_speed_rad_s)  # command >= 0 (_finite_command)
         if cfg.motor_time_constant_s > 0.0:
             if self._rotor_model is None:
                 self._rotor_model = w.copy()
@@ -445,17 +450,13 @@ class FailureDetector:
         """(residual, delta, sigma, score, share) of the window of n periods, or None."""
         if len(self._intervals) < n:
             return None
-        cfg = self._config
         t_end, rates_end, vz_end = self._samples[-1]
         t_start, rates_start, vz_start = self._samples[-1 - n]
         span = t_end - t_start
         ring = self._intervals
         return _window_kernel(
             ring.dt, ring.predicted, ring.control, ring.signature, ring.head, ring.depth, n,
-            span, rates_end, rates_start, vz_end - vz_start,
-            max(cfg.rate_noise_sigma_rad_s, 0.0) ** 2, max(cfg.disturbance_rad_s2, 0.0) ** 2,
-            max(cfg.velocity_noise_sigma_mps, 0.0) ** 2,
-            max(cfg.disturbance_vertical_mps2, 0.0) ** 2, self._kappa)
+            span, rates_end, rates_start, vz_end - vz_start, *self._variances, self._kappa)
 
     def _flagged(self, result: _WindowResult) -> int:
         """The motor flagged by one window's result, or 0 (module docstring)."""
@@ -606,6 +607,9 @@ def _r33(q: np.ndarray) -> float:
 def _finite_arrays(t_s: float, orientation: ArrayLike | None, rates: ArrayLike | None,
                    velocity: ArrayLike | None
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The sample as arrays, the quaternion normalised; None if a value is missing or not
+    finite. The checks run on floats (math.isfinite, a tenth of numpy's on these short
+    vectors); the norm is np.linalg.norm's own sqrt(q . q)."""
     try:
         t = float(t_s)
         q = np.asarray(orientation, dtype=float).reshape(4)
@@ -613,23 +617,25 @@ def _finite_arrays(t_s: float, orientation: ArrayLike | None, rates: ArrayLike |
         v = np.asarray(velocity, dtype=float).reshape(3)
     except (TypeError, ValueError):
         return None
-    if not (math.isfinite(t) and np.all(np.isfinite(q)) and np.all(np.isfinite(w))
-            and np.all(np.isfinite(v))):
+    if not (math.isfinite(t) and all(map(math.isfinite, q.tolist()))
+            and all(map(math.isfinite, w.tolist())) and all(map(math.isfinite, v.tolist()))):
         return None
-    norm = float(np.linalg.norm(q))
+    norm = math.sqrt(q.dot(q))
     if norm < 0.5:
         return None
     return q / norm, w, v
 
 
 def _finite_command(command: ArrayLike | None) -> np.ndarray | None:
+    """The rotor speeds as an array; None if missing, not finite or negative."""
     if command is None:
         return None
     try:
         u = np.asarray(command, dtype=float).reshape(N_MOTORS)
     except (TypeError, ValueError):
         return None
-    if not np.all(np.isfinite(u)) or np.any(u < 0.0):
+    speeds = u.tolist()
+    if not all(map(math.isfinite, speeds)) or min(speeds) < 0.0:
         return None
     return u
 
