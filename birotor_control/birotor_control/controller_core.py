@@ -6,15 +6,17 @@ input synchronisation) and for the in-process engine. A step takes the odometry 
 converts state and reference into the paper's frame (frames.py, the one conversion), runs
 `FlightControlSupervisor.step` and returns the rotor speeds with the fields of
 birotor_msgs/ControllerState. Odometry whose position jumps implausibly from the last valid
-sample is refused before it reaches the law (`check_odometry`).
+sample is refused before it reaches the law (`check_odometry`). A step's setpoint and mode
+are looked up by its stamp in `StepInputs`, the latest older one when that stamp has none.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 import math
 import time
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 
@@ -38,6 +40,56 @@ from birotor_msgs_py.samples import (
     SetpointSample,
 )
 from birotor_node_kit.stamps import split_nanoseconds
+
+#: How far back (control periods before the newest input) a setpoint or mode is kept: the
+#: controller's fallback to the latest older input reaches no further.
+INPUT_HISTORY_PERIODS = 100
+
+_Input = TypeVar('_Input')
+
+
+class StepInputs(Generic[_Input]):
+    """The setpoints (or flight modes) by stamp for the step that needs them: the one stamped
+    like the step, else the latest older one; those more than INPUT_HISTORY_PERIODS before
+    the stamp just added are dropped. Kept in stamp order (an input that arrives out of
+    order is sorted in), so that dropping takes the oldest first."""
+
+    def __init__(self, control_period_s: float) -> None:
+        self._items: dict[int, _Input] = {}
+        self._window_ns = INPUT_HISTORY_PERIODS * round(control_period_s * 1e9)
+
+    def add(self, stamp_ns: int, item: _Input) -> None:
+        """Keep item under stamp_ns (replacing one of the same stamp) and drop the old ones."""
+        items = self._items
+        out_of_order = bool(items) and stamp_ns not in items and stamp_ns < next(
+            reversed(items))
+        items[stamp_ns] = item
+        if out_of_order:
+            self._items = items = dict(sorted(items.items()))
+        older_than = stamp_ns - self._window_ns
+        while items:
+            oldest = next(iter(items))
+            if oldest >= older_than:
+                return
+            del items[oldest]
+
+    def latest(self, stamp_ns: int) -> _Input | None:
+        """The input stamped stamp_ns, else the latest older one, else None."""
+        items = self._items
+        if stamp_ns in items:
+            return items[stamp_ns]
+        older = [s for s in items if s <= stamp_ns]
+        return items[max(older)] if older else None
+
+    def __contains__(self, stamp_ns: int) -> bool:
+        return stamp_ns in self._items
+
+    def __iter__(self) -> Iterator[int]:
+        """The stamps kept, oldest first."""
+        return iter(self._items)
+
+    def __len__(self) -> int:
+        return len(self._items)
 
 
 @dataclass(frozen=True)

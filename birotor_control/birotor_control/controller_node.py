@@ -28,7 +28,11 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
-from birotor_control.controller_core import ControllerCore, controller_state_fields
+from birotor_control.controller_core import (
+    ControllerCore,
+    StepInputs,
+    controller_state_fields,
+)
 from birotor_control.controller_parameters import PARAMETERS, supervisor_from_parameters
 from birotor_control.mode_manager import FlightModeId
 from birotor_control.supervisor import InputStatus, StepResult
@@ -80,8 +84,8 @@ class ControllerNode(Node):
         self._exact = values['input_sync'] == 'exact'
         self._sync_timeout_s = values['input_sync_timeout_s']
         self._stale_ns = values['odometry_timeout_periods'] * self._period_ns
-        self._setpoints: dict[int, SetpointSample] = {}
-        self._modes: dict[int, FlightModeSample] = {}
+        self._setpoints: StepInputs[SetpointSample] = StepInputs(values['control_period_s'])
+        self._modes: StepInputs[FlightModeSample] = StepInputs(values['control_period_s'])
         self._pending: OdometrySample | None = None
         self._pending_since = 0.0
         self._last_step_ns: int | None = None
@@ -126,10 +130,10 @@ class ControllerNode(Node):
     def _on_mode(self, message: FlightMode | bytes) -> None:
         self._store_step_input(self._modes, _known_flight_mode, 'flight mode', message)
 
-    def _store_step_input(self, table: dict[int, _Sample],
+    def _store_step_input(self, table: StepInputs[_Sample],
                           read: Callable[[_Message], _Sample], name: str,
                           message: _Message) -> None:
-        """Keep a step's setpoint or mode by its stamp (the last 100 periods), try the step."""
+        """Keep a step's setpoint or mode by its stamp (StepInputs), try the step."""
         try:
             sample = read(message)
         except InvalidMessageError as error:
@@ -137,8 +141,7 @@ class ControllerNode(Node):
             return
         if self._stamps.refuses(sample.stamp_ns, name, self._inputs_ahead_ns):
             return  # it would prune the table of every real input
-        table[sample.stamp_ns] = sample
-        _prune(table, sample.stamp_ns - 100 * self._period_ns)
+        table.add(sample.stamp_ns, sample)
         self._try_pending()
 
     def _on_odometry(self, message: Odometry | bytes) -> None:
@@ -200,16 +203,10 @@ class ControllerNode(Node):
         self._run_step(now_ns, None, InputStatus.ODOMETRY_STALE)
 
     # ---- the step -------------------------------------------------------------------------
-    def _latest(self, table: dict[int, _Sample], stamp_ns: int) -> _Sample | None:
-        if stamp_ns in table:
-            return table[stamp_ns]
-        older = [s for s in table if s <= stamp_ns]
-        return table[max(older)] if older else None
-
     def _run_step(self, stamp_ns: int, sample: OdometrySample | None,
                   status: InputStatus) -> None:
-        setpoint = self._latest(self._setpoints, stamp_ns)
-        mode_message = self._latest(self._modes, stamp_ns)
+        setpoint = self._setpoints.latest(stamp_ns)
+        mode_message = self._modes.latest(stamp_ns)
         step = self._core.step(stamp_ns, sample, setpoint, mode_message, status)
         if step.refusal is not None:
             # The no-valid-state fallback: the last command for at most hold_last_command_s,
@@ -240,11 +237,6 @@ class ControllerNode(Node):
                 f'sync fallbacks {self.sync_fallbacks}, rejected odometry '
                 f'{self.rejected_odometry}'))
         super().destroy_node()
-
-
-def _prune(table: dict, older_than: int) -> None:
-    for stamp in [s for s in table if s < older_than]:
-        del table[stamp]
 
 
 def _known_flight_mode(message: FlightMode | bytes) -> FlightModeSample:

@@ -3,7 +3,12 @@
 import numpy as np
 import pytest
 
-from birotor_control.controller_core import ControllerCore, controller_state_fields
+from birotor_control.controller_core import (
+    INPUT_HISTORY_PERIODS,
+    ControllerCore,
+    StepInputs,
+    controller_state_fields,
+)
 from birotor_control.controller_parameters import PARAMETERS, supervisor_from_parameters
 from birotor_control.supervisor import InputStatus, LawId
 from birotor_msgs_py.samples import (
@@ -64,3 +69,22 @@ def test_an_odometry_jump_is_refused_and_the_limit_grows_with_the_gap():
 def test_a_bad_gain_is_refused_naming_it():
     with pytest.raises(ParameterError, match='emergency_law'):
         _core(emergency_law='pid')
+
+
+def test_step_inputs_take_the_step_stamp_else_the_latest_older_and_drop_the_old():
+    """StepInputs: exact stamp first, else the newest older one; an input arriving out of
+    order is sorted in; those more than INPUT_HISTORY_PERIODS before the stamp just added
+    are dropped, and only those."""
+    period_ns = 10_000_000
+    inputs = StepInputs(0.01)
+    for k in (0, 1, 2, 5):
+        inputs.add(k * period_ns, f'k{k}')
+    inputs.add(4 * period_ns, 'k4')  # late
+    assert list(inputs) == [0, period_ns, 2 * period_ns, 4 * period_ns, 5 * period_ns]
+    assert inputs.latest(2 * period_ns) == 'k2' and inputs.latest(3 * period_ns) == 'k2'
+    assert inputs.latest(-1) is None and 3 * period_ns not in inputs
+    inputs.add(5 * period_ns, 'k5 again')
+    assert inputs.latest(6 * period_ns) == 'k5 again' and len(inputs) == 5
+    inputs.add((INPUT_HISTORY_PERIODS + 2) * period_ns, 'new')
+    assert list(inputs) == [2 * period_ns, 4 * period_ns, 5 * period_ns,
+                            (INPUT_HISTORY_PERIODS + 2) * period_ns]

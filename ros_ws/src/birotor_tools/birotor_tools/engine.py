@@ -33,11 +33,15 @@ import json
 import math
 from pathlib import Path
 import time
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
-from birotor_control.controller_core import ControllerCore, controller_state_numbers
+from birotor_control.controller_core import (
+    ControllerCore,
+    StepInputs,
+    controller_state_numbers,
+)
 from birotor_control.controller_parameters import PARAMETERS as CONTROLLER_PARAMETERS
 from birotor_control.controller_parameters import supervisor_from_parameters
 from birotor_control.failure_detector import DetectorStatus
@@ -168,7 +172,6 @@ class _Run:
         values = node_values(scenario)
         sim = values['simulator']
         setup = simulation_from_parameters(sim)
-        self.period_ns = setup.period_ns
         self.stepper = ControlPeriodStepper(
             Simulator(setup.vehicle, setup.config, setup.initial), setup.period_s,
             sim['end_time_s'], sim['command_delay_periods'])
@@ -185,8 +188,8 @@ class _Run:
         _model, supervisor = supervisor_from_parameters(controller, prebuild_laws=False)
         self.controller = ControllerCore(supervisor, controller['control_period_s'],
                                          controller['max_position_jump_m'])
-        self.setpoints: dict[int, SetpointSample] = {}
-        self.modes: dict[int, FlightModeSample] = {}
+        self.setpoints: StepInputs[SetpointSample] = StepInputs(controller['control_period_s'])
+        self.modes: StepInputs[FlightModeSample] = StepInputs(controller['control_period_s'])
         self.annunciated = config.faults_annunciated
         # the command of the last controller step, stamped: the failure detector's input
         # with the next odometry (controller/state in the graph)
@@ -225,9 +228,9 @@ class _Run:
                                      'motor': int(fault.motor),
                                      'effectiveness': float(fault.effectiveness)}
         mode = int(status.mode)
-        self.modes[beat.stamp_ns] = FlightModeSample(beat.stamp_ns, mode,
-                                                     int(status.failed_motor),
-                                                     status.motors_off)
+        self.modes.add(beat.stamp_ns, FlightModeSample(beat.stamp_ns, mode,
+                                                       int(status.failed_motor),
+                                                       status.motors_off))
         self.record.modes_raw.append((beat.stamp_ns, mode, int(status.reason),
                                       str(status.detail), beat.transition_ns or 0))
         if mode == FlightModeId.DISARMED and self.disarmed_ns is None:
@@ -249,7 +252,7 @@ class _Run:
                     int(scheduled.plan_id))
             except InvalidMessageError:
                 continue  # the controller rejects it (and holds or uses the latest)
-            self.setpoints[stamp_ns] = setpoint
+            self.setpoints.add(stamp_ns, setpoint)
             setp = self.record.setp
             setp['t'].append(stamp_ns)
             setp['position'].append(vectors[0])
@@ -262,10 +265,8 @@ class _Run:
             status = InputStatus.ODOMETRY_INVALID
         elif self.controller.check_odometry(sample) is not None:
             sample, status = None, InputStatus.ODOMETRY_INVALID
-        step = self.controller.step(stamp_ns, sample, _latest(self.setpoints, stamp_ns),
-                                    _latest(self.modes, stamp_ns), status)
-        _prune(self.setpoints, stamp_ns - 100 * self.period_ns)
-        _prune(self.modes, stamp_ns - 100 * self.period_ns)
+        step = self.controller.step(stamp_ns, sample, self.setpoints.latest(stamp_ns),
+                                    self.modes.latest(stamp_ns), status)
         self._record_controller(stamp_ns, step.result)
         trace = self.record.trace
         if trace is not None:
@@ -349,27 +350,6 @@ def _read_odometry(stamp_ns: int, measured: State) -> OdometrySample | None:
             measured.angular_velocity_rad_s.tolist())
     except InvalidMessageError:
         return None
-
-
-_Stamped = TypeVar('_Stamped')
-
-
-def _latest(table: dict[int, _Stamped], stamp_ns: int) -> _Stamped | None:
-    """The entry stamped stamp_ns, else the latest older one (the controller's fallback)."""
-    if stamp_ns in table:
-        return table[stamp_ns]
-    older = [s for s in table if s <= stamp_ns]
-    return table[max(older)] if older else None
-
-
-def _prune(table: dict, older_than: int) -> None:
-    """Drop the entries stamped before older_than: the first ones, as the tables are filled in
-    stamp order (a stamp given again keeps its place)."""
-    while table:
-        oldest = next(iter(table))
-        if oldest >= older_than:
-            return
-        del table[oldest]
 
 
 def run_scenario(scenario: Scenario, *, keep_run_data: bool = False) -> EngineRun:
