@@ -11,6 +11,7 @@ so a rotation matrix maps as R_paper = Rx(pi) R_odom Rx(pi), and the ZYX Euler a
 paper's R_b = Rz(psi) Ry(theta) Rx(phi) are phi = roll, theta = -pitch, psi = -yaw.
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 import math
 
@@ -21,10 +22,16 @@ _FLIP = np.array([1.0, -1.0, -1.0])  # diagonal of Rx(pi)
 RX_PI = np.diag(_FLIP)
 
 
+def cross3_floats(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float]:
+    """a x b of two 3-vectors, np.cross's arithmetic on their elements (the laws' per-period
+    float arithmetic uses it as it is)."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b of two 3-vectors: np.cross's arithmetic, without its 20 us of axis handling."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
+    """a x b of two 3-vectors as an array: np.cross's arithmetic, without its 20 us of axis
+    handling."""
+    return np.array(cross3_floats(a, b))
 
 
 def _vector3(name: str, value: ArrayLike) -> np.ndarray:

@@ -358,7 +358,6 @@ class MomentumAwareController(BirotorPair):
         period = gains.control_period_s
         self._design = _shared_design(model, self._weights, self._axis, period)
         Q, R = lqr_cost(self._weights)
-        self._Q, self._R = Q, R
         self._K = self._design.K[0]
         # the gain and the LQR decrease's matrix Q + K^T R K as floats, for the per-period
         # arithmetic in update()

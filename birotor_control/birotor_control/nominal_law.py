@@ -29,7 +29,7 @@ from birotor_control.allocation import (
     desaturated_squared_speed_tuple,
     quadrotor_squared_speed_tuple,
 )
-from birotor_control.frames import PaperReference, PaperState
+from birotor_control.frames import PaperReference, PaperState, cross3_floats
 from birotor_control.params import ModelParams, NominalGains
 
 
@@ -104,10 +104,10 @@ class NominalController:
         R = state.R.tolist()
         f = max(0.0, -(F[0] * R[0][2] + F[1] * R[1][2] + F[2] * R[2][2]))
         b1_c = (math.cos(yaw_ref_paper_rad), math.sin(yaw_ref_paper_rad), 0.0)
-        b2 = _cross(b3, b1_c)
+        b2 = cross3_floats(b3, b1_c)
         n2 = math.sqrt(b2[0] * b2[0] + b2[1] * b2[1] + b2[2] * b2[2])
         b2 = (b2[0] / n2, b2[1] / n2, b2[2] / n2)
-        b1 = _cross(b2, b3)
+        b1 = cross3_floats(b2, b3)
         # e_R = vee(R_d^T R - R^T R_d) / 2, R_d = [b1 b2 b3]: with A = R_d^T R,
         # A_ij = b_i . R e_j, and vee(A - A^T) = (A21 - A12, A02 - A20, A10 - A01)
         e_R = (0.5 * (_dot_column(b3, R, 1) - _dot_column(b2, R, 2)),
@@ -115,7 +115,7 @@ class NominalController:
                0.5 * (_dot_column(b2, R, 0) - _dot_column(b1, R, 1)))
         W = state.omega_body.tolist()
         J = self._J_floats
-        gyro = _cross(W, (J[0] * W[0], J[1] * W[1], J[2] * W[2]))
+        gyro = cross3_floats(W, (J[0] * W[0], J[1] * W[1], J[2] * W[2]))
         K_R, K_W = self._K_R_floats, self._K_W_floats
         M = [-K_R[i] * e_R[i] - K_W[i] * W[i] + gyro[i] for i in range(3)]
         # saturated: the rotors whose unprioritised command left the range
@@ -128,11 +128,6 @@ class NominalController:
         M.setflags(write=False)
         return NominalOutput(rotor_speeds_rad_s=speeds, thrust_n=f, torque_n_m=M,
                              saturated=saturated)
-
-
-def _cross(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float]:
-    """a x b of two float 3-vectors."""
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
 def _dot_column(b: Sequence[float], R: list[list[float]], j: int) -> float:
