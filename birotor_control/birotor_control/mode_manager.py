@@ -58,8 +58,7 @@ Behaviour choices (the node wraps these; the tests pin them down):
   axis within ``recovery_max_tilt_rad`` of the vertical, the tilting body rates (p, q) below
   ``recovery_max_tilt_rate_rad_s`` and the speed below ``recovery_max_speed_mps`` (reason
   RECOVERED), or after ``recovery_timeout_s`` in any case (reason RECOVERY_TIMEOUT: a plan
-  from an imperfect state beats no plan). A sample without attitude or body rates is judged
-  on its speed alone.
+  from an imperfect state beats no plan).
 * Odometry failsafes (the mode stays; the controller holds its last valid command): no new
   sample (time_s newer than the last one) for ``odometry_timeout_periods`` steps ->
   FAILSAFE_STALE_ODOMETRY; a non-finite sample or a jump from the last valid sample larger than

@@ -856,11 +856,13 @@ def format_tables(summary: dict) -> str:
                             if r is not None else '')
                          + (f'  {median:.4f} / {p95:.4f}' if median is not None else ''))
     if summary.get('false_alarm_runs'):
+        from birotor_control.failure_detector import FailureDetectorConfig  # (numba: late)
         score = summary.get('detector_max_score')
+        threshold = FailureDetectorConfig().threshold_sigma
         lines.append(f"  false alarms: {summary['false_alarms']} (in "
                      f"{summary['runs_with_false_alarms']} of {summary['false_alarm_runs']} "
                      f"runs), {summary['flight_hours']:.2f} h of flight"
-                     + (f'; largest detector score {score:.2f} (threshold 5)'
+                     + (f'; largest detector score {score:.2f} (threshold {threshold:g})'
                         if score is not None else ''))
     lines.append(f"  {summary['runs']} runs in {summary['wall_time_s']:.1f} s "
                  f"({summary['runs_per_s'] or 0:.2f} runs/s, {summary['executor']}), "

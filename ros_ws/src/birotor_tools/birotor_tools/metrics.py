@@ -42,7 +42,8 @@ false_alarms                detector decisions with no fault before them or nami
                             motor than the fault's (None without the detector's topic)
 detector_max_score          the largest per-motor score of the detector while it ran
                             (HEALTHY or SUSPECT) before the fault's onset, the whole run
-                            without a fault: its margin to the flag threshold (5) in
+                            without a fault: its margin to the flag threshold (the
+                            detector's threshold_sigma, 5 by default) in
                             fault-free flight (None: never ran)
 mode_transitions            [{t, mode, reason, detail}]
 =========================== ===============================================================
